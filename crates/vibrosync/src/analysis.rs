@@ -1,0 +1,320 @@
+//! Analysis of a run: steady windows per schedule interval, speeds, phase differences,
+//! synchronization verdicts, amplitudes, torques, currents; and the run summary.
+//!
+//! All functions are pure functions of the model and the trajectory.
+
+use crate::dynamics::point_displacement;
+use crate::model::{Model, Resolved};
+use crate::simulate::{EnergyBalance, SimulationResult, Trajectory};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// Results of one steady window.
+#[derive(Debug, Clone, Serialize)]
+pub struct WindowSummary {
+    /// The schedule interval [t0, t1], s.
+    pub interval: [f64; 2],
+    /// The steady window [a, b] at its end, s.
+    pub window: [f64; 2],
+    /// Names of the motors that are on during the interval.
+    pub motors_on: Vec<String>,
+    /// Mean speed of each rotor over the window, r/min.
+    pub speed_rpm: Vec<f64>,
+    /// Mean phase difference phi_1 - phi_k (k = 2..N) in [0, 360), deg.
+    pub phase_deg: Vec<f64>,
+    /// The same in (-180, 180], deg.
+    pub phase_deg_pm180: Vec<f64>,
+    /// Drift of phi_1 - phi_k over the window (slope of a least-squares line times the window
+    /// length), deg.
+    pub phase_drift_deg: Vec<f64>,
+    /// Peak-to-peak spread of phi_1 - phi_k over the window, deg.
+    pub phase_spread_deg: Vec<f64>,
+    /// Phase locked: no slip (spread below `max_spread_deg`) and bounded drift (below
+    /// `max_drift_deg`) for every pair; `null` with a single rotor.
+    pub synchronized: Option<bool>,
+    /// Amplitudes (half peak-to-peak) over the window: `x_m`, `y_m`, `psi_rad`, `theta_rad`
+    /// and `<point>.x_m`, `<point>.y_m`, `<point>.z_m`.
+    pub amplitudes: BTreeMap<String, f64>,
+    /// Mean electromagnetic torque per motor, N m.
+    pub torque_nm: Vec<f64>,
+    /// Mean stator RMS current per motor, A.
+    pub current_rms_a: Vec<f64>,
+}
+
+/// Integrator settings and statistics of a run.
+#[derive(Debug, Clone, Serialize)]
+pub struct SolverSummary {
+    /// Method name.
+    pub method: String,
+    /// Relative tolerance.
+    pub rtol: f64,
+    /// Largest step, s.
+    pub max_step: f64,
+    /// Accepted steps.
+    pub steps: u64,
+    /// Rejected steps.
+    pub rejected_steps: u64,
+    /// Right-hand-side evaluations.
+    pub rhs_evaluations: u64,
+    /// Wall time of the integration, s.
+    pub wall_seconds: f64,
+}
+
+/// Everything `summary.json` holds.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// Scenario name.
+    pub scenario: String,
+    /// Scenario description.
+    pub description: String,
+    /// Every parameter as resolved, with its source (scenario, default, derived).
+    pub parameters: Vec<Resolved>,
+    /// Derived quantities of the machine (natural frequencies, damping ratios, r_psi, ...).
+    pub derived: BTreeMap<String, f64>,
+    /// One entry per schedule interval.
+    pub windows: Vec<WindowSummary>,
+    /// Energy balance of the whole run.
+    pub energy: EnergyBalance,
+    /// Integrator statistics.
+    pub solver: SolverSummary,
+}
+
+/// Radians to degrees.
+pub fn deg(x: f64) -> f64 {
+    x.to_degrees()
+}
+
+/// Wraps an angle in degrees to [0, 360).
+pub fn wrap_360(a: f64) -> f64 {
+    let w = a.rem_euclid(360.0);
+    if w >= 360.0 {
+        0.0
+    } else {
+        w
+    }
+}
+
+/// Wraps an angle in degrees to (-180, 180].
+pub fn wrap_pm180(a: f64) -> f64 {
+    let w = wrap_360(a);
+    if w > 180.0 {
+        w - 360.0
+    } else {
+        w
+    }
+}
+
+/// Angular speed in rad/s to r/min.
+pub fn rpm(w: f64) -> f64 {
+    w * 60.0 / (2.0 * std::f64::consts::PI)
+}
+
+/// Half the peak-to-peak value of a sampled signal, with the extremes refined by a parabola
+/// through the extreme sample and its neighbours.
+pub fn half_peak_to_peak(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let refine = |i: usize, sign: f64| {
+        if i == 0 || i + 1 >= v.len() {
+            return v[i];
+        }
+        let (a, b, c) = (sign * v[i - 1], sign * v[i], sign * v[i + 1]);
+        let den = a - 2.0 * b + c;
+        if den >= 0.0 {
+            return v[i];
+        }
+        sign * (b - (a - c) * (a - c) / (8.0 * den))
+    };
+    let (mut imax, mut imin) = (0, 0);
+    for (i, &x) in v.iter().enumerate() {
+        if x > v[imax] {
+            imax = i;
+        }
+        if x < v[imin] {
+            imin = i;
+        }
+    }
+    0.5 * (refine(imax, 1.0) - refine(imin, -1.0))
+}
+
+/// The steady window [a, b] at the end of interval [t0, t1]: the given length (clamped to the
+/// interval), or by default 4 s, or half the interval when it is shorter than 8 s.
+pub fn steady_window(t0: f64, t1: f64, window: Option<f64>) -> [f64; 2] {
+    let len = t1 - t0;
+    let w = match window {
+        Some(w) => w.min(len),
+        None if len >= 8.0 => 4.0,
+        None => 0.5 * len,
+    };
+    [t1 - w, t1]
+}
+
+/// Slope of the least-squares line through (x, y).
+fn slope(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len() as f64;
+    if x.len() < 2 {
+        return 0.0;
+    }
+    let mx = x.iter().sum::<f64>() / n;
+    let my = y.iter().sum::<f64>() / n;
+    let mut sxy = 0.0;
+    let mut sxx = 0.0;
+    for (a, b) in x.iter().zip(y) {
+        sxy += (a - mx) * (b - my);
+        sxx += (a - mx) * (a - mx);
+    }
+    sxy / sxx
+}
+
+/// Analyses one window [a, b] of interval [t0, t1].
+pub fn analyze_window(model: &Model, traj: &Trajectory, interval: [f64; 2], window: [f64; 2]) -> WindowSummary {
+    let eps = 1e-9;
+    let idx: Vec<usize> = (0..traj.len())
+        .filter(|&s| traj.t[s] >= window[0] - eps && traj.t[s] <= window[1] + eps)
+        .collect();
+    let nr = traj.nr;
+    let nm = traj.nm;
+    let on = model.motors_on_at(interval[0]);
+    let motors_on = model.motors.iter().zip(&on).filter(|(_, &o)| o).map(|(m, _)| m.name.clone()).collect();
+    let mut w = WindowSummary {
+        interval,
+        window,
+        motors_on,
+        speed_rpm: vec![],
+        phase_deg: vec![],
+        phase_deg_pm180: vec![],
+        phase_drift_deg: vec![],
+        phase_spread_deg: vec![],
+        synchronized: None,
+        amplitudes: BTreeMap::new(),
+        torque_nm: vec![],
+        current_rms_a: vec![],
+    };
+    if idx.len() < 2 {
+        return w;
+    }
+    let ts: Vec<f64> = idx.iter().map(|&s| traj.t[s]).collect();
+    // Mean speed: least-squares slope of phi(t) over the window (robust to a phase oscillation
+    // that an end-point difference would alias into the mean).
+    for i in 0..nr {
+        let phi: Vec<f64> = idx.iter().map(|&s| traj.phi(s, i)).collect();
+        w.speed_rpm.push(rpm(slope(&ts, &phi)));
+    }
+    let mut locked = true;
+    for k in 1..nr {
+        let d: Vec<f64> = idx.iter().map(|&s| deg(traj.phi(s, 0) - traj.phi(s, k))).collect();
+        let mean = d.iter().sum::<f64>() / d.len() as f64;
+        let drift = slope(&ts, &d) * (window[1] - window[0]);
+        let (lo, hi) = d.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| (l.min(x), h.max(x)));
+        w.phase_deg.push(wrap_360(mean));
+        w.phase_deg_pm180.push(wrap_pm180(mean));
+        w.phase_drift_deg.push(drift);
+        w.phase_spread_deg.push(hi - lo);
+        if !(drift.abs() <= model.analysis.max_drift_deg && hi - lo <= model.analysis.max_spread_deg) {
+            locked = false;
+        }
+    }
+    if nr > 1 {
+        w.synchronized = Some(locked);
+    }
+    for d in &model.body.dofs {
+        let v: Vec<f64> = idx.iter().map(|&s| traj.q[s][d.index()]).collect();
+        w.amplitudes.insert(format!("{}_{}", d.name(), d.unit()), half_peak_to_peak(&v));
+    }
+    for p in &model.points {
+        let disp: Vec<[f64; 3]> = idx.iter().map(|&s| point_displacement(&traj.q[s], &p.position)).collect();
+        for (c, axis) in ["x", "y", "z"].iter().enumerate() {
+            let v: Vec<f64> = disp.iter().map(|u| u[c]).collect();
+            w.amplitudes.insert(format!("{}.{}_m", p.name, axis), half_peak_to_peak(&v));
+        }
+    }
+    let n = idx.len() as f64;
+    for k in 0..nm {
+        w.torque_nm.push(idx.iter().map(|&s| traj.torque(s, k)).sum::<f64>() / n);
+        w.current_rms_a.push(idx.iter().map(|&s| traj.current(s, k)).sum::<f64>() / n);
+    }
+    w
+}
+
+/// Analyses every schedule interval of a run.
+pub fn analyze_windows(model: &Model, traj: &Trajectory) -> Vec<WindowSummary> {
+    let mut b = vec![0.0];
+    b.extend(model.event_times());
+    b.push(model.duration);
+    b.windows(2)
+        .map(|iv| {
+            let window = steady_window(iv[0], iv[1], model.analysis.window);
+            analyze_window(model, traj, [iv[0], iv[1]], window)
+        })
+        .collect()
+}
+
+/// Derived quantities worth reporting for any machine.
+pub fn derived_quantities(model: &Model) -> BTreeMap<String, f64> {
+    let mut m = BTreeMap::new();
+    for d in &model.body.dofs {
+        m.insert(format!("natural_frequency_{}_hz", d.name()), model.body.natural_frequency(*d) / (2.0 * std::f64::consts::PI));
+        m.insert(format!("damping_ratio_{}", d.name()), model.body.damping_ratio(*d));
+    }
+    if model.body.inertia[0] > 0.0 {
+        m.insert("l_psi_m".into(), model.l_psi());
+        for (i, r) in model.rotors.iter().enumerate() {
+            m.insert(format!("rotor[{i}].r_psi"), r.position[2] / model.l_psi());
+        }
+    }
+    m.insert("r_m".into(), model.rotors.first().map_or(0.0, |r| r.mass) / model.body.mass);
+    for (k, mo) in model.motors.iter().enumerate() {
+        m.insert(format!("motor[{k}].synchronous_speed_rpm"), rpm(mo.params.synchronous_speed()));
+    }
+    m
+}
+
+/// Builds the summary of a run.
+pub fn analyze_run(model: &Model, result: &SimulationResult, rtol: f64, wall_seconds: f64) -> Summary {
+    Summary {
+        scenario: model.name.clone(),
+        description: model.description.clone(),
+        parameters: model.resolved.clone(),
+        derived: derived_quantities(model),
+        windows: analyze_windows(model, &result.trajectory),
+        energy: result.energy,
+        solver: SolverSummary {
+            method: result.method.to_string(),
+            rtol,
+            max_step: model.solver.max_step,
+            steps: result.stats.steps,
+            rejected_steps: result.stats.rejected_steps,
+            rhs_evaluations: result.stats.rhs_evaluations,
+            wall_seconds,
+        },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wrapping() {
+        assert_eq!(wrap_360(-10.0), 350.0);
+        assert_eq!(wrap_360(720.0), 0.0);
+        assert_eq!(wrap_pm180(190.0), -170.0);
+        assert_eq!(wrap_pm180(180.0), 180.0);
+        assert_eq!(wrap_pm180(-180.0), 180.0);
+    }
+
+    #[test]
+    fn half_peak_to_peak_of_a_coarsely_sampled_sine() {
+        let v: Vec<f64> = (0..400).map(|i| 2.0 * (0.37 * i as f64 + 0.1).sin() + 0.5).collect();
+        let a = half_peak_to_peak(&v);
+        assert!((a - 2.0).abs() < 2e-3, "{a}");
+    }
+
+    #[test]
+    fn default_window_rule() {
+        assert_eq!(steady_window(3.0, 30.0, None), [26.0, 30.0]);
+        assert_eq!(steady_window(27.0, 30.0, None), [28.5, 30.0]);
+        assert_eq!(steady_window(0.0, 3.0, Some(10.0)), [0.0, 3.0]);
+    }
+}

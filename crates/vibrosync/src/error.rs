@@ -1,0 +1,56 @@
+//! Error types of the library.
+
+use std::fmt;
+
+/// One violated rule in a scenario: the field path, the offending value and the rule.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldError {
+    /// Path of the field, e.g. `rotor[1].mass`.
+    pub path: String,
+    /// The value found, as written (or `missing`).
+    pub value: String,
+    /// The rule it breaks, e.g. `must be > 0`.
+    pub rule: String,
+}
+
+impl fmt::Display for FieldError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}, got {}", self.path, self.rule, self.value)
+    }
+}
+
+/// Everything that can go wrong in the library.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The scenario text is not valid TOML or does not match the format.
+    #[error("scenario could not be read: {0}")]
+    Parse(String),
+    /// The scenario parses but breaks one or more physical or structural rules.
+    #[error("scenario is invalid:\n{}", format_list(.0))]
+    Invalid(Vec<FieldError>),
+    /// The integrator failed (step size underflow, non-finite state, too many steps).
+    #[error("integration failed at t = {t:.6} s: {reason}")]
+    Integration {
+        /// Time at which the failure happened, s.
+        t: f64,
+        /// What went wrong.
+        reason: String,
+    },
+    /// A name that is not a built-in scenario.
+    #[error("unknown built-in scenario '{0}' (known: {1})")]
+    UnknownScenario(String, String),
+    /// The averaged theory does not apply to this machine.
+    #[error("the averaged theory does not apply: {0}")]
+    TheoryNotApplicable(String),
+}
+
+fn format_list(errors: &[FieldError]) -> String {
+    errors
+        .iter()
+        .map(|e| format!("  - {e}"))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// Result alias of the library.
+pub type Result<T> = std::result::Result<T, Error>;

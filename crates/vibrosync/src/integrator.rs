@@ -1,0 +1,504 @@
+//! ODE integration behind a thin trait of our own.
+//!
+//! [`Dp54`] is the Dormand–Prince 5(4) pair with FSAL, standard step control and Hairer's
+//! 4th-order dense output (the method of `dopri5`). [`Rk4`] is the classical fixed-step
+//! Runge–Kutta method with cubic Hermite interpolation, kept as a simple test oracle.
+//!
+//! Every call of [`Integrator::integrate`] ends exactly at `t1`: the caller integrates interval
+//! by interval and so steps exactly onto every switching time.
+//!
+//! Why our own and not a crate: the problem is small (tens of states) and not stiff, so an
+//! explicit pair with dense output is all it needs; owning the loop lets the step end exactly
+//! at events, lets the observer see each step's interpolant without allocation, and keeps the
+//! statistics exact. See `docs/solver.md` for the evaluation of the crates.
+
+use crate::error::{Error, Result};
+
+/// A first-order system dy/dt = f(t, y).
+pub trait OdeSystem {
+    /// Number of states.
+    fn dim(&self) -> usize;
+    /// Writes f(t, y) into `dy`.
+    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]);
+    /// Absolute floor of the error scale per state (default 1).
+    fn scale(&self, _i: usize) -> f64 {
+        1.0
+    }
+}
+
+/// Counters of an integration.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct Stats {
+    /// Accepted steps.
+    pub steps: u64,
+    /// Rejected steps.
+    pub rejected_steps: u64,
+    /// Right-hand-side evaluations.
+    pub rhs_evaluations: u64,
+}
+
+/// The continuous solution over one accepted step.
+pub trait DenseStep {
+    /// Start of the step.
+    fn t_start(&self) -> f64;
+    /// End of the step.
+    fn t_end(&self) -> f64;
+    /// Writes y(t) for t in [t_start, t_end] into `out`.
+    fn eval(&self, t: f64, out: &mut [f64]);
+}
+
+/// An ODE integrator.
+pub trait Integrator {
+    /// Integrates `y` from `t0` to exactly `t1`, calling `observer` after every accepted step.
+    fn integrate(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        t0: f64,
+        t1: f64,
+        y: &mut [f64],
+        observer: &mut dyn FnMut(&dyn DenseStep),
+    ) -> Result<()>;
+    /// Counters accumulated over all calls.
+    fn stats(&self) -> Stats;
+    /// Name of the method.
+    fn name(&self) -> &'static str;
+}
+
+/// Dormand–Prince 5(4) with step-size control and dense output.
+#[derive(Debug, Clone)]
+pub struct Dp54 {
+    /// Relative tolerance.
+    pub rtol: f64,
+    /// Largest step, s.
+    pub max_step: f64,
+    /// Step budget over all calls.
+    pub max_steps: u64,
+    stats: Stats,
+    h: f64,
+    k: [Vec<f64>; 7],
+    ytmp: Vec<f64>,
+    ynew: Vec<f64>,
+    cont: [Vec<f64>; 5],
+}
+
+// Dormand & Prince (1980) coefficients.
+const C2: f64 = 1.0 / 5.0;
+const C3: f64 = 3.0 / 10.0;
+const C4: f64 = 4.0 / 5.0;
+const C5: f64 = 8.0 / 9.0;
+const A21: f64 = 1.0 / 5.0;
+const A31: f64 = 3.0 / 40.0;
+const A32: f64 = 9.0 / 40.0;
+const A41: f64 = 44.0 / 45.0;
+const A42: f64 = -56.0 / 15.0;
+const A43: f64 = 32.0 / 9.0;
+const A51: f64 = 19372.0 / 6561.0;
+const A52: f64 = -25360.0 / 2187.0;
+const A53: f64 = 64448.0 / 6561.0;
+const A54: f64 = -212.0 / 729.0;
+const A61: f64 = 9017.0 / 3168.0;
+const A62: f64 = -355.0 / 33.0;
+const A63: f64 = 46732.0 / 5247.0;
+const A64: f64 = 49.0 / 176.0;
+const A65: f64 = -5103.0 / 18656.0;
+const A71: f64 = 35.0 / 384.0;
+const A73: f64 = 500.0 / 1113.0;
+const A74: f64 = 125.0 / 192.0;
+const A75: f64 = -2187.0 / 6784.0;
+const A76: f64 = 11.0 / 84.0;
+const E1: f64 = 71.0 / 57600.0;
+const E3: f64 = -71.0 / 16695.0;
+const E4: f64 = 71.0 / 1920.0;
+const E5: f64 = -17253.0 / 339200.0;
+const E6: f64 = 22.0 / 525.0;
+const E7: f64 = -1.0 / 40.0;
+// Dense output (Hairer, Norsett & Wanner, dopri5 `contd5`).
+const D1: f64 = -12715105075.0 / 11282082432.0;
+const D3: f64 = 87487479700.0 / 32700410799.0;
+const D4: f64 = -10690763975.0 / 1880347072.0;
+const D5: f64 = 701980252875.0 / 199316789632.0;
+const D6: f64 = -1453857185.0 / 822651844.0;
+const D7: f64 = 69997945.0 / 29380423.0;
+
+impl Dp54 {
+    /// A new integrator with the given relative tolerance, largest step and step budget.
+    pub fn new(rtol: f64, max_step: f64, max_steps: u64) -> Self {
+        Dp54 {
+            rtol,
+            max_step,
+            max_steps,
+            stats: Stats::default(),
+            h: 0.0,
+            k: Default::default(),
+            ytmp: Vec::new(),
+            ynew: Vec::new(),
+            cont: Default::default(),
+        }
+    }
+
+    fn resize(&mut self, n: usize) {
+        if self.ytmp.len() != n {
+            for v in self.k.iter_mut().chain(self.cont.iter_mut()) {
+                *v = vec![0.0; n];
+            }
+            self.ytmp = vec![0.0; n];
+            self.ynew = vec![0.0; n];
+        }
+    }
+}
+
+struct Dp54Dense<'a> {
+    t0: f64,
+    h: f64,
+    cont: &'a [Vec<f64>; 5],
+}
+
+impl DenseStep for Dp54Dense<'_> {
+    fn t_start(&self) -> f64 {
+        self.t0
+    }
+    fn t_end(&self) -> f64 {
+        self.t0 + self.h
+    }
+    fn eval(&self, t: f64, out: &mut [f64]) {
+        let s = (t - self.t0) / self.h;
+        let s1 = 1.0 - s;
+        let [c0, c1, c2, c3, c4] = self.cont;
+        for i in 0..out.len() {
+            out[i] = c0[i] + s * (c1[i] + s1 * (c2[i] + s * (c3[i] + s1 * c4[i])));
+        }
+    }
+}
+
+impl Integrator for Dp54 {
+    fn name(&self) -> &'static str {
+        "dp54 (Dormand-Prince 5(4), dense output)"
+    }
+
+    fn stats(&self) -> Stats {
+        self.stats
+    }
+
+    fn integrate(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        t0: f64,
+        t1: f64,
+        y: &mut [f64],
+        observer: &mut dyn FnMut(&dyn DenseStep),
+    ) -> Result<()> {
+        let n = sys.dim();
+        self.resize(n);
+        if t1 <= t0 {
+            return Ok(());
+        }
+        let mut t = t0;
+        sys.rhs(t, y, &mut self.k[0]);
+        self.stats.rhs_evaluations += 1;
+        let mut h = if self.h > 0.0 { self.h } else { 1e-5 };
+        h = h.min(self.max_step);
+        loop {
+            let last = t + h >= t1 - 1e-12 * t1.abs().max(1.0);
+            if last {
+                h = t1 - t;
+            }
+            if self.stats.steps + self.stats.rejected_steps >= self.max_steps {
+                return Err(Error::Integration {
+                    t,
+                    reason: format!("step budget solver.max_steps = {} exhausted", self.max_steps),
+                });
+            }
+            let [k1, k2, k3, k4, k5, k6, k7] = &mut self.k;
+            let yt = &mut self.ytmp;
+            for i in 0..n {
+                yt[i] = y[i] + h * A21 * k1[i];
+            }
+            sys.rhs(t + C2 * h, yt, k2);
+            for i in 0..n {
+                yt[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i]);
+            }
+            sys.rhs(t + C3 * h, yt, k3);
+            for i in 0..n {
+                yt[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]);
+            }
+            sys.rhs(t + C4 * h, yt, k4);
+            for i in 0..n {
+                yt[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]);
+            }
+            sys.rhs(t + C5 * h, yt, k5);
+            for i in 0..n {
+                yt[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
+            }
+            sys.rhs(t + h, yt, k6);
+            let yn = &mut self.ynew;
+            for i in 0..n {
+                yn[i] = y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
+            }
+            sys.rhs(t + h, yn, k7);
+            self.stats.rhs_evaluations += 6;
+            let mut err = 0.0;
+            for i in 0..n {
+                let e = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+                let sc = self.rtol * (y[i].abs().max(yn[i].abs()) + sys.scale(i));
+                err += (e / sc) * (e / sc);
+            }
+            let err = (err / n as f64).sqrt();
+            if !err.is_finite() {
+                self.stats.rejected_steps += 1;
+                h *= 0.1;
+                if h < 1e-14 * t.abs().max(1.0) {
+                    return Err(Error::Integration { t, reason: "non-finite state (NaN or infinity in the right-hand side)".into() });
+                }
+                continue;
+            }
+            let fac = (0.9 * err.powf(-0.2)).clamp(0.2, 5.0);
+            if err <= 1.0 {
+                // Dense output coefficients.
+                let [c0, c1, c2, c3, c4] = &mut self.cont;
+                for i in 0..n {
+                    let ydiff = yn[i] - y[i];
+                    let bspl = h * k1[i] - ydiff;
+                    c0[i] = y[i];
+                    c1[i] = ydiff;
+                    c2[i] = bspl;
+                    c3[i] = ydiff - h * k7[i] - bspl;
+                    c4[i] = h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
+                }
+                y.copy_from_slice(yn);
+                std::mem::swap(k1, k7);
+                self.stats.steps += 1;
+                observer(&Dp54Dense { t0: t, h, cont: &self.cont });
+                if last {
+                    // Keep the step size that the controller wanted, not the clipped one.
+                    self.h = self.h.max(h);
+                    return Ok(());
+                }
+                t += h;
+                let hn = (h * fac).min(self.max_step);
+                self.h = hn;
+                h = hn;
+            } else {
+                self.stats.rejected_steps += 1;
+                h *= fac.min(1.0);
+                if h < 1e-14 * t.abs().max(1.0) {
+                    return Err(Error::Integration { t, reason: "step size underflow".into() });
+                }
+            }
+        }
+    }
+}
+
+/// Classical Runge–Kutta 4 with a fixed step and cubic Hermite dense output: the test oracle.
+#[derive(Debug, Clone)]
+pub struct Rk4 {
+    /// Step, s (the last step of an interval is shortened to end exactly at `t1`).
+    pub step: f64,
+    stats: Stats,
+    k: [Vec<f64>; 4],
+    y0: Vec<f64>,
+    f0: Vec<f64>,
+    f1: Vec<f64>,
+    tmp: Vec<f64>,
+}
+
+impl Rk4 {
+    /// A new fixed-step integrator.
+    pub fn new(step: f64) -> Self {
+        Rk4 { step, stats: Stats::default(), k: Default::default(), y0: vec![], f0: vec![], f1: vec![], tmp: vec![] }
+    }
+}
+
+struct HermiteDense<'a> {
+    t0: f64,
+    h: f64,
+    y0: &'a [f64],
+    f0: &'a [f64],
+    y1: &'a [f64],
+    f1: &'a [f64],
+}
+
+impl DenseStep for HermiteDense<'_> {
+    fn t_start(&self) -> f64 {
+        self.t0
+    }
+    fn t_end(&self) -> f64 {
+        self.t0 + self.h
+    }
+    fn eval(&self, t: f64, out: &mut [f64]) {
+        let s = (t - self.t0) / self.h;
+        let h00 = 2.0 * s * s * s - 3.0 * s * s + 1.0;
+        let h10 = s * s * s - 2.0 * s * s + s;
+        let h01 = -2.0 * s * s * s + 3.0 * s * s;
+        let h11 = s * s * s - s * s;
+        for i in 0..out.len() {
+            out[i] = h00 * self.y0[i] + h10 * self.h * self.f0[i] + h01 * self.y1[i] + h11 * self.h * self.f1[i];
+        }
+    }
+}
+
+impl Integrator for Rk4 {
+    fn name(&self) -> &'static str {
+        "rk4 (classical, fixed step, Hermite dense output)"
+    }
+
+    fn stats(&self) -> Stats {
+        self.stats
+    }
+
+    fn integrate(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        t0: f64,
+        t1: f64,
+        y: &mut [f64],
+        observer: &mut dyn FnMut(&dyn DenseStep),
+    ) -> Result<()> {
+        let n = sys.dim();
+        if self.y0.len() != n {
+            for v in self.k.iter_mut() {
+                *v = vec![0.0; n];
+            }
+            self.y0 = vec![0.0; n];
+            self.f0 = vec![0.0; n];
+            self.f1 = vec![0.0; n];
+            self.tmp = vec![0.0; n];
+        }
+        let steps = ((t1 - t0) / self.step).ceil().max(1.0) as u64;
+        let h = (t1 - t0) / steps as f64;
+        sys.rhs(t0, y, &mut self.f0);
+        self.stats.rhs_evaluations += 1;
+        for s in 0..steps {
+            let t = t0 + s as f64 * h;
+            self.y0.copy_from_slice(y);
+            let [k1, k2, k3, k4] = &mut self.k;
+            k1.copy_from_slice(&self.f0);
+            for i in 0..n {
+                self.tmp[i] = y[i] + 0.5 * h * k1[i];
+            }
+            sys.rhs(t + 0.5 * h, &self.tmp, k2);
+            for i in 0..n {
+                self.tmp[i] = y[i] + 0.5 * h * k2[i];
+            }
+            sys.rhs(t + 0.5 * h, &self.tmp, k3);
+            for i in 0..n {
+                self.tmp[i] = y[i] + h * k3[i];
+            }
+            sys.rhs(t + h, &self.tmp, k4);
+            for i in 0..n {
+                y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+            if y.iter().any(|v| !v.is_finite()) {
+                return Err(Error::Integration { t, reason: "non-finite state".into() });
+            }
+            sys.rhs(t + h, y, &mut self.f1);
+            self.stats.rhs_evaluations += 4;
+            self.stats.steps += 1;
+            observer(&HermiteDense { t0: t, h, y0: &self.y0, f0: &self.f0, y1: y, f1: &self.f1 });
+            std::mem::swap(&mut self.f0, &mut self.f1);
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Harmonic oscillator y'' = -w^2 y with a decaying third component z' = -a z.
+    struct Osc {
+        w: f64,
+        a: f64,
+    }
+    impl OdeSystem for Osc {
+        fn dim(&self) -> usize {
+            3
+        }
+        fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
+            dy[0] = y[1];
+            dy[1] = -self.w * self.w * y[0];
+            dy[2] = -self.a * y[2];
+        }
+    }
+    fn exact(o: &Osc, t: f64) -> [f64; 3] {
+        [(o.w * t).cos(), -o.w * (o.w * t).sin(), (-o.a * t).exp()]
+    }
+
+    #[test]
+    fn dp54_meets_its_tolerance_on_a_closed_form_problem() {
+        for rtol in [1e-6, 1e-9, 1e-11] {
+            let mut o = Osc { w: 2.0 * std::f64::consts::PI * 15.0, a: 3.0 };
+            let mut y = [1.0, 0.0, 1.0];
+            let mut dp = Dp54::new(rtol, 0.01, 10_000_000);
+            dp.integrate(&mut o, 0.0, 2.0, &mut y, &mut |_| {}).unwrap();
+            let e = exact(&o, 2.0);
+            let err = ((y[0] - e[0]).powi(2) + ((y[1] - e[1]) / o.w).powi(2)).sqrt();
+            // Global error over 30 periods stays within a few hundred times the local tolerance.
+            assert!(err < 3e3 * rtol, "rtol {rtol}: error {err}");
+            assert!((y[2] - e[2]).abs() < 1e3 * rtol);
+        }
+    }
+
+    #[test]
+    fn dp54_ends_exactly_at_t1_and_counts_evaluations() {
+        let mut o = Osc { w: 3.0, a: 1.0 };
+        let mut y = [1.0, 0.0, 1.0];
+        let mut dp = Dp54::new(1e-8, 0.05, 1_000_000);
+        let mut last_end = 0.0;
+        dp.integrate(&mut o, 0.0, 1.2345, &mut y, &mut |d| last_end = d.t_end()).unwrap();
+        assert_eq!(last_end, 1.2345);
+        let s = dp.stats();
+        assert_eq!(s.rhs_evaluations, 1 + 6 * (s.steps + s.rejected_steps));
+    }
+
+    #[test]
+    fn dp54_dense_output_is_fourth_order() {
+        // Interpolation error at step midpoints falls like h^5 (local) when the step halves.
+        let mid_error = |h: f64| {
+            let mut o = Osc { w: 1.0, a: 0.0 };
+            let mut y = [1.0, 0.0, 1.0];
+            let mut dp = Dp54::new(1.0, h, 1_000_000); // loose rtol: steps fixed at max_step
+            dp.h = h;
+            let mut worst: f64 = 0.0;
+            dp.integrate(&mut o, 0.0, 1.0, &mut y, &mut |d| {
+                let tm = 0.5 * (d.t_start() + d.t_end());
+                let mut out = [0.0; 3];
+                d.eval(tm, &mut out);
+                // Compare with the exact solution shifted by the step's own start error: use
+                // the exact solution, the step error is O(h^6) and smaller.
+                worst = worst.max((out[0] - tm.cos()).abs());
+            })
+            .unwrap();
+            worst
+        };
+        let e1 = mid_error(0.2);
+        let e2 = mid_error(0.1);
+        let order = (e1 / e2).log2();
+        assert!(order > 4.6, "dense output order {order} (errors {e1}, {e2})");
+    }
+
+    #[test]
+    fn rk4_oracle_converges_at_fourth_order() {
+        let run = |h: f64| {
+            let mut o = Osc { w: 5.0, a: 2.0 };
+            let mut y = [1.0, 0.0, 1.0];
+            let mut rk = Rk4::new(h);
+            rk.integrate(&mut o, 0.0, 1.0, &mut y, &mut |_| {}).unwrap();
+            let e = exact(&o, 1.0);
+            (y[0] - e[0]).abs()
+        };
+        let order = (run(0.01) / run(0.005)).log2();
+        assert!((order - 4.0).abs() < 0.2, "order {order}");
+    }
+
+    #[test]
+    fn dp54_agrees_with_the_rk4_oracle() {
+        let mut o = Osc { w: 20.0, a: 1.5 };
+        let mut y1 = [1.0, 0.0, 1.0];
+        let mut y2 = y1;
+        Dp54::new(1e-11, 0.01, 10_000_000).integrate(&mut o, 0.0, 1.0, &mut y1, &mut |_| {}).unwrap();
+        Rk4::new(1e-4).integrate(&mut o, 0.0, 1.0, &mut y2, &mut |_| {}).unwrap();
+        for i in 0..3 {
+            assert!((y1[i] - y2[i]).abs() < 1e-8 * (1.0 + y1[i].abs()), "{i}: {} vs {}", y1[i], y2[i]);
+        }
+    }
+}

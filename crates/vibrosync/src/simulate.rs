@@ -1,0 +1,226 @@
+//! Time-domain simulation: integrates the model interval by interval between switching
+//! events, samples the dense output on a uniform grid, and books the energy.
+
+use crate::dynamics::{acc, Dynamics, Workspace};
+use crate::error::Result;
+use crate::integrator::{DenseStep, Dp54, Integrator, OdeSystem, Rk4, Stats};
+use crate::model::{Method, Model};
+
+/// Sampled time response of a run.
+#[derive(Debug, Clone, Default)]
+pub struct Trajectory {
+    /// Sample times, s.
+    pub t: Vec<f64>,
+    /// Body coordinates (x, y, psi, theta) per sample; inactive DOFs are zero.
+    pub q: Vec<[f64; 4]>,
+    /// Rotor angles phi_i per sample (row-major: sample * nr + i), rad.
+    pub phi: Vec<f64>,
+    /// Rotor speeds per sample (sample * nr + i), rad/s.
+    pub omega: Vec<f64>,
+    /// Motor torques per sample (sample * nm + k), N m.
+    pub torque: Vec<f64>,
+    /// Stator RMS currents per sample (sample * nm + k), A.
+    pub current: Vec<f64>,
+    /// Number of rotors.
+    pub nr: usize,
+    /// Number of motors.
+    pub nm: usize,
+}
+
+impl Trajectory {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+    /// Whether there are no samples.
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+    /// Angle of rotor `i` at sample `s`.
+    pub fn phi(&self, s: usize, i: usize) -> f64 {
+        self.phi[s * self.nr + i]
+    }
+    /// Speed of rotor `i` at sample `s`.
+    pub fn omega(&self, s: usize, i: usize) -> f64 {
+        self.omega[s * self.nr + i]
+    }
+    /// Torque of motor `k` at sample `s`.
+    pub fn torque(&self, s: usize, k: usize) -> f64 {
+        self.torque[s * self.nm + k]
+    }
+    /// Current of motor `k` at sample `s`.
+    pub fn current(&self, s: usize, k: usize) -> f64 {
+        self.current[s * self.nm + k]
+    }
+}
+
+/// Energy bookkeeping of a whole run, J.
+#[derive(Debug, Clone, Copy, Default, serde::Serialize)]
+pub struct EnergyBalance {
+    /// Electrical input of all motors (quasi-static motors: steady-state input power).
+    pub electrical_input_j: f64,
+    /// Stator and rotor copper losses.
+    pub copper_loss_j: f64,
+    /// Mechanical work of the motor torques on the shafts.
+    pub motor_shaft_work_j: f64,
+    /// Dissipation in the shaft (bearing) damping.
+    pub shaft_damping_j: f64,
+    /// Dissipation in the support damping.
+    pub support_damping_j: f64,
+    /// Magnetic energy released when stators were opened (switch-off).
+    pub switching_loss_j: f64,
+    /// Change of kinetic energy (body and rotors).
+    pub delta_kinetic_j: f64,
+    /// Change of potential energy (springs, and gravity when on).
+    pub delta_potential_j: f64,
+    /// Change of magnetic energy of the dynamic motors.
+    pub delta_magnetic_j: f64,
+    /// input - (all losses + all changes of stored energy).
+    pub closure_error_j: f64,
+    /// |closure error| / electrical input.
+    pub relative_closure_error: f64,
+    /// Mechanical balance: shaft work - (dampings + changes of kinetic and potential energy).
+    pub mechanical_closure_error_j: f64,
+}
+
+/// Everything a run produces.
+#[derive(Debug, Clone)]
+pub struct SimulationResult {
+    /// Sampled response.
+    pub trajectory: Trajectory,
+    /// Energy balance.
+    pub energy: EnergyBalance,
+    /// Integrator counters.
+    pub stats: Stats,
+    /// Integrator name.
+    pub method: &'static str,
+    /// Final state vector.
+    pub final_state: Vec<f64>,
+}
+
+/// The model as an [`OdeSystem`] with a fixed set of supply switches.
+struct System<'a, 'm> {
+    dynamics: &'a Dynamics<'m>,
+    on: Vec<bool>,
+    ws: Workspace,
+    scales: Vec<f64>,
+}
+
+impl OdeSystem for System<'_, '_> {
+    fn dim(&self) -> usize {
+        self.dynamics.layout.len
+    }
+    fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
+        self.dynamics.rhs(&self.on, y, dy, &mut self.ws);
+    }
+    fn scale(&self, i: usize) -> f64 {
+        self.scales[i]
+    }
+}
+
+/// Runs the model with its schedule from t = 0 to its duration.
+pub fn simulate(model: &Model) -> Result<SimulationResult> {
+    simulate_with(model, model.solver.rtol)
+}
+
+/// Runs the model with an explicit relative tolerance (convergence studies).
+pub fn simulate_with(model: &Model, rtol: f64) -> Result<SimulationResult> {
+    let dynamics = Dynamics::new(model);
+    let mut integrator: Box<dyn Integrator> = match model.solver.method {
+        Method::Dp54 => Box::new(Dp54::new(rtol, model.solver.max_step, model.solver.max_steps)),
+        Method::Rk4 => Box::new(Rk4::new(model.solver.step)),
+    };
+    let mut y = dynamics.initial_state();
+    let y_start = y.clone();
+    let mut sys = System {
+        dynamics: &dynamics,
+        on: vec![false; model.motors.len()],
+        ws: dynamics.workspace(),
+        scales: dynamics.nominal_scales(),
+    };
+    let nr = model.rotors.len();
+    let nm = model.motors.len();
+    let n_samples = (model.duration / model.sample_interval + 1e-9).floor() as usize + 1;
+    let mut traj = Trajectory { nr, nm, ..Default::default() };
+    traj.t.reserve(n_samples);
+    traj.q.reserve(n_samples);
+    let dt = model.sample_interval;
+    let mut next_sample = 0usize;
+    let mut switching_loss = 0.0;
+    let mut boundaries = vec![0.0];
+    boundaries.extend(model.event_times());
+    boundaries.push(model.duration);
+    let mut ybuf = vec![0.0; y.len()];
+    let mut dybuf = vec![0.0; y.len()];
+    let mut ws2 = dynamics.workspace();
+
+    for w in boundaries.windows(2) {
+        let (ta, tb) = (w[0], w[1]);
+        // Apply the events at ta.
+        for e in model.schedule.iter().filter(|e| e.t == ta) {
+            switching_loss += dynamics.apply_switch(e.motor, e.on, &mut y);
+            sys.on[e.motor] = e.on;
+        }
+        let on_now = sys.on.clone();
+        let mut record = |t: f64, state: &[f64], traj: &mut Trajectory| {
+            dynamics.rhs(&on_now, state, &mut dybuf, &mut ws2);
+            traj.t.push(t);
+            traj.q.push(dynamics.body_coordinates(state));
+            for i in 0..nr {
+                traj.phi.push(state[dynamics.layout.phi(i)]);
+                traj.omega.push(state[dynamics.layout.omega(i)]);
+            }
+            for k in 0..nm {
+                traj.torque.push(ws2.motor_out[k].torque);
+                traj.current.push(ws2.motor_out[k].current_rms);
+            }
+        };
+        // A sample exactly at ta belongs to this interval (after the events).
+        while next_sample < n_samples && (next_sample as f64) * dt <= ta + 1e-12 {
+            let ts = next_sample as f64 * dt;
+            if (ts - ta).abs() <= 1e-12 {
+                record(ta, &y, &mut traj);
+            }
+            next_sample += 1;
+        }
+        integrator.integrate(&mut sys, ta, tb, &mut y, &mut |d: &dyn DenseStep| {
+            while next_sample < n_samples {
+                let ts = next_sample as f64 * dt;
+                if ts > d.t_end() + 1e-9 * dt || (ts >= tb - 1e-12 && tb < model.duration) {
+                    break;
+                }
+                d.eval(ts.clamp(d.t_start(), d.t_end()), &mut ybuf);
+                record(ts, &ybuf, &mut traj);
+                next_sample += 1;
+            }
+        })?;
+    }
+    let e = dynamics.layout.energy;
+    let mut energy = EnergyBalance {
+        support_damping_j: y[e + acc::SUPPORT],
+        shaft_damping_j: y[e + acc::SHAFT],
+        switching_loss_j: switching_loss,
+        delta_kinetic_j: dynamics.kinetic_energy(&y) - dynamics.kinetic_energy(&y_start),
+        delta_potential_j: dynamics.potential_energy(&y) - dynamics.potential_energy(&y_start),
+        delta_magnetic_j: dynamics.magnetic_energy(&y) - dynamics.magnetic_energy(&y_start),
+        ..Default::default()
+    };
+    for k in 0..nm {
+        energy.electrical_input_j += y[e + acc::PER_MOTOR + 3 * k];
+        energy.copper_loss_j += y[e + acc::PER_MOTOR + 3 * k + 1];
+        energy.motor_shaft_work_j += y[e + acc::PER_MOTOR + 3 * k + 2];
+    }
+    let stored = energy.delta_kinetic_j + energy.delta_potential_j;
+    let dissipated = energy.shaft_damping_j + energy.support_damping_j;
+    energy.closure_error_j = energy.electrical_input_j
+        - (energy.copper_loss_j + dissipated + energy.switching_loss_j + stored + energy.delta_magnetic_j);
+    energy.relative_closure_error = energy.closure_error_j.abs() / energy.electrical_input_j.abs().max(1e-300);
+    energy.mechanical_closure_error_j = energy.motor_shaft_work_j - dissipated - stored;
+    Ok(SimulationResult {
+        trajectory: traj,
+        energy,
+        stats: integrator.stats(),
+        method: integrator.name(),
+        final_state: y,
+    })
+}

@@ -1,0 +1,230 @@
+//! The scenario format: plain serde types that mirror the TOML file, without logic.
+//!
+//! All quantities are SI. Every field is documented in `docs/scenario-format.md`. A [`Spec`]
+//! becomes a [`crate::model::Model`] through [`Spec::validate`], which checks every physical
+//! rule and resolves defaults and convenience inputs.
+
+use serde::{Deserialize, Serialize};
+
+/// A whole scenario, as written in the TOML file.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Spec {
+    /// Short name of the scenario (used in output).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Free text describing the machine and where its numbers come from.
+    #[serde(default)]
+    pub description: Option<String>,
+    /// Simulated time, s.
+    pub duration: f64,
+    /// Output sample rate, Hz (default 1000).
+    #[serde(default)]
+    pub sample_rate: Option<f64>,
+    /// Gravitational acceleration along -y, m/s^2 (default: off).
+    #[serde(default)]
+    pub gravity: Option<f64>,
+    /// The elastically supported rigid body.
+    pub body: BodySpec,
+    /// The eccentric rotors.
+    #[serde(default, rename = "rotor")]
+    pub rotors: Vec<RotorSpec>,
+    /// The induction motors.
+    #[serde(default, rename = "motor")]
+    pub motors: Vec<MotorSpec>,
+    /// Switching events: motor on/off at a time.
+    #[serde(default)]
+    pub schedule: Vec<SwitchSpec>,
+    /// Named body points whose motion is reported.
+    #[serde(default, rename = "point")]
+    pub points: Vec<PointSpec>,
+    /// Integrator settings.
+    #[serde(default)]
+    pub solver: Option<SolverSpec>,
+    /// Steady-window analysis settings.
+    #[serde(default)]
+    pub analysis: Option<AnalysisSpec>,
+}
+
+/// Values per body degree of freedom (x, y: translations; psi, theta: tilts about x and y).
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PerDof {
+    /// Value for x.
+    #[serde(default)]
+    pub x: Option<f64>,
+    /// Value for y.
+    #[serde(default)]
+    pub y: Option<f64>,
+    /// Value for psi (rotation about the body x axis).
+    #[serde(default)]
+    pub psi: Option<f64>,
+    /// Value for theta (rotation about the body y axis).
+    #[serde(default)]
+    pub theta: Option<f64>,
+}
+
+/// Tilt inertias of the body.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct InertiaSpec {
+    /// J_psi: moment of inertia about the body x axis, kg m^2, eccentric masses included.
+    #[serde(default)]
+    pub psi: Option<f64>,
+    /// J_theta: moment of inertia about the body y axis, kg m^2, eccentric masses included.
+    #[serde(default)]
+    pub theta: Option<f64>,
+}
+
+/// The rigid body on its springs.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BodySpec {
+    /// M: total mass of the vibrating machine, eccentric masses included, kg.
+    pub mass: f64,
+    /// Moments of inertia (needed for the active tilt degrees of freedom).
+    #[serde(default)]
+    pub inertia: InertiaSpec,
+    /// Active degrees of freedom (default `["x", "y", "psi", "theta"]`).
+    #[serde(default)]
+    pub dofs: Option<Vec<String>>,
+    /// Support stiffness per degree of freedom: N/m for x, y; N m/rad for psi, theta.
+    pub stiffness: PerDof,
+    /// Support damping coefficients: N s/m for x, y; N m s/rad for psi, theta.
+    #[serde(default)]
+    pub damping: Option<PerDof>,
+    /// Support damping as damping ratios (dimensionless); exclusive with `damping` per DOF.
+    #[serde(default)]
+    pub damping_ratio: Option<PerDof>,
+}
+
+/// One eccentric rotor (vibration exciter).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RotorSpec {
+    /// m_i: eccentric mass, kg.
+    pub mass: f64,
+    /// r: eccentric radius, m.
+    pub radius: f64,
+    /// Rotor centre in the body frame [x, y, z], m (default [0, 0, 0]).
+    #[serde(default)]
+    pub position: Option<[f64; 3]>,
+    /// Convenience: axial position z as a multiple of l_psi = sqrt(J_psi / M) (signed);
+    /// exclusive with a nonzero `position[2]`.
+    #[serde(default)]
+    pub axial_r_psi: Option<f64>,
+    /// Direction of rotation about the body z axis: +1 or -1 (default +1).
+    #[serde(default)]
+    pub direction: Option<i32>,
+    /// j_0i: inertia of the motor rotor and shaft, kg m^2 (the eccentric mass m r^2 is added).
+    pub inertia: f64,
+    /// f_i: viscous shaft damping, N m s/rad (default 0).
+    #[serde(default)]
+    pub shaft_damping: Option<f64>,
+    /// Name of the motor that drives this rotor.
+    pub motor: String,
+    /// Initial rotor angle phi_i(0), rad (default 0).
+    #[serde(default)]
+    pub initial_angle: Option<f64>,
+    /// Initial rotor speed, rad/s (default 0).
+    #[serde(default)]
+    pub initial_speed: Option<f64>,
+}
+
+/// One three-phase induction motor.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MotorSpec {
+    /// Name referred to by rotors and the schedule.
+    pub name: String,
+    /// `dynamic` (dq model with flux states, default) or `quasi-static` (eq. 18).
+    #[serde(default)]
+    pub model: Option<String>,
+    /// R_s: stator resistance, ohm.
+    pub rs: f64,
+    /// R_r: rotor resistance referred to the stator, ohm.
+    pub rr: f64,
+    /// L_s: stator inductance, H.
+    pub ls: f64,
+    /// L_r: rotor inductance, H.
+    pub lr: f64,
+    /// L_m: mutual inductance, H.
+    pub lm: f64,
+    /// n_p: number of pole pairs.
+    pub pole_pairs: u32,
+    /// U: RMS phase voltage of the supply, V.
+    pub voltage_rms: f64,
+    /// Supply frequency, Hz.
+    pub frequency: f64,
+}
+
+/// One switching event.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SwitchSpec {
+    /// Time of the event, s.
+    pub t: f64,
+    /// Motor name.
+    pub motor: String,
+    /// `on` or `off`.
+    pub action: String,
+}
+
+/// A named point of the body whose motion is reported.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PointSpec {
+    /// Name used in column headers and the summary.
+    pub name: String,
+    /// Position in the body frame [x, y, z], m.
+    pub position: [f64; 3],
+}
+
+/// Integrator settings.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SolverSpec {
+    /// `dp54` (Dormand–Prince 5(4), default) or `rk4` (fixed-step oracle).
+    #[serde(default)]
+    pub method: Option<String>,
+    /// Relative tolerance (default 1e-9).
+    #[serde(default)]
+    pub rtol: Option<f64>,
+    /// Fixed step for `rk4`, s (default 1e-4).
+    #[serde(default)]
+    pub step: Option<f64>,
+    /// Largest step the adaptive method may take, s (default 0.01).
+    #[serde(default)]
+    pub max_step: Option<f64>,
+    /// Step budget for the whole run (default 50 000 000).
+    #[serde(default)]
+    pub max_steps: Option<u64>,
+}
+
+/// Settings of the steady-window analysis.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct AnalysisSpec {
+    /// Length of the steady window at the end of each interval, s (default 4, or half the
+    /// interval when it is shorter than 8 s).
+    #[serde(default)]
+    pub window: Option<f64>,
+    /// Largest drift of the phase difference over the window for `synchronized`, deg (default 5).
+    #[serde(default)]
+    pub max_drift_deg: Option<f64>,
+    /// Largest peak-to-peak spread of the phase difference for `synchronized`, deg (default 90).
+    #[serde(default)]
+    pub max_spread_deg: Option<f64>,
+}
+
+impl Spec {
+    /// Parses a scenario from TOML text.
+    pub fn from_toml(text: &str) -> crate::Result<Spec> {
+        toml::from_str(text).map_err(|e| crate::Error::Parse(e.to_string()))
+    }
+
+    /// Serializes the scenario back to TOML.
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).unwrap_or_default()
+    }
+}
