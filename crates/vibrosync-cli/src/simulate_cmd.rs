@@ -72,7 +72,12 @@ pub fn trajectory_csv(model: &Model, r: &SimulationResult) -> String {
     for n in 0..tr.len() {
         let _ = write!(s, "{:.6}", tr.t[n]);
         for i in 0..tr.nr {
-            let _ = write!(s, ",{:.9e},{:.6}", tr.phi(n, i), vibrosync::analysis::rpm(tr.omega(n, i)));
+            let _ = write!(
+                s,
+                ",{:.9e},{:.6}",
+                tr.phi(n, i),
+                vibrosync::analysis::rpm(tr.omega(n, i))
+            );
         }
         for k in 1..tr.nr {
             let _ = write!(s, ",{:.6}", (tr.phi(n, 0) - tr.phi(n, k)).to_degrees());
@@ -94,7 +99,13 @@ pub fn trajectory_csv(model: &Model, r: &SimulationResult) -> String {
 
 /// Short human-readable summary.
 pub fn print_summary(model: &Model, s: &Summary) {
-    println!("scenario {}: {} rotors, {} motors, {:.1} s", s.scenario, model.rotors.len(), model.motors.len(), model.duration);
+    println!(
+        "scenario {}: {} rotors, {} motors, {:.1} s",
+        s.scenario,
+        model.rotors.len(),
+        model.motors.len(),
+        model.duration
+    );
     let defaults: Vec<String> = s
         .parameters
         .iter()
@@ -129,7 +140,12 @@ pub fn print_summary(model: &Model, s: &Summary) {
     );
     println!(
         "solver: {}, rtol {:e}: {} steps, {} rejected, {} rhs evaluations, {:.2} s",
-        s.solver.method, s.solver.rtol, s.solver.steps, s.solver.rejected_steps, s.solver.rhs_evaluations, s.solver.wall_seconds
+        s.solver.method,
+        s.solver.rtol,
+        s.solver.steps,
+        s.solver.rejected_steps,
+        s.solver.rhs_evaluations,
+        s.solver.wall_seconds
     );
 }
 
@@ -139,7 +155,10 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let (result, summary) = run_model(&model, args.rtol)?;
     let json = serde_json::to_string_pretty(&summary)?;
     if !args.summary_only {
-        write_atomic(&args.out.join("trajectory.csv"), trajectory_csv(&model, &result).as_bytes())?;
+        write_atomic(
+            &args.out.join("trajectory.csv"),
+            trajectory_csv(&model, &result).as_bytes(),
+        )?;
         if !args.no_plots {
             crate::plot_sim::simulation_panel(&model, &result, args.out)?;
         }

@@ -168,7 +168,12 @@ fn slope(x: &[f64], y: &[f64]) -> f64 {
 }
 
 /// Analyses one window [a, b] of interval [t0, t1].
-pub fn analyze_window(model: &Model, traj: &Trajectory, interval: [f64; 2], window: [f64; 2]) -> WindowSummary {
+pub fn analyze_window(
+    model: &Model,
+    traj: &Trajectory,
+    interval: [f64; 2],
+    window: [f64; 2],
+) -> WindowSummary {
     let eps = 1e-9;
     let idx: Vec<usize> = (0..traj.len())
         .filter(|&s| traj.t[s] >= window[0] - eps && traj.t[s] <= window[1] + eps)
@@ -176,7 +181,13 @@ pub fn analyze_window(model: &Model, traj: &Trajectory, interval: [f64; 2], wind
     let nr = traj.nr;
     let nm = traj.nm;
     let on = model.motors_on_at(interval[0]);
-    let motors_on = model.motors.iter().zip(&on).filter(|(_, &o)| o).map(|(m, _)| m.name.clone()).collect();
+    let motors_on = model
+        .motors
+        .iter()
+        .zip(&on)
+        .filter(|(_, &o)| o)
+        .map(|(m, _)| m.name.clone())
+        .collect();
     let mut w = WindowSummary {
         interval,
         window,
@@ -203,15 +214,24 @@ pub fn analyze_window(model: &Model, traj: &Trajectory, interval: [f64; 2], wind
     }
     let mut locked = true;
     for k in 1..nr {
-        let d: Vec<f64> = idx.iter().map(|&s| deg(traj.phi(s, 0) - traj.phi(s, k))).collect();
+        let d: Vec<f64> = idx
+            .iter()
+            .map(|&s| deg(traj.phi(s, 0) - traj.phi(s, k)))
+            .collect();
         let mean = d.iter().sum::<f64>() / d.len() as f64;
         let drift = slope(&ts, &d) * (window[1] - window[0]);
-        let (lo, hi) = d.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| (l.min(x), h.max(x)));
+        let (lo, hi) = d
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
+                (l.min(x), h.max(x))
+            });
         w.phase_deg.push(wrap_360(mean));
         w.phase_deg_pm180.push(wrap_pm180(mean));
         w.phase_drift_deg.push(drift);
         w.phase_spread_deg.push(hi - lo);
-        if !(drift.abs() <= model.analysis.max_drift_deg && hi - lo <= model.analysis.max_spread_deg) {
+        if !(drift.abs() <= model.analysis.max_drift_deg
+            && hi - lo <= model.analysis.max_spread_deg)
+        {
             locked = false;
         }
     }
@@ -220,19 +240,26 @@ pub fn analyze_window(model: &Model, traj: &Trajectory, interval: [f64; 2], wind
     }
     for d in &model.body.dofs {
         let v: Vec<f64> = idx.iter().map(|&s| traj.q[s][d.index()]).collect();
-        w.amplitudes.insert(format!("{}_{}", d.name(), d.unit()), half_peak_to_peak(&v));
+        w.amplitudes
+            .insert(format!("{}_{}", d.name(), d.unit()), half_peak_to_peak(&v));
     }
     for p in &model.points {
-        let disp: Vec<[f64; 3]> = idx.iter().map(|&s| point_displacement(&traj.q[s], &p.position)).collect();
+        let disp: Vec<[f64; 3]> = idx
+            .iter()
+            .map(|&s| point_displacement(&traj.q[s], &p.position))
+            .collect();
         for (c, axis) in ["x", "y", "z"].iter().enumerate() {
             let v: Vec<f64> = disp.iter().map(|u| u[c]).collect();
-            w.amplitudes.insert(format!("{}.{}_m", p.name, axis), half_peak_to_peak(&v));
+            w.amplitudes
+                .insert(format!("{}.{}_m", p.name, axis), half_peak_to_peak(&v));
         }
     }
     let n = idx.len() as f64;
     for k in 0..nm {
-        w.torque_nm.push(idx.iter().map(|&s| traj.torque(s, k)).sum::<f64>() / n);
-        w.current_rms_a.push(idx.iter().map(|&s| traj.current(s, k)).sum::<f64>() / n);
+        w.torque_nm
+            .push(idx.iter().map(|&s| traj.torque(s, k)).sum::<f64>() / n);
+        w.current_rms_a
+            .push(idx.iter().map(|&s| traj.current(s, k)).sum::<f64>() / n);
     }
     w
 }
@@ -254,8 +281,14 @@ pub fn analyze_windows(model: &Model, traj: &Trajectory) -> Vec<WindowSummary> {
 pub fn derived_quantities(model: &Model) -> BTreeMap<String, f64> {
     let mut m = BTreeMap::new();
     for d in &model.body.dofs {
-        m.insert(format!("natural_frequency_{}_hz", d.name()), model.body.natural_frequency(*d) / (2.0 * std::f64::consts::PI));
-        m.insert(format!("damping_ratio_{}", d.name()), model.body.damping_ratio(*d));
+        m.insert(
+            format!("natural_frequency_{}_hz", d.name()),
+            model.body.natural_frequency(*d) / (2.0 * std::f64::consts::PI),
+        );
+        m.insert(
+            format!("damping_ratio_{}", d.name()),
+            model.body.damping_ratio(*d),
+        );
     }
     if model.body.inertia[0] > 0.0 {
         m.insert("l_psi_m".into(), model.l_psi());
@@ -263,15 +296,26 @@ pub fn derived_quantities(model: &Model) -> BTreeMap<String, f64> {
             m.insert(format!("rotor[{i}].r_psi"), r.position[2] / model.l_psi());
         }
     }
-    m.insert("r_m".into(), model.rotors.first().map_or(0.0, |r| r.mass) / model.body.mass);
+    m.insert(
+        "r_m".into(),
+        model.rotors.first().map_or(0.0, |r| r.mass) / model.body.mass,
+    );
     for (k, mo) in model.motors.iter().enumerate() {
-        m.insert(format!("motor[{k}].synchronous_speed_rpm"), rpm(mo.params.synchronous_speed()));
+        m.insert(
+            format!("motor[{k}].synchronous_speed_rpm"),
+            rpm(mo.params.synchronous_speed()),
+        );
     }
     m
 }
 
 /// Builds the summary of a run.
-pub fn analyze_run(model: &Model, result: &SimulationResult, rtol: f64, wall_seconds: f64) -> Summary {
+pub fn analyze_run(
+    model: &Model,
+    result: &SimulationResult,
+    rtol: f64,
+    wall_seconds: f64,
+) -> Summary {
     Summary {
         scenario: model.name.clone(),
         description: model.description.clone(),
@@ -306,7 +350,9 @@ mod tests {
 
     #[test]
     fn half_peak_to_peak_of_a_coarsely_sampled_sine() {
-        let v: Vec<f64> = (0..400).map(|i| 2.0 * (0.37 * i as f64 + 0.1).sin() + 0.5).collect();
+        let v: Vec<f64> = (0..400)
+            .map(|i| 2.0 * (0.37 * i as f64 + 0.1).sin() + 0.5)
+            .collect();
         let a = half_peak_to_peak(&v);
         assert!((a - 2.0).abs() < 2e-3, "{a}");
     }
