@@ -327,25 +327,57 @@ impl Spec {
                 note: n.to_string(),
             })
         };
-        let src = |given: bool| if given { Source::Scenario } else { Source::Default };
+        let src = |given: bool| {
+            if given {
+                Source::Scenario
+            } else {
+                Source::Default
+            }
+        };
 
         // Run settings.
         c.positive("duration", self.duration);
         note("duration", self.duration, "s", Source::Scenario, "");
         let sample_rate = self.sample_rate.unwrap_or(DEFAULT_SAMPLE_RATE);
         c.positive("sample_rate", sample_rate);
-        note("sample_rate", sample_rate, "Hz", src(self.sample_rate.is_some()), "");
-        if sample_rate.is_finite() && sample_rate > 0.0 && self.duration.is_finite() && self.duration * sample_rate > 2e7 {
-            c.err("sample_rate", sample_rate, "duration * sample_rate must be <= 2e7 samples");
+        note(
+            "sample_rate",
+            sample_rate,
+            "Hz",
+            src(self.sample_rate.is_some()),
+            "",
+        );
+        if sample_rate.is_finite()
+            && sample_rate > 0.0
+            && self.duration.is_finite()
+            && self.duration * sample_rate > 2e7
+        {
+            c.err(
+                "sample_rate",
+                sample_rate,
+                "duration * sample_rate must be <= 2e7 samples",
+            );
         }
         let gravity = self.gravity.unwrap_or(0.0);
         c.non_negative("gravity", gravity);
-        note("gravity", gravity, "m/s^2", src(self.gravity.is_some()), "along -y; 0 = off");
+        note(
+            "gravity",
+            gravity,
+            "m/s^2",
+            src(self.gravity.is_some()),
+            "along -y; 0 = off",
+        );
 
         // Body.
         let b = &self.body;
         c.positive("body.mass", b.mass);
-        note("body.mass", b.mass, "kg", Source::Scenario, "M, eccentric masses included");
+        note(
+            "body.mass",
+            b.mass,
+            "kg",
+            Source::Scenario,
+            "M, eccentric masses included",
+        );
         let dof_names = b
             .dofs
             .clone()
@@ -366,13 +398,21 @@ impl Spec {
                     None
                 }
                 _ => {
-                    c.err(format!("body.dofs[{i}]"), format!("\"{name}\""), "must be one of x, y, psi, theta");
+                    c.err(
+                        format!("body.dofs[{i}]"),
+                        format!("\"{name}\""),
+                        "must be one of x, y, psi, theta",
+                    );
                     None
                 }
             };
             if let Some(d) = d {
                 if dofs.contains(&d) {
-                    c.err(format!("body.dofs[{i}]"), format!("\"{name}\""), "is listed twice");
+                    c.err(
+                        format!("body.dofs[{i}]"),
+                        format!("\"{name}\""),
+                        "is listed twice",
+                    );
                 } else {
                     dofs.push(d);
                 }
@@ -380,16 +420,29 @@ impl Spec {
         }
         dofs.sort_by_key(|d| d.index());
         let mut inertia = [0.0; 2];
-        for (k, (name, v)) in [("psi", b.inertia.psi), ("theta", b.inertia.theta)].into_iter().enumerate() {
+        for (k, (name, v)) in [("psi", b.inertia.psi), ("theta", b.inertia.theta)]
+            .into_iter()
+            .enumerate()
+        {
             let d = if k == 0 { Dof::Psi } else { Dof::Theta };
             match v {
                 Some(v) => {
                     c.positive(&format!("body.inertia.{name}"), v);
                     inertia[k] = v;
-                    note(&format!("body.inertia.{name}"), v, "kg m^2", Source::Scenario, "eccentric masses at their centres included");
+                    note(
+                        &format!("body.inertia.{name}"),
+                        v,
+                        "kg m^2",
+                        Source::Scenario,
+                        "eccentric masses at their centres included",
+                    );
                 }
                 None if dofs.contains(&d) => {
-                    c.err(format!("body.inertia.{name}"), "missing", format!("is required when '{name}' is an active degree of freedom"));
+                    c.err(
+                        format!("body.inertia.{name}"),
+                        "missing",
+                        format!("is required when '{name}' is an active degree of freedom"),
+                    );
                 }
                 None => {}
             }
@@ -411,25 +464,44 @@ impl Spec {
                     c.non_negative(&format!("body.stiffness.{}", d.name()), k);
                     stiffness[d.index()] = k;
                     if active {
-                        note(&format!("body.stiffness.{}", d.name()), k, unit_k, Source::Scenario, "");
+                        note(
+                            &format!("body.stiffness.{}", d.name()),
+                            k,
+                            unit_k,
+                            Source::Scenario,
+                            "",
+                        );
                     }
                 }
-                None if active => c.err(format!("body.stiffness.{}", d.name()), "missing", "is required for an active degree of freedom"),
+                None if active => c.err(
+                    format!("body.stiffness.{}", d.name()),
+                    "missing",
+                    "is required for an active degree of freedom",
+                ),
                 None => {}
             }
             let coef = b.damping.as_ref().and_then(|p| get(p, d));
             let ratio = b.damping_ratio.as_ref().and_then(|p| get(p, d));
             match (coef, ratio) {
-                (Some(_), Some(_)) => c.err(
+                (Some(f), Some(z)) => c.err(
                     format!("body.damping_ratio.{}", d.name()),
-                    "both given",
-                    format!("give either body.damping.{0} or body.damping_ratio.{0}, not both", d.name()),
+                    format!("{z} (and body.damping.{} = {f})", d.name()),
+                    format!(
+                        "give either body.damping.{0} or body.damping_ratio.{0}, not both",
+                        d.name()
+                    ),
                 ),
                 (Some(f), None) => {
                     c.non_negative(&format!("body.damping.{}", d.name()), f);
                     damping[d.index()] = f;
                     if active {
-                        note(&format!("body.damping.{}", d.name()), f, unit_f, Source::Scenario, "");
+                        note(
+                            &format!("body.damping.{}", d.name()),
+                            f,
+                            unit_f,
+                            Source::Scenario,
+                            "",
+                        );
                     }
                 }
                 (None, Some(z)) => {
@@ -453,43 +525,91 @@ impl Spec {
                 }
                 (None, None) => {
                     if active {
-                        note(&format!("body.damping.{}", d.name()), 0.0, unit_f, Source::Default, "no damping given");
+                        note(
+                            &format!("body.damping.{}", d.name()),
+                            0.0,
+                            unit_f,
+                            Source::Default,
+                            "no damping given",
+                        );
                     }
                 }
             }
         }
-        let body = Body { dofs, mass: b.mass, inertia, stiffness, damping };
+        let body = Body {
+            dofs,
+            mass: b.mass,
+            inertia,
+            stiffness,
+            damping,
+        };
 
         // Motors.
         let mut motors = Vec::new();
         for (i, m) in self.motors.iter().enumerate() {
             let p = |f: &str| format!("motor[{i}].{f}");
-            for (f, v) in [("rs", m.rs), ("rr", m.rr), ("ls", m.ls), ("lr", m.lr), ("lm", m.lm), ("frequency", m.frequency)] {
+            for (f, v) in [
+                ("rs", m.rs),
+                ("rr", m.rr),
+                ("ls", m.ls),
+                ("lr", m.lr),
+                ("lm", m.lm),
+                ("frequency", m.frequency),
+            ] {
                 c.positive(&p(f), v);
             }
             c.non_negative(&p("voltage_rms"), m.voltage_rms);
-            if m.lm.is_finite() && m.ls.is_finite() && m.lr.is_finite() && m.lm >= m.ls.min(m.lr) && m.lm > 0.0 {
-                c.err(p("lm"), m.lm, format!("must be < min(ls, lr) = {}", m.ls.min(m.lr)));
+            if m.lm.is_finite()
+                && m.ls.is_finite()
+                && m.lr.is_finite()
+                && m.lm >= m.ls.min(m.lr)
+                && m.lm > 0.0
+            {
+                c.err(
+                    p("lm"),
+                    m.lm,
+                    format!("must be < min(ls, lr) = {}", m.ls.min(m.lr)),
+                );
             }
             if m.pole_pairs == 0 {
                 c.err(p("pole_pairs"), 0, "must be >= 1");
             }
             if m.name.trim().is_empty() {
                 c.err(p("name"), "\"\"", "must not be empty");
+            } else if m.name.contains([',', '"', ' ']) {
+                c.err(
+                    p("name"),
+                    format!("\"{}\"", m.name),
+                    "must not contain spaces, commas or quotes (it names output columns)",
+                );
             }
             if self.motors[..i].iter().any(|o| o.name == m.name) {
-                c.err(p("name"), format!("\"{}\"", m.name), "must be unique among motors");
+                c.err(
+                    p("name"),
+                    format!("\"{}\"", m.name),
+                    "must be unique among motors",
+                );
             }
             let model = match m.model.as_deref() {
                 None | Some("dynamic") => MotorModel::Dynamic,
                 Some("quasi-static") => MotorModel::QuasiStatic,
                 Some(other) => {
-                    c.err(p("model"), format!("\"{other}\""), "must be \"dynamic\" or \"quasi-static\"");
+                    c.err(
+                        p("model"),
+                        format!("\"{other}\""),
+                        "must be \"dynamic\" or \"quasi-static\"",
+                    );
                     MotorModel::Dynamic
                 }
             };
             if m.model.is_none() {
-                note(&p("model"), 0.0, "dynamic", Source::Default, "dq model with flux states");
+                note(
+                    &p("model"),
+                    0.0,
+                    "dynamic",
+                    Source::Default,
+                    "dq model with flux states",
+                );
             }
             motors.push(Motor {
                 name: m.name.clone(),
@@ -512,7 +632,11 @@ impl Spec {
         if self.rotors.is_empty() {
             c.err("rotor", "[]", "at least one [[rotor]] is required");
         }
-        let l_psi = if b.mass > 0.0 && inertia[0] > 0.0 { (inertia[0] / b.mass).sqrt() } else { f64::NAN };
+        let l_psi = if b.mass > 0.0 && inertia[0] > 0.0 {
+            (inertia[0] / b.mass).sqrt()
+        } else {
+            f64::NAN
+        };
         let mut rotors = Vec::new();
         let mut driven_by: Vec<Option<usize>> = vec![None; self.motors.len()];
         for (i, r) in self.rotors.iter().enumerate() {
@@ -522,7 +646,13 @@ impl Spec {
             c.positive(&p("inertia"), r.inertia);
             let shaft = r.shaft_damping.unwrap_or(0.0);
             c.non_negative(&p("shaft_damping"), shaft);
-            note(&p("shaft_damping"), shaft, "N m s/rad", src(r.shaft_damping.is_some()), "");
+            note(
+                &p("shaft_damping"),
+                shaft,
+                "N m s/rad",
+                src(r.shaft_damping.is_some()),
+                "",
+            );
             let mut pos = r.position.unwrap_or([0.0; 3]);
             for (k, v) in pos.iter().enumerate() {
                 c.finite(&format!("rotor[{i}].position[{k}]"), *v);
@@ -530,12 +660,22 @@ impl Spec {
             if let Some(rp) = r.axial_r_psi {
                 if c.finite(&p("axial_r_psi"), rp) {
                     if r.position.is_some_and(|q| q[2] != 0.0) {
-                        c.err(p("axial_r_psi"), rp, "give either axial_r_psi or a nonzero position[2], not both");
+                        c.err(
+                            p("axial_r_psi"),
+                            rp,
+                            "give either axial_r_psi or a nonzero position[2], not both",
+                        );
                     } else if !l_psi.is_finite() {
                         c.err(p("axial_r_psi"), rp, "needs body.mass > 0 and body.inertia.psi > 0 (l_psi = sqrt(J_psi / M))");
                     } else {
                         pos[2] = rp * l_psi;
-                        note(&format!("rotor[{i}].position[2]"), pos[2], "m", Source::Derived, &format!("l0 = axial_r_psi {rp} * l_psi {l_psi:.6} m"));
+                        note(
+                            &format!("rotor[{i}].position[2]"),
+                            pos[2],
+                            "m",
+                            Source::Derived,
+                            &format!("l0 = axial_r_psi {rp} * l_psi {l_psi:.6} m"),
+                        );
                     }
                 }
             }
@@ -546,13 +686,23 @@ impl Spec {
             let motor = match motor_index(&r.motor) {
                 Some(k) => {
                     if let Some(prev) = driven_by[k] {
-                        c.err(p("motor"), format!("\"{}\"", r.motor), format!("motor already drives rotor[{prev}]; each motor drives one rotor"));
+                        c.err(
+                            p("motor"),
+                            format!("\"{}\"", r.motor),
+                            format!(
+                                "motor already drives rotor[{prev}]; each motor drives one rotor"
+                            ),
+                        );
                     }
                     driven_by[k] = Some(i);
                     k
                 }
                 None => {
-                    c.err(p("motor"), format!("\"{}\"", r.motor), "must name a [[motor]] of the scenario");
+                    c.err(
+                        p("motor"),
+                        format!("\"{}\"", r.motor),
+                        "must name a [[motor]] of the scenario",
+                    );
                     0
                 }
             };
@@ -574,14 +724,22 @@ impl Spec {
         }
         for (k, m) in self.motors.iter().enumerate() {
             if driven_by[k].is_none() && c.errors.is_empty() {
-                c.err(format!("motor[{k}].name"), format!("\"{}\"", m.name), "drives no rotor; every motor must drive one rotor");
+                c.err(
+                    format!("motor[{k}].name"),
+                    format!("\"{}\"", m.name),
+                    "drives no rotor; every motor must drive one rotor",
+                );
             }
         }
         // The body without the eccentric masses must keep positive mass and inertia.
         if c.errors.is_empty() {
             let m_ecc: f64 = rotors.iter().map(|r| r.mass).sum();
             if b.mass <= m_ecc {
-                c.err("body.mass", b.mass, format!("must exceed the sum of eccentric masses {m_ecc} (M includes them)"));
+                c.err(
+                    "body.mass",
+                    b.mass,
+                    format!("must exceed the sum of eccentric masses {m_ecc} (M includes them)"),
+                );
             }
             for (k, d) in [(0usize, Dof::Psi), (1, Dof::Theta)] {
                 if !body.has(d) {
@@ -592,10 +750,14 @@ impl Spec {
                     .map(|r| r.mass * (r.position[2].powi(2) + r.position[1 - k].powi(2)))
                     .sum();
                 if inertia[k] <= own {
+                    let lever = ["y_i^2 + z_i^2", "x_i^2 + z_i^2"][k];
                     c.err(
                         format!("body.inertia.{}", d.name()),
                         inertia[k],
-                        format!("must exceed the eccentric masses' own share sum m_i (z_i^2 + ...) = {own:.6} (J includes them); the rotors sit too far from G"),
+                        format!(
+                            "must exceed sum m_i ({lever}) = {own:.6} kg m^2, the share of the \
+                             eccentric masses it includes (the rotors sit too far from G)"
+                        ),
                     );
                 }
             }
@@ -606,24 +768,63 @@ impl Spec {
         for (i, e) in self.schedule.iter().enumerate() {
             let p = |f: &str| format!("schedule[{i}].{f}");
             if c.finite(&p("t"), e.t) && (e.t < 0.0 || e.t > self.duration) {
-                c.err(p("t"), e.t, format!("must lie within [0, duration = {}]", self.duration));
+                c.err(
+                    p("t"),
+                    e.t,
+                    format!("must lie within [0, duration = {}]", self.duration),
+                );
             }
             let on = match e.action.as_str() {
                 "on" => true,
                 "off" => false,
                 other => {
-                    c.err(p("action"), format!("\"{other}\""), "must be \"on\" or \"off\"");
+                    c.err(
+                        p("action"),
+                        format!("\"{other}\""),
+                        "must be \"on\" or \"off\"",
+                    );
                     false
                 }
             };
             match motor_index(&e.motor) {
-                Some(k) => schedule.push(SwitchEvent { t: e.t, motor: k, on }),
-                None => c.err(p("motor"), format!("\"{}\"", e.motor), "must name a [[motor]] of the scenario"),
+                Some(k) => schedule.push(SwitchEvent {
+                    t: e.t,
+                    motor: k,
+                    on,
+                }),
+                None => c.err(
+                    p("motor"),
+                    format!("\"{}\"", e.motor),
+                    "must name a [[motor]] of the scenario",
+                ),
+            }
+        }
+        for (j, e) in self.schedule.iter().enumerate() {
+            let clash = self.schedule[..j]
+                .iter()
+                .position(|o| o.motor == e.motor && o.t == e.t && o.action != e.action);
+            if let Some(i) = clash {
+                c.err(
+                    format!("schedule[{j}].t"),
+                    e.t,
+                    format!(
+                        "must differ from schedule[{i}].t, which switches motor \"{}\" {} at \
+                         the same instant (the order would be ambiguous)",
+                        e.motor, self.schedule[i].action
+                    ),
+                );
             }
         }
         schedule.sort_by(|a, b| a.t.total_cmp(&b.t));
-        if c.errors.is_empty() && !schedule.iter().any(|e| e.on) && !rotors.iter().any(|r| r.initial_speed != 0.0) {
-            c.err("schedule", "no \"on\" event", "at least one motor must be switched on, or a rotor given an initial_speed");
+        if c.errors.is_empty()
+            && !schedule.iter().any(|e| e.on)
+            && !rotors.iter().any(|r| r.initial_speed != 0.0)
+        {
+            c.err(
+                "schedule",
+                "no \"on\" event",
+                "at least one motor must be switched on, or a rotor given an initial_speed",
+            );
         }
 
         // Points.
@@ -633,12 +834,23 @@ impl Spec {
                 c.finite(&format!("point[{i}].position[{k}]"), *v);
             }
             if pt.name.trim().is_empty() || pt.name.contains([',', '"', ' ']) {
-                c.err(format!("point[{i}].name"), format!("\"{}\"", pt.name), "must be non-empty without spaces, commas or quotes");
+                c.err(
+                    format!("point[{i}].name"),
+                    format!("\"{}\"", pt.name),
+                    "must be non-empty without spaces, commas or quotes",
+                );
             }
             if self.points[..i].iter().any(|o| o.name == pt.name) {
-                c.err(format!("point[{i}].name"), format!("\"{}\"", pt.name), "must be unique among points");
+                c.err(
+                    format!("point[{i}].name"),
+                    format!("\"{}\"", pt.name),
+                    "must be unique among points",
+                );
             }
-            points.push(BodyPoint { name: pt.name.clone(), position: pt.position });
+            points.push(BodyPoint {
+                name: pt.name.clone(),
+                position: pt.position,
+            });
         }
 
         // Solver.
@@ -647,7 +859,11 @@ impl Spec {
             None | Some("dp54") => Method::Dp54,
             Some("rk4") => Method::Rk4,
             Some(o) => {
-                c.err("solver.method", format!("\"{o}\""), "must be \"dp54\" or \"rk4\"");
+                c.err(
+                    "solver.method",
+                    format!("\"{o}\""),
+                    "must be \"dp54\" or \"rk4\"",
+                );
                 Method::Dp54
             }
         };
@@ -660,7 +876,13 @@ impl Spec {
         c.positive("solver.step", step);
         let max_step = s.max_step.unwrap_or(DEFAULT_MAX_STEP);
         c.positive("solver.max_step", max_step);
-        note("solver.max_step", max_step, "s", src(s.max_step.is_some()), "");
+        note(
+            "solver.max_step",
+            max_step,
+            "s",
+            src(s.max_step.is_some()),
+            "",
+        );
         let max_steps = s.max_steps.unwrap_or(DEFAULT_MAX_STEPS);
         if max_steps == 0 {
             c.err("solver.max_steps", 0, "must be >= 1");
@@ -673,10 +895,22 @@ impl Spec {
         }
         let max_drift_deg = a.max_drift_deg.unwrap_or(DEFAULT_MAX_DRIFT_DEG);
         c.positive("analysis.max_drift_deg", max_drift_deg);
-        note("analysis.max_drift_deg", max_drift_deg, "deg", src(a.max_drift_deg.is_some()), "");
+        note(
+            "analysis.max_drift_deg",
+            max_drift_deg,
+            "deg",
+            src(a.max_drift_deg.is_some()),
+            "",
+        );
         let max_spread_deg = a.max_spread_deg.unwrap_or(DEFAULT_MAX_SPREAD_DEG);
         c.positive("analysis.max_spread_deg", max_spread_deg);
-        note("analysis.max_spread_deg", max_spread_deg, "deg", src(a.max_spread_deg.is_some()), "");
+        note(
+            "analysis.max_spread_deg",
+            max_spread_deg,
+            "deg",
+            src(a.max_spread_deg.is_some()),
+            "",
+        );
 
         if !c.errors.is_empty() {
             return Err(Error::Invalid(c.errors));
@@ -692,8 +926,18 @@ impl Spec {
             motors,
             schedule,
             points,
-            solver: SolverOptions { method, rtol, step, max_step, max_steps },
-            analysis: AnalysisOptions { window: a.window, max_drift_deg, max_spread_deg },
+            solver: SolverOptions {
+                method,
+                rtol,
+                step,
+                max_step,
+                max_steps,
+            },
+            analysis: AnalysisOptions {
+                window: a.window,
+                max_drift_deg,
+                max_spread_deg,
+            },
             resolved,
         })
     }
