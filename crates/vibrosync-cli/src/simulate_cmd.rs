@@ -97,6 +97,15 @@ pub fn trajectory_csv(model: &Model, r: &SimulationResult) -> String {
     s
 }
 
+/// A number in the shortest readable form (scientific notation for very small or large values).
+pub fn fmt_num(v: f64) -> String {
+    if v != 0.0 && (v.abs() < 1e-3 || v.abs() >= 1e6) {
+        format!("{v:e}")
+    } else {
+        format!("{}", (v * 1e9).round() / 1e9)
+    }
+}
+
 /// Short human-readable summary.
 pub fn print_summary(model: &Model, s: &Summary) {
     println!(
@@ -110,7 +119,16 @@ pub fn print_summary(model: &Model, s: &Summary) {
         .parameters
         .iter()
         .filter(|p| p.source != vibrosync::model::Source::Scenario)
-        .map(|p| format!("{} = {} {} ({:?})", p.name, p.value, p.unit, p.source).to_lowercase())
+        .map(|p| {
+            format!(
+                "{} = {} {} ({:?})",
+                p.name,
+                fmt_num(p.value),
+                p.unit,
+                p.source
+            )
+            .to_lowercase()
+        })
         .collect();
     if !defaults.is_empty() {
         println!("not from the scenario: {}", defaults.join("; "));
