@@ -8,11 +8,15 @@ pub fn load(arg: &str) -> Result<(Spec, Model)> {
     let spec = if scenarios::names().contains(&arg) {
         scenarios::builtin(arg)?
     } else if std::path::Path::new(arg).exists() {
-        let text = std::fs::read_to_string(arg).with_context(|| format!("cannot read scenario file {arg}"))?;
+        let text = std::fs::read_to_string(arg)
+            .with_context(|| format!("cannot read scenario file {arg}"))?;
         let mut spec = Spec::from_toml(&text).with_context(|| format!("in {arg}"))?;
         if spec.name.is_none() {
             spec.name = Some(
-                std::path::Path::new(arg).file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default(),
+                std::path::Path::new(arg)
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().to_string())
+                    .unwrap_or_default(),
             );
         }
         spec
@@ -22,6 +26,8 @@ pub fn load(arg: &str) -> Result<(Spec, Model)> {
             scenarios::names().join(", ")
         );
     };
-    let model = spec.validate().with_context(|| format!("in scenario {arg}"))?;
+    let model = spec
+        .validate()
+        .with_context(|| format!("in scenario {arg}"))?;
     Ok((spec, model))
 }

@@ -146,7 +146,11 @@ impl<'m> Dynamics<'m> {
                 body_mass[r * nb + c] = full[ir][ic];
             }
         }
-        Dynamics { model, layout, body_mass }
+        Dynamics {
+            model,
+            layout,
+            body_mass,
+        }
     }
 
     /// Scratch space sized for this model.
@@ -204,7 +208,10 @@ impl<'m> Dynamics<'m> {
                 _ => {
                     if on[k] {
                         let ss = m.params.steady_state(w);
-                        MotorOutput { torque: m.params.torque_eq18(w), ..ss }
+                        MotorOutput {
+                            torque: m.params.torque_eq18(w),
+                            ..ss
+                        }
                     } else {
                         MotorOutput::default()
                     }
@@ -244,7 +251,12 @@ impl<'m> Dynamics<'m> {
             let cz = rot.position[2];
             let smr = rot.direction * mr;
             let bfull = [-smr * s, smr * co, -smr * cz * co, -smr * cz * s];
-            let cent = [mr * w * w * co, mr * w * w * s, -mr * w * w * cz * s, mr * w * w * cz * co];
+            let cent = [
+                mr * w * w * co,
+                mr * w * w * s,
+                -mr * w * w * cz * s,
+                mr * w * w * cz * co,
+            ];
             ws.b[i] = bfull;
             for j in 0..nb {
                 let d = l.dof_index[j];
@@ -256,7 +268,8 @@ impl<'m> Dynamics<'m> {
                 ws.a[(nb + i) * n + nb + k] = if k == i { rot.total_inertia() } else { 0.0 };
             }
             let torque = ws.motor_out[rot.motor].torque;
-            ws.f[nb + i] = torque - rot.shaft_damping * w - rot.direction * rot.mass * g * rot.radius * co;
+            ws.f[nb + i] =
+                torque - rot.shaft_damping * w - rot.direction * rot.mass * g * rot.radius * co;
             shaft_power += rot.shaft_damping * w * w;
         }
         cholesky_solve(&mut ws.a, &mut ws.f, n);
@@ -327,7 +340,12 @@ impl<'m> Dynamics<'m> {
             .motors
             .iter()
             .zip(&self.layout.flux)
-            .filter_map(|(m, o)| o.map(|o| m.params.magnetic_energy(&[y[o], y[o + 1], y[o + 2], y[o + 3]])))
+            .filter_map(|(m, o)| {
+                o.map(|o| {
+                    m.params
+                        .magnetic_energy(&[y[o], y[o + 1], y[o + 2], y[o + 3]])
+                })
+            })
             .sum()
     }
 
@@ -364,7 +382,11 @@ impl<'m> Dynamics<'m> {
 
 /// Displacement (x_p, y_p, z_p) of a body point at body coordinates `p` (model-notes §5).
 pub fn point_displacement(q: &[f64; 4], p: &[f64; 3]) -> [f64; 3] {
-    [q[0] + q[3] * p[2], q[1] - q[2] * p[2], q[2] * p[1] - q[3] * p[0]]
+    [
+        q[0] + q[3] * p[2],
+        q[1] - q[2] * p[2],
+        q[2] * p[1] - q[3] * p[0],
+    ]
 }
 
 /// The constant 4x4 body mass matrix in full coordinates (x, y, psi, theta).

@@ -298,7 +298,11 @@ mod tests {
         let out = m.flux_derivative(true, w, &psi, &mut d);
         let t18 = m.torque_eq18(w);
         let rel = (out.torque - t18).abs() / t18.abs();
-        assert!(rel < 1e-6, "dynamic {} vs eq18 {t18}: rel {rel}", out.torque);
+        assert!(
+            rel < 1e-6,
+            "dynamic {} vs eq18 {t18}: rel {rel}",
+            out.torque
+        );
         let ss = m.steady_state(w);
         assert!((out.current_rms - ss.current_rms).abs() < 1e-6 * ss.current_rms);
     }
@@ -314,7 +318,10 @@ mod tests {
         let i = m.currents(&psi);
         let dw = 1.5 * (i[0] * d[0] + i[1] * d[1] + i[2] * d[2] + i[3] * d[3]);
         let rhs = out.power_in - out.copper_loss - out.torque * w;
-        assert!((dw - rhs).abs() < 1e-9 * out.power_in.abs().max(1.0), "{dw} vs {rhs}");
+        assert!(
+            (dw - rhs).abs() < 1e-9 * out.power_in.abs().max(1.0),
+            "{dw} vs {rhs}"
+        );
         // Open stator: no input, no torque, the energy only decays.
         let psi_off = m.open_stator_flux(&psi);
         let out = m.flux_derivative(false, w, &psi_off, &mut d);

@@ -205,7 +205,10 @@ impl Integrator for Dp54 {
             if self.stats.steps + self.stats.rejected_steps >= self.max_steps {
                 return Err(Error::Integration {
                     t,
-                    reason: format!("step budget solver.max_steps = {} exhausted", self.max_steps),
+                    reason: format!(
+                        "step budget solver.max_steps = {} exhausted",
+                        self.max_steps
+                    ),
                 });
             }
             let [k1, k2, k3, k4, k5, k6, k7] = &mut self.k;
@@ -227,18 +230,21 @@ impl Integrator for Dp54 {
             }
             sys.rhs(t + C5 * h, yt, k5);
             for i in 0..n {
-                yt[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
+                yt[i] = y[i]
+                    + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
             }
             sys.rhs(t + h, yt, k6);
             let yn = &mut self.ynew;
             for i in 0..n {
-                yn[i] = y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
+                yn[i] = y[i]
+                    + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
             }
             sys.rhs(t + h, yn, k7);
             self.stats.rhs_evaluations += 6;
             let mut err = 0.0;
             for i in 0..n {
-                let e = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+                let e = h
+                    * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
                 let sc = self.rtol * (y[i].abs().max(yn[i].abs()) + sys.scale(i));
                 err += (e / sc) * (e / sc);
             }
@@ -247,7 +253,10 @@ impl Integrator for Dp54 {
                 self.stats.rejected_steps += 1;
                 h *= 0.1;
                 if h < 1e-14 * t.abs().max(1.0) {
-                    return Err(Error::Integration { t, reason: "non-finite state (NaN or infinity in the right-hand side)".into() });
+                    return Err(Error::Integration {
+                        t,
+                        reason: "non-finite state (NaN or infinity in the right-hand side)".into(),
+                    });
                 }
                 continue;
             }
@@ -262,12 +271,22 @@ impl Integrator for Dp54 {
                     c1[i] = ydiff;
                     c2[i] = bspl;
                     c3[i] = ydiff - h * k7[i] - bspl;
-                    c4[i] = h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
+                    c4[i] = h
+                        * (D1 * k1[i]
+                            + D3 * k3[i]
+                            + D4 * k4[i]
+                            + D5 * k5[i]
+                            + D6 * k6[i]
+                            + D7 * k7[i]);
                 }
                 y.copy_from_slice(yn);
                 std::mem::swap(k1, k7);
                 self.stats.steps += 1;
-                observer(&Dp54Dense { t0: t, h, cont: &self.cont });
+                observer(&Dp54Dense {
+                    t0: t,
+                    h,
+                    cont: &self.cont,
+                });
                 if last {
                     // Keep the step size that the controller wanted, not the clipped one.
                     self.h = self.h.max(h);
@@ -281,7 +300,10 @@ impl Integrator for Dp54 {
                 self.stats.rejected_steps += 1;
                 h *= fac.min(1.0);
                 if h < 1e-14 * t.abs().max(1.0) {
-                    return Err(Error::Integration { t, reason: "step size underflow".into() });
+                    return Err(Error::Integration {
+                        t,
+                        reason: "step size underflow".into(),
+                    });
                 }
             }
         }
@@ -304,7 +326,15 @@ pub struct Rk4 {
 impl Rk4 {
     /// A new fixed-step integrator.
     pub fn new(step: f64) -> Self {
-        Rk4 { step, stats: Stats::default(), k: Default::default(), y0: vec![], f0: vec![], f1: vec![], tmp: vec![] }
+        Rk4 {
+            step,
+            stats: Stats::default(),
+            k: Default::default(),
+            y0: vec![],
+            f0: vec![],
+            f1: vec![],
+            tmp: vec![],
+        }
     }
 }
 
@@ -331,7 +361,10 @@ impl DenseStep for HermiteDense<'_> {
         let h01 = -2.0 * s * s * s + 3.0 * s * s;
         let h11 = s * s * s - s * s;
         for i in 0..out.len() {
-            out[i] = h00 * self.y0[i] + h10 * self.h * self.f0[i] + h01 * self.y1[i] + h11 * self.h * self.f1[i];
+            out[i] = h00 * self.y0[i]
+                + h10 * self.h * self.f0[i]
+                + h01 * self.y1[i]
+                + h11 * self.h * self.f1[i];
         }
     }
 }
@@ -388,12 +421,22 @@ impl Integrator for Rk4 {
                 y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
             }
             if y.iter().any(|v| !v.is_finite()) {
-                return Err(Error::Integration { t, reason: "non-finite state".into() });
+                return Err(Error::Integration {
+                    t,
+                    reason: "non-finite state".into(),
+                });
             }
             sys.rhs(t + h, y, &mut self.f1);
             self.stats.rhs_evaluations += 4;
             self.stats.steps += 1;
-            observer(&HermiteDense { t0: t, h, y0: &self.y0, f0: &self.f0, y1: y, f1: &self.f1 });
+            observer(&HermiteDense {
+                t0: t,
+                h,
+                y0: &self.y0,
+                f0: &self.f0,
+                y1: y,
+                f1: &self.f1,
+            });
             std::mem::swap(&mut self.f0, &mut self.f1);
         }
         Ok(())
@@ -426,7 +469,10 @@ mod tests {
     #[test]
     fn dp54_meets_its_tolerance_on_a_closed_form_problem() {
         for rtol in [1e-6, 1e-9, 1e-11] {
-            let mut o = Osc { w: 2.0 * std::f64::consts::PI * 15.0, a: 3.0 };
+            let mut o = Osc {
+                w: 2.0 * std::f64::consts::PI * 15.0,
+                a: 3.0,
+            };
             let mut y = [1.0, 0.0, 1.0];
             let mut dp = Dp54::new(rtol, 0.01, 10_000_000);
             dp.integrate(&mut o, 0.0, 2.0, &mut y, &mut |_| {}).unwrap();
@@ -444,7 +490,8 @@ mod tests {
         let mut y = [1.0, 0.0, 1.0];
         let mut dp = Dp54::new(1e-8, 0.05, 1_000_000);
         let mut last_end = 0.0;
-        dp.integrate(&mut o, 0.0, 1.2345, &mut y, &mut |d| last_end = d.t_end()).unwrap();
+        dp.integrate(&mut o, 0.0, 1.2345, &mut y, &mut |d| last_end = d.t_end())
+            .unwrap();
         assert_eq!(last_end, 1.2345);
         let s = dp.stats();
         assert_eq!(s.rhs_evaluations, 1 + 6 * (s.steps + s.rejected_steps));
@@ -473,7 +520,10 @@ mod tests {
         let e1 = mid_error(0.2);
         let e2 = mid_error(0.1);
         let order = (e1 / e2).log2();
-        assert!(order > 4.6, "dense output order {order} (errors {e1}, {e2})");
+        assert!(
+            order > 4.6,
+            "dense output order {order} (errors {e1}, {e2})"
+        );
     }
 
     #[test]
@@ -495,10 +545,19 @@ mod tests {
         let mut o = Osc { w: 20.0, a: 1.5 };
         let mut y1 = [1.0, 0.0, 1.0];
         let mut y2 = y1;
-        Dp54::new(1e-11, 0.01, 10_000_000).integrate(&mut o, 0.0, 1.0, &mut y1, &mut |_| {}).unwrap();
-        Rk4::new(1e-4).integrate(&mut o, 0.0, 1.0, &mut y2, &mut |_| {}).unwrap();
+        Dp54::new(1e-11, 0.01, 10_000_000)
+            .integrate(&mut o, 0.0, 1.0, &mut y1, &mut |_| {})
+            .unwrap();
+        Rk4::new(1e-4)
+            .integrate(&mut o, 0.0, 1.0, &mut y2, &mut |_| {})
+            .unwrap();
         for i in 0..3 {
-            assert!((y1[i] - y2[i]).abs() < 1e-8 * (1.0 + y1[i].abs()), "{i}: {} vs {}", y1[i], y2[i]);
+            assert!(
+                (y1[i] - y2[i]).abs() < 1e-8 * (1.0 + y1[i].abs()),
+                "{i}: {} vs {}",
+                y1[i],
+                y2[i]
+            );
         }
     }
 }

@@ -5,8 +5,14 @@ use crate::spec::Spec;
 
 /// (name, TOML text) of every built-in scenario.
 pub const BUILTIN: &[(&str, &str)] = &[
-    ("paper-fig9", include_str!("../../../scenarios/paper-fig9.toml")),
-    ("paper-fig10", include_str!("../../../scenarios/paper-fig10.toml")),
+    (
+        "paper-fig9",
+        include_str!("../../../scenarios/paper-fig9.toml"),
+    ),
+    (
+        "paper-fig10",
+        include_str!("../../../scenarios/paper-fig10.toml"),
+    ),
 ];
 
 /// Name of the default scenario.

@@ -127,7 +127,11 @@ pub fn simulate(model: &Model) -> Result<SimulationResult> {
 pub fn simulate_with(model: &Model, rtol: f64) -> Result<SimulationResult> {
     let dynamics = Dynamics::new(model);
     let mut integrator: Box<dyn Integrator> = match model.solver.method {
-        Method::Dp54 => Box::new(Dp54::new(rtol, model.solver.max_step, model.solver.max_steps)),
+        Method::Dp54 => Box::new(Dp54::new(
+            rtol,
+            model.solver.max_step,
+            model.solver.max_steps,
+        )),
         Method::Rk4 => Box::new(Rk4::new(model.solver.step)),
     };
     let mut y = dynamics.initial_state();
@@ -141,7 +145,11 @@ pub fn simulate_with(model: &Model, rtol: f64) -> Result<SimulationResult> {
     let nr = model.rotors.len();
     let nm = model.motors.len();
     let n_samples = (model.duration / model.sample_interval + 1e-9).floor() as usize + 1;
-    let mut traj = Trajectory { nr, nm, ..Default::default() };
+    let mut traj = Trajectory {
+        nr,
+        nm,
+        ..Default::default()
+    };
     traj.t.reserve(n_samples);
     traj.q.reserve(n_samples);
     let dt = model.sample_interval;
@@ -213,8 +221,13 @@ pub fn simulate_with(model: &Model, rtol: f64) -> Result<SimulationResult> {
     let stored = energy.delta_kinetic_j + energy.delta_potential_j;
     let dissipated = energy.shaft_damping_j + energy.support_damping_j;
     energy.closure_error_j = energy.electrical_input_j
-        - (energy.copper_loss_j + dissipated + energy.switching_loss_j + stored + energy.delta_magnetic_j);
-    energy.relative_closure_error = energy.closure_error_j.abs() / energy.electrical_input_j.abs().max(1e-300);
+        - (energy.copper_loss_j
+            + dissipated
+            + energy.switching_loss_j
+            + stored
+            + energy.delta_magnetic_j);
+    energy.relative_closure_error =
+        energy.closure_error_j.abs() / energy.electrical_input_j.abs().max(1e-300);
     energy.mechanical_closure_error_j = energy.motor_shaft_work_j - dissipated - stored;
     Ok(SimulationResult {
         trajectory: traj,
