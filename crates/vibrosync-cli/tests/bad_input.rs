@@ -1,0 +1,311 @@
+//! Bad input: every malformed or non-physical scenario under `tests/data/bad/` is run through
+//! the real binary. Each must exit with code 2, name the field path, the offending value and the
+//! rule on stderr, print nothing on stdout, and write no output files.
+//!
+//! Each file is a copy of `tests/data/good/small.toml` with one defect (or, for
+//! `many-errors.toml`, several); `good_scenario_writes_its_outputs` shows that the same command
+//! on the unchanged file succeeds and writes files, so the checks below can fail.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// What a bad file must produce.
+enum Expect {
+    /// Validation errors, exactly these and in this order: (field path, value as printed, rule).
+    Invalid(&'static [(&'static str, &'static str, &'static str)]),
+    /// A TOML parse or format error whose message contains every one of these pieces (the
+    /// location, the offending text and the reason).
+    Parse(&'static [&'static str]),
+}
+
+fn data(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(rel)
+}
+
+/// A fresh, empty directory for one test.
+fn fresh_dir(tag: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("bad_input")
+        .join(tag);
+    if dir.exists() {
+        std::fs::remove_dir_all(&dir).expect("remove old test directory");
+    }
+    std::fs::create_dir_all(&dir).expect("create test directory");
+    dir
+}
+
+fn simulate(scenario: &Path, out: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_vibrosync"))
+        .arg("simulate")
+        .arg(scenario)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .expect("run the vibrosync binary")
+}
+
+/// Files under `dir`, recursively (hidden temporaries included).
+fn files_under(dir: &Path) -> Vec<PathBuf> {
+    let mut found = Vec::new();
+    if let Ok(entries) = std::fs::read_dir(dir) {
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                found.extend(files_under(&p));
+            }
+            found.push(p);
+        }
+    }
+    found
+}
+
+/// Runs a scenario that must be refused and returns its stderr after the common checks: exit
+/// code 2, `error:` first, nothing on stdout, nothing written.
+fn run_refused(scenario: &Path, tag: &str) -> String {
+    let dir = fresh_dir(tag);
+    let out = dir.join("out");
+    let o = simulate(scenario, &out);
+    let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+    let stdout = String::from_utf8_lossy(&o.stdout).to_string();
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{tag}: expected exit code 2\nstderr:\n{stderr}\nstdout:\n{stdout}"
+    );
+    assert!(
+        stderr.starts_with("error: "),
+        "{tag}: stderr must start with 'error: ':\n{stderr}"
+    );
+    assert!(
+        stdout.is_empty(),
+        "{tag}: nothing may be printed on stdout:\n{stdout}"
+    );
+    assert!(
+        !out.exists() || files_under(&out).is_empty(),
+        "{tag}: output written: {:?}",
+        files_under(&out)
+    );
+    let beside: Vec<PathBuf> = files_under(&dir)
+        .into_iter()
+        .filter(|p| *p != out)
+        .collect();
+    assert!(
+        beside.is_empty(),
+        "{tag}: written next to the output directory: {beside:?}"
+    );
+    stderr
+}
+
+/// The `  - path: rule, got value` lines of a validation error.
+fn violations(stderr: &str) -> Vec<String> {
+    stderr
+        .lines()
+        .filter_map(|l| l.strip_prefix("  - "))
+        .map(str::to_string)
+        .collect()
+}
+
+fn check(file: &str, expect: Expect) {
+    let path = data(&format!("bad/{file}.toml"));
+    assert!(path.is_file(), "missing test file {}", path.display());
+    let stderr = run_refused(&path, file);
+    assert!(
+        stderr.contains(&format!("bad/{file}.toml")),
+        "{file}: the error must name the file:\n{stderr}"
+    );
+    match expect {
+        Expect::Invalid(expected) => {
+            assert!(
+                stderr.contains("scenario is invalid"),
+                "{file}: expected a validation error:\n{stderr}"
+            );
+            let want: Vec<String> = expected
+                .iter()
+                .map(|(path, value, rule)| format!("{path}: {rule}, got {value}"))
+                .collect();
+            assert_eq!(
+                violations(&stderr),
+                want,
+                "{file}: wrong violations; stderr:\n{stderr}"
+            );
+        }
+        Expect::Parse(pieces) => {
+            assert!(
+                stderr.contains("scenario could not be read"),
+                "{file}: expected a parse error:\n{stderr}"
+            );
+            for p in pieces {
+                assert!(
+                    stderr.contains(p),
+                    "{file}: the error must contain {p:?}:\n{stderr}"
+                );
+            }
+        }
+    }
+}
+
+macro_rules! bad_inputs {
+    ($($test:ident: $file:literal => $expect:expr;)*) => {
+        $(
+            #[test]
+            fn $test() {
+                check($file, $expect);
+            }
+        )*
+        /// Every bad file that has a test.
+        const TESTED: &[&str] = &[$($file),*];
+    };
+}
+
+use Expect::{Invalid, Parse};
+
+bad_inputs! {
+    unknown_field: "unknown-field" => Parse(&["line 23,", "speed_rpm = 900.0", "unknown field `speed_rpm`", "expected one of `mass`"]);
+    unit_less_typo_in_a_key: "typo-key" => Parse(&["line 9,", "mas = 230.0", "unknown field `mas`", "expected one of `mass`"]);
+    missing_required_field: "missing-required-field" => Parse(&["line 45,", "[[motor]]", "missing field `rs`"]);
+    wrong_type: "wrong-type" => Parse(&["line 9, column 8", "mass = \"230\"", "invalid type: string \"230\", expected f64"]);
+    negative_pole_pairs: "negative-pole-pairs" => Parse(&["line 41,", "pole_pairs = -3", "invalid value: integer `-3`, expected u32"]);
+    not_toml: "not-toml" => Parse(&["line 4,", "name = \"small", "invalid basic string"]);
+    nan: "nan-mass" => Invalid(&[("rotor[1].mass", "NaN", "must be a finite number")]);
+    infinity: "infinite-radius" => Invalid(&[("rotor[0].radius", "inf", "must be a finite number")]);
+    negative_mass: "negative-mass" => Invalid(&[("rotor[1].mass", "-7.6", "must be > 0")]);
+    empty_rotor_list: "empty-rotor-list" => Invalid(&[("rotor", "[]", "at least one [[rotor]] is required")]);
+    schedule_names_a_missing_motor: "schedule-missing-motor" => Invalid(&[("schedule[1].motor", "\"motor3\"", "must name a [[motor]] of the scenario")]);
+    rotor_names_a_missing_motor: "rotor-missing-motor" => Invalid(&[("rotor[1].motor", "\"motor3\"", "must name a [[motor]] of the scenario")]);
+    mutual_inductance_not_below_self_inductances: "lm-not-below-ls" => Invalid(&[("motor[0].lm", "0.873", "must be < min(ls, lr) = 0.873")]);
+    zero_resistance: "zero-resistance" => Invalid(&[("motor[1].rr", "0", "must be > 0")]);
+    negative_stiffness: "negative-stiffness" => Invalid(&[("body.stiffness.psi", "-47000", "must be >= 0")]);
+    negative_damping: "negative-damping" => Invalid(&[("body.damping.y", "-270", "must be >= 0")]);
+    negative_damping_ratio: "negative-damping-ratio" => Invalid(&[("body.damping_ratio.psi", "-0.02", "must be >= 0")]);
+    schedule_after_the_duration: "schedule-after-duration" => Invalid(&[("schedule[1].t", "0.6", "must lie within [0, duration = 0.5]")]);
+    schedule_before_zero: "schedule-negative-time" => Invalid(&[("schedule[0].t", "-0.1", "must lie within [0, duration = 0.5]")]);
+    unsupported_degree_of_freedom: "unsupported-dof" => Invalid(&[(
+        "body.dofs[2]",
+        "\"z\"",
+        "is not supported (supported: x, y, psi, theta; the paper fixes z and the rotation about z)",
+    )]);
+    unknown_degree_of_freedom: "unknown-dof" => Invalid(&[("body.dofs[3]", "\"tehta\"", "must be one of x, y, psi, theta")]);
+    degree_of_freedom_listed_twice: "duplicate-dof" => Invalid(&[("body.dofs[4]", "\"x\"", "is listed twice")]);
+    direction_two: "direction-two" => Invalid(&[("rotor[0].direction", "2", "must be +1 or -1")]);
+    damping_and_damping_ratio_both_given: "damping-and-ratio" => Invalid(&[(
+        "body.damping_ratio.x",
+        "0.02 (and body.damping.x = 270)",
+        "give either body.damping.x or body.damping_ratio.x, not both",
+    )]);
+    rotors_too_far_from_g_for_the_tilt_inertias: "rotor-too-far-from-g" => Invalid(&[
+        (
+            "body.inertia.psi",
+            "67",
+            "must exceed sum m_i (y_i^2 + z_i^2) = 70.845217 kg m^2, the share of the eccentric masses it includes (the rotors sit too far from G)",
+        ),
+        (
+            "body.inertia.theta",
+            "67",
+            "must exceed sum m_i (x_i^2 + z_i^2) = 70.845217 kg m^2, the share of the eccentric masses it includes (the rotors sit too far from G)",
+        ),
+    ]);
+    body_lighter_than_its_eccentric_masses: "body-lighter-than-rotors" => Invalid(&[(
+        "body.mass",
+        "15",
+        "must exceed the sum of eccentric masses 15.2 (M includes them)",
+    )]);
+    tilt_inertia_missing: "missing-tilt-inertia" => Invalid(&[
+        ("body.inertia.psi", "missing", "is required when 'psi' is an active degree of freedom"),
+        ("body.inertia.theta", "missing", "is required when 'theta' is an active degree of freedom"),
+        ("rotor[0].axial_r_psi", "0.6", "needs body.mass > 0 and body.inertia.psi > 0 (l_psi = sqrt(J_psi / M))"),
+        ("rotor[1].axial_r_psi", "-0.6", "needs body.mass > 0 and body.inertia.psi > 0 (l_psi = sqrt(J_psi / M))"),
+    ]);
+    zero_duration: "zero-duration" => Invalid(&[
+        ("duration", "0", "must be > 0"),
+        ("schedule[1].t", "0.2", "must lie within [0, duration = 0]"),
+    ]);
+    zero_pole_pairs: "zero-pole-pairs" => Invalid(&[("motor[0].pole_pairs", "0", "must be >= 1")]);
+    unknown_motor_model: "unknown-motor-model" => Invalid(&[("motor[1].model", "\"steady-state\"", "must be \"dynamic\" or \"quasi-static\"")]);
+    unknown_switch_action: "unknown-action" => Invalid(&[("schedule[1].action", "\"start\"", "must be \"on\" or \"off\"")]);
+    duplicate_motor_name: "duplicate-motor-name" => Invalid(&[
+        ("motor[1].name", "\"motor1\"", "must be unique among motors"),
+        ("rotor[1].motor", "\"motor1\"", "motor already drives rotor[0]; each motor drives one rotor"),
+    ]);
+    motor_driving_two_rotors: "motor-drives-two-rotors" => Invalid(&[("rotor[1].motor", "\"motor1\"", "motor already drives rotor[0]; each motor drives one rotor")]);
+    motor_driving_no_rotor: "unused-motor" => Invalid(&[("motor[2].name", "\"spare\"", "drives no rotor; every motor must drive one rotor")]);
+    axial_r_psi_and_position_z_both_given: "axial-r-psi-and-z" => Invalid(&[("rotor[0].axial_r_psi", "0.6", "give either axial_r_psi or a nonzero position[2], not both")]);
+    tolerance_out_of_range: "rtol-out-of-range" => Invalid(&[("solver.rtol", "0.5", "must lie within [1e-14, 1e-2]")]);
+    no_motor_ever_switched_on: "no-motor-switched-on" => Invalid(&[(
+        "schedule",
+        "no \"on\" event",
+        "at least one motor must be switched on, or a rotor given an initial_speed",
+    )]);
+    point_name_with_a_comma: "bad-point-name" => Invalid(&[("point[0].name", "\"p5,top\"", "must be non-empty without spaces, commas or quotes")]);
+    motor_name_with_a_comma: "bad-motor-name" => Invalid(&[(
+        "motor[1].name",
+        "\"motor,2\"",
+        "must not contain spaces, commas or quotes (it names output columns)",
+    )]);
+    conflicting_switch_events_at_one_instant: "conflicting-events" => Invalid(&[(
+        "schedule[2].t",
+        "0.2",
+        "must differ from schedule[1].t, which switches motor \"motor2\" on at the same instant (the order would be ambiguous)",
+    )]);
+    negative_gravity: "negative-gravity" => Invalid(&[("gravity", "-9.81", "must be >= 0")]);
+    all_violations_of_a_multi_error_file_are_listed: "many-errors" => Invalid(&[
+        ("sample_rate", "NaN", "must be a finite number"),
+        ("motor[1].rr", "0", "must be > 0"),
+        ("rotor[0].mass", "-7.6", "must be > 0"),
+        ("rotor[1].direction", "2", "must be +1 or -1"),
+        ("schedule[1].t", "0.9", "must lie within [0, duration = 0.5]"),
+    ]);
+}
+
+#[test]
+fn every_bad_file_has_a_test() {
+    let mut files: Vec<String> = std::fs::read_dir(data("bad"))
+        .expect("tests/data/bad")
+        .flatten()
+        .filter_map(|e| {
+            e.file_name()
+                .to_str()
+                .and_then(|n| n.strip_suffix(".toml"))
+                .map(str::to_string)
+        })
+        .collect();
+    files.sort();
+    let mut tested: Vec<String> = TESTED.iter().map(|s| s.to_string()).collect();
+    tested.sort();
+    assert_eq!(files, tested);
+    assert!(files.len() >= 15, "only {} bad files", files.len());
+}
+
+#[test]
+fn nonexistent_scenario_path_is_a_clear_error() {
+    let path = data("bad/no-such-scenario.toml");
+    let stderr = run_refused(&path, "no-such-scenario");
+    assert!(
+        stderr.contains("no-such-scenario.toml"),
+        "the error must name the path:\n{stderr}"
+    );
+    assert!(
+        stderr.contains("is neither a built-in scenario"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("nor an existing file"), "{stderr}");
+    assert!(
+        stderr.contains("paper-fig9"),
+        "the error must list the built-ins:\n{stderr}"
+    );
+}
+
+/// The unchanged base file runs and writes its outputs: the refusals above are caused by the
+/// defects, and the no-output check sees files when there are some.
+#[test]
+fn good_scenario_writes_its_outputs() {
+    let dir = fresh_dir("good-small");
+    let out = dir.join("out");
+    let o = simulate(&data("good/small.toml"), &out);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "the base scenario must run:\n{stderr}");
+    assert!(out.join("summary.json").is_file());
+    assert!(out.join("trajectory.csv").is_file());
+    assert!(!files_under(&out).is_empty());
+}
