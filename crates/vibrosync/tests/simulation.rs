@@ -449,3 +449,53 @@ fn paper_fig10_reproduces_the_circle_motion_and_its_return() {
     assert!((w[1].speed_rpm[0] - w[3].speed_rpm[0]).abs() < 0.01);
     assert!((w[1].phase_deg_pm180[0] - w[3].phase_deg_pm180[0]).abs() < 0.01);
 }
+
+#[test]
+fn quasi_static_motors_reach_the_same_steady_state() {
+    // The dq model's steady state is eq. (18), so the synchronous state must agree closely;
+    // only the electrical lag under the small speed ripple differs.
+    let spec = builtin("paper-fig9").unwrap();
+    let dynamic = windows(&spec);
+    let mut qs = spec.clone();
+    for m in &mut qs.motors {
+        m.model = Some("quasi-static".into());
+    }
+    let quasi = windows(&qs);
+    for k in [1, 2] {
+        assert_eq!(quasi[k].synchronized, Some(true));
+        assert!(
+            (quasi[k].speed_rpm[0] - dynamic[k].speed_rpm[0]).abs() < 0.05,
+            "window {k}: {} vs {}",
+            quasi[k].speed_rpm[0],
+            dynamic[k].speed_rpm[0]
+        );
+        assert!(
+            (quasi[k].phase_deg[0] - dynamic[k].phase_deg[0]).abs() < 0.5,
+            "window {k}: {} vs {}",
+            quasi[k].phase_deg[0],
+            dynamic[k].phase_deg[0]
+        );
+        assert!((quasi[k].current_rms_a[0] - dynamic[k].current_rms_a[0]).abs() < 1e-3);
+    }
+}
+
+#[test]
+fn gravity_averages_out_and_the_energy_still_closes() {
+    let spec = builtin("paper-fig9").unwrap();
+    let without = windows(&spec);
+    let mut g = spec.clone();
+    g.gravity = Some(9.81);
+    let model = g.validate().unwrap();
+    let r = simulate(&model).unwrap();
+    assert!(r.energy.relative_closure_error < 1e-6);
+    let with = analyze_windows(&model, &r.trajectory);
+    // The weight's torque m g r cos(phi) does no work over a revolution, but with the paper's
+    // light rotors (J_0 = 0.018 kg m^2) it makes a speed ripple of ~2 % whose second-order
+    // effects lower the mean speed by about 1.3 r/min; the phase barely moves.
+    for k in [1, 2] {
+        assert_eq!(with[k].synchronized, Some(true));
+        let dn = with[k].speed_rpm[0] - without[k].speed_rpm[0];
+        assert!((-2.0..0.0).contains(&dn), "window {k}: speed change {dn}");
+        assert!((with[k].phase_deg[0] - without[k].phase_deg[0]).abs() < 2.0);
+    }
+}
