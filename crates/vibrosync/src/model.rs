@@ -559,9 +559,12 @@ impl Spec {
                 c.positive(&p(f), v);
             }
             c.non_negative(&p("voltage_rms"), m.voltage_rms);
+            // Only when ls, lr and lm are themselves valid (else their own error says it).
             if m.lm.is_finite()
                 && m.ls.is_finite()
                 && m.lr.is_finite()
+                && m.ls > 0.0
+                && m.lr > 0.0
                 && m.lm >= m.ls.min(m.lr)
                 && m.lm > 0.0
             {
