@@ -1,0 +1,1 @@
+//! Data of the paper's Figs. 2-7.
