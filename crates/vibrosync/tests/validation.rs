@@ -371,3 +371,83 @@ fn builtin_text_with(old: &str, new: &str) -> String {
     assert!(text.contains(old));
     text.replacen(old, new, 1)
 }
+
+/// The annotated example of docs/scenario-format.md.
+fn doc_example() -> String {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/scenario-format.md");
+    let doc = std::fs::read_to_string(path).expect("docs/scenario-format.md");
+    let start = doc
+        .find("```toml\n")
+        .expect("a toml block in the format document")
+        + 8;
+    let len = doc[start..].find("```").expect("end of the toml block");
+    doc[start..start + len].to_string()
+}
+
+/// Leaf paths of a JSON value, array indices dropped, split by whether any value is non-null.
+fn leaves(v: &serde_json::Value, path: &str, all: &mut Vec<String>, set: &mut Vec<String>) {
+    match v {
+        serde_json::Value::Object(m) => {
+            for (k, x) in m {
+                let p = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                };
+                leaves(x, &p, all, set);
+            }
+        }
+        serde_json::Value::Array(a) if a.iter().all(|x| x.is_object()) && !a.is_empty() => {
+            for x in a {
+                leaves(x, path, all, set);
+            }
+        }
+        x => {
+            all.push(path.to_string());
+            if !x.is_null() {
+                set.push(path.to_string());
+            }
+        }
+    }
+}
+
+#[test]
+fn the_documented_example_is_valid_and_uses_every_field() {
+    let spec = Spec::from_toml(&doc_example()).expect("the documented example parses");
+    let m = spec.validate().expect("the documented example validates");
+    assert_eq!(m.rotors.len(), 2);
+    assert_eq!(resolved(&m, "rotor[0].position[2]").1, Source::Derived);
+    assert!((m.rotors[0].position[2] + m.rotors[1].position[2]).abs() < 1e-6);
+    assert_eq!(resolved(&m, "body.damping.psi").1, Source::Derived);
+    assert_eq!(resolved(&m, "body.damping.x").1, Source::Scenario);
+
+    let (mut all, mut set) = (Vec::new(), Vec::new());
+    leaves(
+        &serde_json::to_value(&spec).unwrap(),
+        "",
+        &mut all,
+        &mut set,
+    );
+    let mut missing: Vec<String> = all.into_iter().filter(|p| !set.contains(p)).collect();
+    missing.sort();
+    missing.dedup();
+    // Per DOF, damping and damping_ratio are exclusive: the example gives each DOF one of them.
+    let exclusive = [
+        "body.damping.psi",
+        "body.damping.theta",
+        "body.damping_ratio.x",
+        "body.damping_ratio.y",
+    ];
+    missing.retain(|p| !exclusive.contains(&p.as_str()));
+    assert!(
+        missing.is_empty(),
+        "fields the example does not show: {missing:?}"
+    );
+}
+
+#[test]
+fn integers_are_accepted_where_numbers_are_expected() {
+    let text = builtin_text_with("mass = 230.0", "mass = 230");
+    let m = Spec::from_toml(&text).unwrap().validate().unwrap();
+    assert_eq!(m.body.mass, 230.0);
+}
