@@ -45,7 +45,11 @@ pub struct Options {
 
 impl Default for Options {
     fn default() -> Self {
-        Options { formulas: Formulas::Corrected, scan_points: 4000, min_speed_ratio: 1.2 }
+        Options {
+            formulas: Formulas::Corrected,
+            scan_points: 4000,
+            min_speed_ratio: 1.2,
+        }
     }
 }
 
@@ -86,10 +90,16 @@ impl Machine {
     /// -l0, each driven by its own motor, with all four body DOFs x, y, psi, theta active.
     pub fn from_model(model: &Model) -> Result<Machine> {
         if model.rotors.len() != 2 {
-            return Err(not_applicable(format!("it needs exactly two rotors, the model has {}", model.rotors.len())));
+            return Err(not_applicable(format!(
+                "it needs exactly two rotors, the model has {}",
+                model.rotors.len()
+            )));
         }
         if model.motors.len() != 2 {
-            return Err(not_applicable(format!("it needs two motors, the model has {}", model.motors.len())));
+            return Err(not_applicable(format!(
+                "it needs two motors, the model has {}",
+                model.motors.len()
+            )));
         }
         for d in Dof::ALL {
             if !model.body.has(d) {
@@ -120,7 +130,9 @@ impl Machine {
             )));
         }
         if r1.direction != r2.direction {
-            return Err(not_applicable("the rotors must turn in the same direction (the paper's rotors co-rotate)"));
+            return Err(not_applicable(
+                "the rotors must turn in the same direction (the paper's rotors co-rotate)",
+            ));
         }
         if (r1.radius - r2.radius).abs() > 1e-12 * r1.radius {
             return Err(not_applicable(format!(
@@ -280,7 +292,11 @@ pub fn coefficients(m: &Machine, omega: f64, formulas: Formulas) -> Coefficients
         let k = m.stiffness[j];
         let f = m.damping[j];
         let wn = (k / inertia).sqrt();
-        let xi = if k > 0.0 { f / (2.0 * (inertia * k).sqrt()) } else { f64::INFINITY };
+        let xi = if k > 0.0 {
+            f / (2.0 * (inertia * k).sqrt())
+        } else {
+            f64::INFINITY
+        };
         let mu = 1.0 - (wn / omega).powi(2);
         // 2 xi_i omega_i / omega_m0 = f_i / (inertia_i omega_m0), defined without a spring too.
         let s = f / (inertia * omega);
@@ -299,7 +315,15 @@ pub fn coefficients(m: &Machine, omega: f64, formulas: Formulas) -> Coefficients
         wc += sign[j] * weight[j] * ct;
         ws0 += weight[j] * st;
         ws += sign[j] * weight[j] * st;
-        dofs.push(DofResponse { dof: names[j], natural_frequency: wn, xi, mu, gamma, cos_term: ct, sin_term: st });
+        dofs.push(DofResponse {
+            dof: names[j],
+            natural_frequency: wn,
+            xi,
+            mu,
+            gamma,
+            cos_term: ct,
+            sin_term: st,
+        });
     }
     Coefficients {
         omega_m0: omega,
@@ -349,10 +373,12 @@ pub fn u(m: &Machine, on: [bool; 2], omega: f64, two_alpha: f64, c: &Coefficient
     let te2 = motor_torque(m, 1, on[1], omega).0;
     let eta2 = m.eta * m.eta;
     [
-        (te1 + te2) / (mr2 * omega) - (m.shaft_damping[0] + m.shaft_damping[1]) / mr2
+        (te1 + te2) / (mr2 * omega)
+            - (m.shaft_damping[0] + m.shaft_damping[1]) / mr2
             - 0.5 * omega * c.w_s0 * (1.0 + eta2)
             - omega * c.w_s * two_alpha.cos(),
-        (te1 - te2) / (mr2 * omega) - (m.shaft_damping[0] - m.shaft_damping[1]) / mr2
+        (te1 - te2) / (mr2 * omega)
+            - (m.shaft_damping[0] - m.shaft_damping[1]) / mr2
             - 0.5 * omega * c.w_s0 * (1.0 - eta2)
             - omega * c.w_c * two_alpha.sin(),
     ]
@@ -451,7 +477,13 @@ fn routh(c: [f64; 3]) -> bool {
 /// (printed with the signs swapped). H_0..H_3 are as printed in (27), which is what the
 /// corrected A and B give (docs/theory.md).
 #[allow(non_snake_case)]
-pub fn quantities(m: &Machine, on: [bool; 2], omega: f64, two_alpha: f64, formulas: Formulas) -> Quantities {
+pub fn quantities(
+    m: &Machine,
+    on: [bool; 2],
+    omega: f64,
+    two_alpha: f64,
+    formulas: Formulas,
+) -> Quantities {
     let co = coefficients(m, omega, formulas);
     let (wc, ws, wc0, ws0) = (co.w_c, co.w_s, co.w_c0, co.w_s0);
     let eta = m.eta;
@@ -478,14 +510,23 @@ pub fn quantities(m: &Machine, on: [bool; 2], omega: f64, two_alpha: f64, formul
     };
     let kappa1 = ke1 / t0 + m.shaft_damping[0] / (mr2 * omega) + ws0;
     let kappa2 = ke2 / t0 + m.shaft_damping[1] / (mr2 * omega) + kappa2_w;
-    let A = [[rho1 + rho2 + wc * c2, rho1 - rho2 + ws * s2], [rho1 - rho2 - ws * s2, rho1 + rho2 - wc * c2]];
+    let A = [
+        [rho1 + rho2 + wc * c2, rho1 - rho2 + ws * s2],
+        [rho1 - rho2 - ws * s2, rho1 + rho2 - wc * c2],
+    ];
     let sw = match formulas {
         Formulas::Corrected => 1.0,
         Formulas::AsPrinted => -1.0,
     };
     let b = [
-        [kappa1 + kappa2 + sw * 2.0 * ws * c2, kappa1 - kappa2 - 2.0 * wc * s2],
-        [kappa1 - kappa2 + 2.0 * wc * s2, kappa1 + kappa2 - sw * 2.0 * ws * c2],
+        [
+            kappa1 + kappa2 + sw * 2.0 * ws * c2,
+            kappa1 - kappa2 - 2.0 * wc * s2,
+        ],
+        [
+            kappa1 - kappa2 + 2.0 * wc * s2,
+            kappa1 + kappa2 - sw * 2.0 * ws * c2,
+        ],
     ];
     // Eq. (25): C = A'^-1 B'.
     let bp = [
@@ -495,7 +536,11 @@ pub fn quantities(m: &Machine, on: [bool; 2], omega: f64, two_alpha: f64, formul
     ];
     let C = match poly::inverse2(&A) {
         Some(ai) => {
-            let ap_inv = [[ai[0][0], ai[0][1], 0.0], [ai[1][0], ai[1][1], 0.0], [0.0, 0.0, 1.0]];
+            let ap_inv = [
+                [ai[0][0], ai[0][1], 0.0],
+                [ai[1][0], ai[1][1], 0.0],
+                [0.0, 0.0, 1.0],
+            ];
             poly::mul3(&ap_inv, &bp)
         }
         None => [[f64::NAN; 3]; 3],
@@ -503,7 +548,10 @@ pub fn quantities(m: &Machine, on: [bool; 2], omega: f64, two_alpha: f64, formul
     // Eq. (27).
     let H0 = 4.0 * rho1 * rho2 - wc * wc * c2 * c2 + ws * ws * s2 * s2;
     let H1 = rho1 * kappa2 + rho2 * kappa1 - ws * wc;
-    let H2 = 2.0 * kappa1 * kappa2 + (rho1 + rho2) * wc * c2 + (rho1 - rho2) * ws * s2 + wc * wc * (1.0 + s2 * s2)
+    let H2 = 2.0 * kappa1 * kappa2
+        + (rho1 + rho2) * wc * c2
+        + (rho1 - rho2) * ws * s2
+        + wc * wc * (1.0 + s2 * s2)
         - ws * ws * (1.0 + c2 * c2);
     let H3 = (kappa1 + kappa2) * wc * c2 + (kappa1 - kappa2) * ws * s2 + 2.0 * ws * wc;
     // Eq. (28).
@@ -512,7 +560,11 @@ pub fn quantities(m: &Machine, on: [bool; 2], omega: f64, two_alpha: f64, formul
     let H2p = 2.0 * kappa1 * kappa2 + (rho1 + rho2) * wc * c2 + wc * wc * (1.0 + s2 * s2);
     let H3p = (kappa1 + kappa2) * wc * c2;
     let cs = |h0: f64, h1: f64, h2: f64, h3: f64| {
-        [4.0 * omega * h1 / h0, 2.0 * omega * omega * h2 / h0, 2.0 * omega.powi(3) * h3 / h0]
+        [
+            4.0 * omega * h1 / h0,
+            2.0 * omega * omega * h2 / h0,
+            2.0 * omega.powi(3) * h3 / h0,
+        ]
     };
     let c = cs(H0, H1, H2, H3);
     let c_simplified = cs(H0p, H1p, H2p, H3p);
@@ -626,8 +678,15 @@ pub struct Configuration {
     pub steady_states: Vec<SteadyState>,
     /// Index of the stable steady state with the highest speed, if any.
     pub stable_index: Option<usize>,
-    /// Smallest |T_D / T_C| over the operating range (> 1: no synchronized state at all).
+    /// Smallest |T_D / T_C| over the operating range (> 1: (22) fails at every speed). With a
+    /// motor off this is a weak bound; `sync_ratio` is the value at the running speed.
     pub min_sync_ratio: f64,
+    /// The running speed without the phase-dependent load: the highest root of u_1 = 0 with
+    /// cos 2alpha = 0, rad/s (NaN when there is none).
+    pub running_speed: f64,
+    /// |T_D / T_C| at the running speed: above 1, (22) fails there and no synchronized state is
+    /// to be expected near it.
+    pub sync_ratio: f64,
     /// A sentence that sums up the result.
     pub verdict: String,
 }
@@ -642,18 +701,29 @@ impl Configuration {
 /// The operating range searched for a motor configuration: from `min_speed_ratio` times the
 /// highest natural frequency to the highest synchronous speed of the motors that are on.
 pub fn operating_range(m: &Machine, on: [bool; 2], opts: &Options) -> Option<[f64; 2]> {
-    let hi = (0..2).filter(|&i| on[i]).map(|i| m.motors[i].synchronous_speed()).fold(f64::NAN, f64::max);
+    let hi = (0..2)
+        .filter(|&i| on[i])
+        .map(|i| m.motors[i].synchronous_speed())
+        .fold(f64::NAN, f64::max);
     if !hi.is_finite() {
         return None;
     }
-    let wn = (0..4).map(|j| (m.stiffness[j] / m.dof_inertia(j)).sqrt()).fold(0.0, f64::max);
+    let wn = (0..4)
+        .map(|j| (m.stiffness[j] / m.dof_inertia(j)).sqrt())
+        .fold(0.0, f64::max);
     let lo = (opts.min_speed_ratio * wn).max(0.01 * hi);
     let hi = hi * (1.0 - 1e-9);
     (lo < hi).then_some([lo, hi])
 }
 
 /// 2alpha on a branch at speed omega, or `None` where |T_D / T_C| > 1 (eq. 21).
-fn branch_angle(m: &Machine, on: [bool; 2], omega: f64, branch: Branch, formulas: Formulas) -> (Option<f64>, f64) {
+fn branch_angle(
+    m: &Machine,
+    on: [bool; 2],
+    omega: f64,
+    branch: Branch,
+    formulas: Formulas,
+) -> (Option<f64>, f64) {
     let co = coefficients(m, omega, formulas);
     let (tr1, tr2) = residual_torques(m, on, omega, &co);
     let t_c = m.m0 * m.radius * m.radius * omega * omega * co.w_c;
@@ -681,15 +751,20 @@ pub fn configuration(m: &Machine, on: [bool; 2], opts: &Options) -> Configuratio
         steady_states: vec![],
         stable_index: None,
         min_sync_ratio: f64::INFINITY,
+        running_speed: f64::NAN,
+        sync_ratio: f64::NAN,
         verdict: String::new(),
     };
     let Some(range) = operating_range(m, on, opts) else {
-        cfg.verdict = "no motor is on: the rotors coast to rest, there is no synchronized state".into();
+        cfg.verdict =
+            "no motor is on: the rotors coast to rest, there is no synchronized state".into();
         return cfg;
     };
     cfg.speed_range = range;
     let n = opts.scan_points.max(10);
-    let grid: Vec<f64> = (0..n).map(|k| range[0] + (range[1] - range[0]) * k as f64 / (n - 1) as f64).collect();
+    let grid: Vec<f64> = (0..n)
+        .map(|k| range[0] + (range[1] - range[0]) * k as f64 / (n - 1) as f64)
+        .collect();
     let g = |omega: f64, br: Branch| -> (Option<f64>, f64) {
         let (ta, ratio) = branch_angle(m, on, omega, br, opts.formulas);
         match ta {
@@ -700,6 +775,25 @@ pub fn configuration(m: &Machine, on: [bool; 2], opts: &Options) -> Configuratio
             None => (None, ratio),
         }
     };
+    // Running speed: highest sign change of u_1 with cos 2alpha = 0, refined by bisection.
+    let u1_free = |w: f64| u(m, on, w, 0.5 * PI, &coefficients(m, w, opts.formulas))[0];
+    if let Some(k) = (0..n - 1)
+        .rev()
+        .find(|&k| u1_free(grid[k]) * u1_free(grid[k + 1]) <= 0.0)
+    {
+        let (mut a, mut b) = (grid[k], grid[k + 1]);
+        let fa = u1_free(a);
+        for _ in 0..100 {
+            let mid = 0.5 * (a + b);
+            if u1_free(mid) * fa > 0.0 {
+                a = mid;
+            } else {
+                b = mid;
+            }
+        }
+        cfg.running_speed = 0.5 * (a + b);
+        cfg.sync_ratio = branch_angle(m, on, cfg.running_speed, Branch::Principal, opts.formulas).1;
+    }
     let mut found: Vec<(f64, Branch)> = vec![];
     for br in [Branch::Principal, Branch::Supplementary] {
         let vals: Vec<Option<f64>> = grid
@@ -711,7 +805,9 @@ pub fn configuration(m: &Machine, on: [bool; 2], opts: &Options) -> Configuratio
             })
             .collect();
         for k in 0..n - 1 {
-            let (Some(va), Some(vb)) = (vals[k], vals[k + 1]) else { continue };
+            let (Some(va), Some(vb)) = (vals[k], vals[k + 1]) else {
+                continue;
+            };
             if va == 0.0 {
                 found.push((grid[k], br));
                 continue;
@@ -755,7 +851,11 @@ pub fn configuration(m: &Machine, on: [bool; 2], opts: &Options) -> Configuratio
     for (omega, br) in found {
         if let (Some(ta), _) = branch_angle(m, on, omega, br, opts.formulas) {
             let q = quantities(m, on, omega, ta, opts.formulas);
-            cfg.steady_states.push(SteadyState { branch: br, motion: Motion::of(q.two_alpha_deg), quantities: q });
+            cfg.steady_states.push(SteadyState {
+                branch: br,
+                motion: Motion::of(q.two_alpha_deg),
+                quantities: q,
+            });
         }
     }
     cfg.stable_index = cfg
@@ -776,9 +876,10 @@ pub fn configuration(m: &Machine, on: [bool; 2], opts: &Options) -> Configuratio
                 Motion::Mixed => "mixed",
             }
         ),
-        None if cfg.min_sync_ratio > 1.0 => format!(
-            "no synchronized state: |T_D| > |T_C| over the whole operating range (smallest |T_D/T_C| = {:.3})",
-            cfg.min_sync_ratio
+        None if cfg.sync_ratio > 1.0 => format!(
+            "no synchronized state: |T_D| > |T_C| at the running speed {:.1} r/min (|T_D/T_C| = {:.3}), condition (22) fails",
+            crate::analysis::rpm(cfg.running_speed),
+            cfg.sync_ratio
         ),
         None if cfg.steady_states.is_empty() => {
             "no synchronized state: u1 = 0 and u2 = 0 have no common solution in the operating range".into()
@@ -823,7 +924,10 @@ pub fn analyze(model: &Model, opts: &Options) -> Result<Analysis> {
         }
         let mut c = configuration(&machine, on, opts);
         c.intervals.push([iv[0], iv[1]]);
-        c.motors_on_names = (0..2).filter(|&i| on[i]).map(|i| model.motors[motor_of[i]].name.clone()).collect();
+        c.motors_on_names = (0..2)
+            .filter(|&i| on[i])
+            .map(|i| model.motors[motor_of[i]].name.clone())
+            .collect();
         configurations.push(c);
     }
     let (r_m, eta) = (machine.r_m(), machine.eta);

@@ -10,7 +10,10 @@ pub fn inverse2(a: &[[f64; 2]; 2]) -> Option<[[f64; 2]; 2]> {
     if det == 0.0 || !det.is_finite() {
         return None;
     }
-    Some([[a[1][1] / det, -a[0][1] / det], [-a[1][0] / det, a[0][0] / det]])
+    Some([
+        [a[1][1] / det, -a[0][1] / det],
+        [-a[1][0] / det, a[0][0] / det],
+    ])
 }
 
 /// Product of two 3x3 matrices.
@@ -26,7 +29,8 @@ pub fn mul3(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
 
 /// Determinant of a 3x3 matrix.
 pub fn det3(a: &[[f64; 3]; 3]) -> f64 {
-    a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+    a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
+        - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
         + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
 }
 
@@ -76,7 +80,11 @@ pub fn cubic_roots(c: [f64; 3]) -> [Complex; 3] {
         let s = disc.sqrt();
         // Numerically stable pair.
         let t = -0.5 * (b + b.signum() * s);
-        let (x1, x2) = if t != 0.0 { (t, q / t) } else { (0.5 * s, -0.5 * s) };
+        let (x1, x2) = if t != 0.0 {
+            (t, q / t)
+        } else {
+            (0.5 * s, -0.5 * s)
+        };
         [(r, 0.0), (x1.max(x2), 0.0), (x1.min(x2), 0.0)]
     } else {
         let s = (-disc).sqrt();
