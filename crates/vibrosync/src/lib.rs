@@ -18,6 +18,7 @@ pub mod model;
 pub mod scenarios;
 pub mod simulate;
 pub mod spec;
+pub mod sweep;
 pub mod theory;
 
 pub use error::{Error, FieldError, Result};

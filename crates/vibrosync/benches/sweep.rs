@@ -1,0 +1,3 @@
+//! Sweep throughput (points per second).
+
+fn main() {}

@@ -1,0 +1,391 @@
+//! The sweep description (TOML): a base scenario, axes, what to compute, overrides.
+//!
+//! Every field is documented in `docs/sweeps.md`.
+
+use super::path;
+use super::SweepError;
+use crate::error::FieldError;
+use crate::spec::Spec;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use toml::Value;
+
+/// A sweep, as written in the TOML file.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    /// Short name (used in output).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Free text: what the sweep asks.
+    #[serde(default)]
+    pub description: Option<String>,
+    /// Base scenario: a built-in scenario name or a path to a scenario TOML file (relative to
+    /// the sweep file).
+    pub base: String,
+    /// `theory`, `simulation` or `both` (default `both`).
+    #[serde(default)]
+    pub compute: Option<String>,
+    /// Inputs set on the base scenario before the axes: parameter path = TOML value
+    /// (e.g. `duration = 25.0`, `"rotor[1].initial_angle" = 0.2`, `schedule = [...]`).
+    #[serde(default)]
+    pub overrides: Option<toml::Table>,
+    /// The axes; the grid is their product.
+    #[serde(default, rename = "axis")]
+    pub axes: Vec<AxisSpec>,
+    /// How theory and simulation are compared.
+    #[serde(default)]
+    pub compare: Option<CompareSpec>,
+}
+
+/// One axis: a parameter path and its values (a range or a list).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct AxisSpec {
+    /// Parameter path (`rotor[1].mass`, `body.stiffness.x`, `motor.motor2.voltage_rms`) or a
+    /// derived input (`r_psi`, `eta`, `radius`).
+    pub path: String,
+    /// First value of a range.
+    #[serde(default)]
+    pub from: Option<f64>,
+    /// Last value of a range (included).
+    #[serde(default)]
+    pub to: Option<f64>,
+    /// Number of values of a range (>= 1).
+    #[serde(default)]
+    pub count: Option<u32>,
+    /// `linear` (default) or `log` spacing of a range.
+    #[serde(default)]
+    pub scale: Option<String>,
+    /// An explicit list of values (instead of a range).
+    #[serde(default)]
+    pub values: Option<Vec<f64>>,
+}
+
+/// Comparison of theory and simulation.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CompareSpec {
+    /// Largest |theory - simulation| of 2alpha for agreement, deg (default 15).
+    #[serde(default)]
+    pub tolerance_deg: Option<f64>,
+}
+
+/// What is computed per point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Compute {
+    /// The averaged theory only.
+    Theory,
+    /// The time-domain simulation only.
+    Simulation,
+    /// Both, side by side.
+    Both,
+}
+
+impl Compute {
+    /// Theory requested.
+    pub fn theory(self) -> bool {
+        matches!(self, Compute::Theory | Compute::Both)
+    }
+    /// Simulation requested.
+    pub fn simulation(self) -> bool {
+        matches!(self, Compute::Simulation | Compute::Both)
+    }
+    /// Name as written in the description.
+    pub fn name(self) -> &'static str {
+        match self {
+            Compute::Theory => "theory",
+            Compute::Simulation => "simulation",
+            Compute::Both => "both",
+        }
+    }
+}
+
+/// An axis with its values expanded.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Axis {
+    /// Parameter path.
+    pub path: String,
+    /// The values, in order.
+    pub values: Vec<f64>,
+    /// Log spacing (for plots).
+    pub log: bool,
+}
+
+/// Default tolerance of the phase comparison, deg.
+pub const DEFAULT_TOLERANCE_DEG: f64 = 15.0;
+
+fn fe(path: impl Into<String>, value: impl ToString, rule: impl Into<String>) -> FieldError {
+    FieldError {
+        path: path.into(),
+        value: value.to_string(),
+        rule: rule.into(),
+    }
+}
+
+impl SweepSpec {
+    /// Parses a sweep description from TOML text.
+    pub fn from_toml(text: &str) -> Result<SweepSpec, SweepError> {
+        toml::from_str(text).map_err(|e| SweepError::Parse(e.to_string()))
+    }
+
+    /// The compute mode, checked.
+    pub fn compute_mode(&self) -> Result<Compute, FieldError> {
+        match self.compute.as_deref() {
+            None | Some("both") => Ok(Compute::Both),
+            Some("theory") => Ok(Compute::Theory),
+            Some("simulation") => Ok(Compute::Simulation),
+            Some(other) => Err(fe(
+                "compute",
+                format!("\"{other}\""),
+                "must be \"theory\", \"simulation\" or \"both\"",
+            )),
+        }
+    }
+
+    /// Expands and checks the axes. All violations are reported together.
+    pub fn expand_axes(&self) -> Result<Vec<Axis>, Vec<FieldError>> {
+        let mut errors = Vec::new();
+        let mut axes = Vec::new();
+        if self.axes.is_empty() {
+            errors.push(fe("axis", "[]", "at least one [[axis]] is required"));
+        }
+        for (i, a) in self.axes.iter().enumerate() {
+            match expand_axis(i, a) {
+                Ok(ax) => {
+                    if axes.iter().any(|b: &Axis| b.path == ax.path) {
+                        errors.push(fe(
+                            format!("axis[{i}].path"),
+                            format!("\"{}\"", ax.path),
+                            "is swept by two axes",
+                        ));
+                    }
+                    axes.push(ax);
+                }
+                Err(mut e) => errors.append(&mut e),
+            }
+        }
+        let total = axes
+            .iter()
+            .try_fold(1usize, |n, a| n.checked_mul(a.values.len()));
+        match total {
+            Some(n) if n <= MAX_POINTS => {}
+            _ => errors.push(fe(
+                "axis",
+                axes.iter()
+                    .map(|a| a.values.len().to_string())
+                    .collect::<Vec<_>>()
+                    .join(" x "),
+                format!("the grid must have at most {MAX_POINTS} points"),
+            )),
+        }
+        if errors.is_empty() {
+            Ok(axes)
+        } else {
+            Err(errors)
+        }
+    }
+
+    /// Loads the base scenario (built-in name, or path relative to `dir`) as a TOML value with
+    /// the overrides applied.
+    pub fn base_value(&self, dir: Option<&Path>) -> Result<Value, SweepError> {
+        let spec = if crate::scenarios::names().contains(&self.base.as_str()) {
+            crate::scenarios::builtin(&self.base).map_err(SweepError::Scenario)?
+        } else {
+            let p = match dir {
+                Some(d) => d.join(&self.base),
+                None => Path::new(&self.base).to_path_buf(),
+            };
+            if !p.exists() {
+                return Err(SweepError::Invalid(vec![fe(
+                    "base",
+                    format!("\"{}\"", self.base),
+                    format!(
+                        "must be a built-in scenario ({}) or an existing scenario file",
+                        crate::scenarios::names().join(", ")
+                    ),
+                )]));
+            }
+            let text = std::fs::read_to_string(&p).map_err(|e| SweepError::Io {
+                path: p.display().to_string(),
+                reason: e.to_string(),
+            })?;
+            Spec::from_toml(&text).map_err(SweepError::Scenario)?
+        };
+        let mut v = Value::try_from(&spec).map_err(|e| SweepError::Parse(e.to_string()))?;
+        if let Some(o) = &self.overrides {
+            let mut errors = Vec::new();
+            apply_overrides(&mut v, "", o, &mut errors);
+            if !errors.is_empty() {
+                return Err(SweepError::Invalid(errors));
+            }
+        }
+        Ok(v)
+    }
+}
+
+/// Largest grid.
+pub const MAX_POINTS: usize = 1_000_000;
+
+fn apply_overrides(v: &mut Value, prefix: &str, table: &toml::Table, errors: &mut Vec<FieldError>) {
+    for (k, val) in table {
+        let p = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match val {
+            // `body.stiffness.x = 1` in TOML is a nested table: descend.
+            Value::Table(t) => apply_overrides(v, &p, t, errors),
+            _ => {
+                let r = if path::is_derived(&p) {
+                    match val {
+                        Value::Float(f) => path::set_number(v, &p, *f),
+                        Value::Integer(i) => path::set_number(v, &p, *i as f64),
+                        _ => Err("must be a number".into()),
+                    }
+                } else {
+                    path::set_value(v, &p, val.clone())
+                };
+                if let Err(rule) = r {
+                    errors.push(fe(format!("overrides.{p}"), val, rule));
+                }
+            }
+        }
+    }
+}
+
+fn expand_axis(i: usize, a: &AxisSpec) -> Result<Axis, Vec<FieldError>> {
+    let p = |f: &str| format!("axis[{i}].{f}");
+    let mut errors = Vec::new();
+    let range_given = a.from.is_some() || a.to.is_some() || a.count.is_some();
+    let log = match a.scale.as_deref() {
+        None | Some("linear") => false,
+        Some("log") => true,
+        Some(s) => {
+            errors.push(fe(
+                p("scale"),
+                format!("\"{s}\""),
+                "must be \"linear\" or \"log\"",
+            ));
+            false
+        }
+    };
+    let values = match (&a.values, range_given) {
+        (Some(_), true) => {
+            errors.push(fe(
+                p("values"),
+                "a list",
+                "give either values or from/to/count, not both",
+            ));
+            vec![]
+        }
+        (Some(vs), false) => {
+            if vs.is_empty() {
+                errors.push(fe(p("values"), "[]", "must hold at least one value"));
+            }
+            for (k, v) in vs.iter().enumerate() {
+                if !v.is_finite() {
+                    errors.push(fe(format!("axis[{i}].values[{k}]"), v, "must be finite"));
+                }
+            }
+            if a.scale.is_some() {
+                errors.push(fe(
+                    p("scale"),
+                    a.scale.clone().unwrap_or_default(),
+                    "applies to a range (from/to/count), not to a list of values",
+                ));
+            }
+            vs.clone()
+        }
+        (None, _) => {
+            let mut ok = true;
+            let mut need = |name: &str, v: Option<f64>| match v {
+                None => {
+                    errors.push(fe(
+                        p(name),
+                        "missing",
+                        "a range needs from, to and count (or give values)",
+                    ));
+                    ok = false;
+                    0.0
+                }
+                Some(x) if !x.is_finite() => {
+                    errors.push(fe(p(name), x, "must be finite"));
+                    ok = false;
+                    0.0
+                }
+                Some(x) => x,
+            };
+            let from = need("from", a.from);
+            let to = need("to", a.to);
+            let count = match a.count {
+                None => {
+                    errors.push(fe(
+                        p("count"),
+                        "missing",
+                        "a range needs from, to and count (or give values)",
+                    ));
+                    ok = false;
+                    0
+                }
+                Some(0) => {
+                    errors.push(fe(p("count"), 0, "must be >= 1"));
+                    ok = false;
+                    0
+                }
+                Some(c) => c as usize,
+            };
+            if log && ok && (from <= 0.0 || to <= 0.0) {
+                errors.push(fe(
+                    p("from"),
+                    format!("{from} .. {to}"),
+                    "a log range needs from > 0 and to > 0",
+                ));
+                ok = false;
+            }
+            if ok {
+                range(from, to, count, log)
+            } else {
+                vec![]
+            }
+        }
+    };
+    if a.path.is_empty() {
+        errors.push(fe(p("path"), "\"\"", "must name a parameter"));
+    }
+    if errors.is_empty() {
+        Ok(Axis {
+            path: a.path.clone(),
+            values,
+            log,
+        })
+    } else {
+        Err(errors)
+    }
+}
+
+/// `count` values from `from` to `to` (both included), linear or geometric. The end points are
+/// exact.
+pub fn range(from: f64, to: f64, count: usize, log: bool) -> Vec<f64> {
+    if count == 1 {
+        return vec![from];
+    }
+    let n = (count - 1) as f64;
+    (0..count)
+        .map(|k| {
+            if k == 0 {
+                from
+            } else if k == count - 1 {
+                to
+            } else {
+                let s = k as f64 / n;
+                if log {
+                    (from.ln() + s * (to.ln() - from.ln())).exp()
+                } else {
+                    from + s * (to - from)
+                }
+            }
+        })
+        .collect()
+}

@@ -1,0 +1,476 @@
+//! Sweeps: many machines at once, in parallel, with the averaged theory and the time-domain
+//! simulation side by side.
+//!
+//! A sweep description ([`SweepSpec`], TOML, documented in `docs/sweeps.md`) names a base
+//! scenario, overrides, axes (parameter path + values) and what to compute. [`Plan`] resolves
+//! it: the grid is the product of the axes, point `i` is a full scenario that passes the
+//! scenario's own validation. [`run`] evaluates the points in parallel (rayon), appends each
+//! finished point to a journal in the sweep directory, skips points already there, and returns
+//! the final [`Table`], sorted by point index, identical for any number of threads.
+//!
+//! Progress is reported through [`Observer`]; the library prints nothing.
+
+pub mod description;
+pub mod path;
+pub mod point;
+pub mod store;
+pub mod theory_adapter;
+
+pub use description::{Axis, Compute, SweepSpec};
+pub use point::PointRecord;
+
+use crate::error::FieldError;
+use crate::model::Model;
+use crate::spec::Spec;
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+use std::path::Path;
+use toml::Value;
+
+/// Everything that can stop a whole sweep (a single point never does).
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    /// The description is not valid TOML or does not match the format.
+    #[error("sweep description could not be read: {0}")]
+    Parse(String),
+    /// The description breaks one or more rules.
+    #[error("sweep description is invalid:\n{}", .0.iter().map(|e| format!("  - {e}")).collect::<Vec<_>>().join("\n"))]
+    Invalid(Vec<FieldError>),
+    /// The base scenario cannot be loaded.
+    #[error("base scenario: {0}")]
+    Scenario(crate::Error),
+    /// A file could not be read or written.
+    #[error("{path}: {reason}")]
+    Io {
+        /// The file.
+        path: String,
+        /// What went wrong.
+        reason: String,
+    },
+    /// The directory holds the results of a different sweep.
+    #[error("{dir} holds another sweep: found {found}, this sweep is {expected}; use another output directory or remove it")]
+    Mismatch {
+        /// The directory.
+        dir: String,
+        /// What it holds.
+        found: String,
+        /// What this sweep is.
+        expected: String,
+    },
+    /// A thread pool could not be built.
+    #[error("threads: {0}")]
+    Threads(String),
+}
+
+/// Built-in sweeps: (name, TOML text).
+pub const BUILTIN: &[(&str, &str)] = &[
+    (
+        "paper-regions",
+        include_str!("../../../../sweeps/paper-regions.toml"),
+    ),
+    (
+        "paper-transmission",
+        include_str!("../../../../sweeps/paper-transmission.toml"),
+    ),
+];
+
+/// Names of the built-in sweeps.
+pub fn builtin_names() -> Vec<&'static str> {
+    BUILTIN.iter().map(|(n, _)| *n).collect()
+}
+
+/// TOML text of a built-in sweep.
+pub fn builtin_text(name: &str) -> Option<&'static str> {
+    BUILTIN.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
+}
+
+/// A resolved sweep: base scenario value, expanded axes, what to compute, and its fingerprint.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// Name of the sweep.
+    pub name: String,
+    /// Description of the sweep.
+    pub description: String,
+    /// What is computed per point.
+    pub compute: Compute,
+    /// The axes; point `i` is row-major over them, the last axis fastest.
+    pub axes: Vec<Axis>,
+    /// The base scenario with the overrides applied.
+    pub base: Value,
+    /// Tolerance of the phase comparison, deg.
+    pub tolerance_deg: f64,
+    /// Hash of everything that determines the results (not of the thread count).
+    pub fingerprint: String,
+}
+
+impl Plan {
+    /// Loads a built-in sweep by name or a sweep file by path.
+    pub fn load(arg: &str) -> Result<Plan, SweepError> {
+        if let Some(text) = builtin_text(arg) {
+            let mut spec = SweepSpec::from_toml(text)?;
+            spec.name.get_or_insert_with(|| arg.to_string());
+            return Plan::new(&spec, None);
+        }
+        let p = Path::new(arg);
+        if !p.exists() {
+            return Err(SweepError::Invalid(vec![FieldError {
+                path: "SWEEP".into(),
+                value: format!("\"{arg}\""),
+                rule: format!(
+                    "must be a built-in sweep ({}) or an existing sweep file",
+                    builtin_names().join(", ")
+                ),
+            }]));
+        }
+        let text = std::fs::read_to_string(p).map_err(|e| SweepError::Io {
+            path: arg.to_string(),
+            reason: e.to_string(),
+        })?;
+        let mut spec = SweepSpec::from_toml(&text)?;
+        if spec.name.is_none() {
+            spec.name = p.file_stem().map(|s| s.to_string_lossy().to_string());
+        }
+        Plan::new(&spec, p.parent())
+    }
+
+    /// Resolves a description; `dir` is where a relative base scenario path is looked up.
+    pub fn new(spec: &SweepSpec, dir: Option<&Path>) -> Result<Plan, SweepError> {
+        let mut errors = Vec::new();
+        let compute = spec.compute_mode().map_err(|e| errors.push(e)).ok();
+        let axes = spec
+            .expand_axes()
+            .map_err(|mut e| errors.append(&mut e))
+            .ok();
+        let cmp = spec.compare.clone().unwrap_or_default();
+        let tolerance_deg = cmp
+            .tolerance_deg
+            .unwrap_or(description::DEFAULT_TOLERANCE_DEG);
+        if !(tolerance_deg.is_finite() && tolerance_deg > 0.0) {
+            errors.push(FieldError {
+                path: "compare.tolerance_deg".into(),
+                value: tolerance_deg.to_string(),
+                rule: "must be > 0".into(),
+            });
+        }
+        let base = spec.base_value(dir);
+        let base = match base {
+            Ok(b) => Some(b),
+            Err(SweepError::Invalid(mut e)) => {
+                errors.append(&mut e);
+                None
+            }
+            Err(e) => return Err(e),
+        };
+        let (Some(compute), Some(axes), Some(base), true) =
+            (compute, axes, base, errors.is_empty())
+        else {
+            return Err(SweepError::Invalid(errors));
+        };
+        // The overrides must leave a readable scenario.
+        if let Err(e) = deserialize(&base) {
+            return Err(SweepError::Invalid(vec![FieldError {
+                path: "overrides".into(),
+                value: spec
+                    .overrides
+                    .as_ref()
+                    .map(|o| o.keys().cloned().collect::<Vec<_>>().join(", "))
+                    .unwrap_or_default(),
+                rule: format!("must leave a valid scenario ({e})"),
+            }]));
+        }
+        // Every axis path must be settable; checked once on the base with the first value.
+        for (i, a) in axes.iter().enumerate() {
+            let mut v = base.clone();
+            if let Err(rule) = path::set_number(&mut v, &a.path, a.values[0]) {
+                errors.push(FieldError {
+                    path: format!("axis[{i}].path"),
+                    value: format!("\"{}\"", a.path),
+                    rule,
+                });
+            } else if let Err(e) = deserialize(&v) {
+                if e.contains("unknown field") {
+                    errors.push(FieldError {
+                        path: format!("axis[{i}].path"),
+                        value: format!("\"{}\"", a.path),
+                        rule: format!("is not a scenario parameter ({e})"),
+                    });
+                }
+            }
+        }
+        if !errors.is_empty() {
+            return Err(SweepError::Invalid(errors));
+        }
+        let name = spec.name.clone().unwrap_or_else(|| "sweep".into());
+        let mut plan = Plan {
+            name,
+            description: spec.description.clone().unwrap_or_default(),
+            compute,
+            axes,
+            base,
+            tolerance_deg,
+            fingerprint: String::new(),
+        };
+        plan.fingerprint = plan.compute_fingerprint();
+        Ok(plan)
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.axes.iter().map(|a| a.values.len()).product()
+    }
+
+    /// True for an empty grid.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Axis indices of point `i` (last axis fastest).
+    pub fn indices(&self, mut i: usize) -> Vec<usize> {
+        let mut idx = vec![0; self.axes.len()];
+        for (k, a) in self.axes.iter().enumerate().rev() {
+            let n = a.values.len();
+            idx[k] = i % n;
+            i /= n;
+        }
+        idx
+    }
+
+    /// Axis values of point `i`.
+    pub fn values(&self, i: usize) -> Vec<f64> {
+        self.indices(i)
+            .iter()
+            .zip(&self.axes)
+            .map(|(&k, a)| a.values[k])
+            .collect()
+    }
+
+    /// The scenario of a point with the given axis values: plain paths first, then the derived
+    /// ones (`eta` then scales the rotor[0].mass of the point).
+    pub fn spec(&self, values: &[f64]) -> Result<Spec, String> {
+        let mut v = self.base.clone();
+        let mut order: Vec<usize> = (0..self.axes.len()).collect();
+        order.sort_by_key(|&k| path::is_derived(&self.axes[k].path));
+        for k in order {
+            let a = &self.axes[k];
+            path::set_number(&mut v, &a.path, values[k]).map_err(|e| format!("{}: {e}", a.path))?;
+        }
+        let mut spec = deserialize(&v)?;
+        if spec.name.is_none() {
+            spec.name = Some(self.name.clone());
+        }
+        Ok(spec)
+    }
+
+    /// The validated machine of a point.
+    pub fn model(&self, values: &[f64]) -> Result<Model, String> {
+        self.spec(values)?.validate().map_err(|e| e.to_string())
+    }
+
+    fn compute_fingerprint(&self) -> String {
+        let mut s = String::new();
+        s.push_str(concat!("vibrosync ", env!("CARGO_PKG_VERSION"), "\n"));
+        s.push_str(self.compute.name());
+        s.push('\n');
+        for a in &self.axes {
+            s.push_str(&a.path);
+            for v in &a.values {
+                s.push(' ');
+                s.push_str(&point::fmt_f64(*v));
+            }
+            s.push('\n');
+        }
+        s.push_str(&point::fmt_f64(self.tolerance_deg));
+        s.push('\n');
+        s.push_str(&toml::to_string(&self.base).unwrap_or_default());
+        format!("{:016x}", fnv1a(s.as_bytes()))
+    }
+}
+
+fn deserialize(v: &Value) -> Result<Spec, String> {
+    v.clone()
+        .try_into::<Spec>()
+        .map_err(|e| e.to_string().trim().replace('\n', " "))
+}
+
+/// FNV-1a, 64 bit: a hash that is the same on every platform and Rust version.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= *b as u64;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+/// Progress of a running sweep. Called from worker threads.
+pub trait Observer: Sync {
+    /// The sweep starts: `total` points, `already_done` of them found in the directory.
+    fn started(&self, _total: usize, _already_done: usize) {}
+    /// A point has finished (and is in the journal).
+    fn point_finished(&self, _record: &PointRecord) {}
+}
+
+/// An observer that does nothing.
+pub struct Silent;
+impl Observer for Silent {}
+
+/// How to run a sweep.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions<'a> {
+    /// Worker threads (default: rayon's choice, one per core).
+    pub threads: Option<usize>,
+    /// Sweep directory for the journal and the final table; `None` keeps everything in memory.
+    pub dir: Option<&'a Path>,
+}
+
+/// The outcome of [`run`].
+#[derive(Debug, Clone)]
+pub struct RunReport {
+    /// The final table.
+    pub table: Table,
+    /// Points computed in this run.
+    pub computed: usize,
+    /// Points found finished in the directory and not computed again.
+    pub skipped: usize,
+}
+
+/// Runs a sweep: evaluates every point not yet in the directory's journal, in parallel, and
+/// writes the final table.
+pub fn run(
+    plan: &Plan,
+    opts: &RunOptions,
+    observer: &dyn Observer,
+) -> Result<RunReport, SweepError> {
+    let (store, mut done) = match opts.dir {
+        Some(d) => {
+            let (s, done) = store::Store::open(d, plan)?;
+            (Some(s), done)
+        }
+        None => (None, BTreeMap::new()),
+    };
+    let todo: Vec<usize> = (0..plan.len()).filter(|i| !done.contains_key(i)).collect();
+    let skipped = done.len();
+    observer.started(plan.len(), skipped);
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = opts.threads {
+        if n == 0 {
+            return Err(SweepError::Threads("must be >= 1, got 0".into()));
+        }
+        builder = builder.num_threads(n);
+    }
+    let pool = builder
+        .build()
+        .map_err(|e| SweepError::Threads(e.to_string()))?;
+    let fresh: Vec<PointRecord> = pool.install(|| {
+        todo.par_iter()
+            .map(|&i| {
+                let r = point::evaluate(plan, i);
+                if let Some(s) = &store {
+                    s.append(&r)?;
+                }
+                observer.point_finished(&r);
+                Ok(r)
+            })
+            .collect::<Result<Vec<_>, SweepError>>()
+    })?;
+    let computed = fresh.len();
+    for r in fresh {
+        done.insert(r.index, r);
+    }
+    let table = Table::from_records(done.into_values());
+    if let Some(s) = &store {
+        s.write_table(&table.to_csv())?;
+    }
+    Ok(RunReport {
+        table,
+        computed,
+        skipped,
+    })
+}
+
+/// The final table: one row per point, sorted by index; columns in first appearance order over
+/// the sorted rows, `status` last.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table {
+    /// Column names.
+    pub columns: Vec<String>,
+    /// Rows (cells as text; empty where a point has no value).
+    pub rows: Vec<Vec<String>>,
+}
+
+impl Table {
+    /// Builds the table from records sorted by index.
+    pub fn from_records(records: impl IntoIterator<Item = PointRecord>) -> Table {
+        let records: Vec<PointRecord> = records.into_iter().collect();
+        let mut columns: Vec<String> = Vec::new();
+        for r in &records {
+            for (c, _) in &r.cells {
+                if c != "status" && !columns.contains(c) {
+                    columns.push(c.clone());
+                }
+            }
+        }
+        columns.push("status".into());
+        let pos: BTreeMap<&str, usize> = columns
+            .iter()
+            .enumerate()
+            .map(|(k, c)| (c.as_str(), k))
+            .collect();
+        let rows = records
+            .iter()
+            .map(|r| {
+                let mut row = vec![String::new(); columns.len()];
+                for (c, v) in &r.cells {
+                    if let Some(&k) = pos.get(c.as_str()) {
+                        row[k] = v.clone();
+                    }
+                }
+                row
+            })
+            .collect();
+        Table { columns, rows }
+    }
+
+    /// The table as CSV (RFC 4180 quoting).
+    pub fn to_csv(&self) -> String {
+        let mut s = String::new();
+        let line = |cells: &[String], s: &mut String| {
+            let q: Vec<String> = cells.iter().map(|c| csv_field(c)).collect();
+            s.push_str(&q.join(","));
+            s.push('\n');
+        };
+        line(&self.columns, &mut s);
+        for r in &self.rows {
+            line(r, &mut s);
+        }
+        s
+    }
+
+    /// The cells of a column, `None` if there is no such column.
+    pub fn column(&self, name: &str) -> Option<Vec<&str>> {
+        let k = self.columns.iter().position(|c| c == name)?;
+        Some(self.rows.iter().map(|r| r[k].as_str()).collect())
+    }
+
+    /// A column as numbers (`true`/`false` as 1/0; NaN where empty or not a number).
+    pub fn numbers(&self, name: &str) -> Option<Vec<f64>> {
+        Some(
+            self.column(name)?
+                .iter()
+                .map(|c| match *c {
+                    "true" => 1.0,
+                    "false" => 0.0,
+                    _ => c.parse().unwrap_or(f64::NAN),
+                })
+                .collect(),
+        )
+    }
+}
+
+fn csv_field(c: &str) -> String {
+    if c.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", c.replace('"', "\"\""))
+    } else {
+        c.to_string()
+    }
+}

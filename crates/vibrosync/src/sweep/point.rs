@@ -1,0 +1,293 @@
+//! Evaluating one point of a sweep: build the machine, run the theory and/or the simulation,
+//! and flatten the results into named cells. A failure becomes the point's `status`.
+
+use super::theory_adapter::{self, TheoryPoint};
+use super::Plan;
+use crate::analysis::{analyze_windows, wrap_pm180, WindowSummary};
+use crate::model::Model;
+
+/// The result of one point: its index in the grid and its cells (column, text) in order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointRecord {
+    /// Index of the point in the grid (last axis fastest).
+    pub index: usize,
+    /// (column, value) pairs; the last one is `status`.
+    pub cells: Vec<(String, String)>,
+}
+
+impl PointRecord {
+    /// The value of a column, if the point has it.
+    pub fn get(&self, column: &str) -> Option<&str> {
+        self.cells
+            .iter()
+            .find(|(c, _)| c == column)
+            .map(|(_, v)| v.as_str())
+    }
+
+    /// `ok`, or the reasons the point failed.
+    pub fn status(&self) -> &str {
+        self.get("status").unwrap_or("")
+    }
+}
+
+/// Formats a number so that it reads back to the same bits (`NaN`, `inf`, `-inf` as such).
+pub fn fmt_f64(v: f64) -> String {
+    if v.is_nan() {
+        "NaN".into()
+    } else if v.is_infinite() {
+        if v > 0.0 { "inf" } else { "-inf" }.into()
+    } else {
+        format!("{v}")
+    }
+}
+
+struct Cells(Vec<(String, String)>);
+
+impl Cells {
+    fn num(&mut self, c: impl Into<String>, v: f64) {
+        self.0.push((c.into(), fmt_f64(v)));
+    }
+    fn text(&mut self, c: impl Into<String>, v: impl Into<String>) {
+        self.0.push((c.into(), v.into()));
+    }
+    fn opt(&mut self, c: impl Into<String>, v: Option<f64>) {
+        self.0.push((c.into(), v.map(fmt_f64).unwrap_or_default()));
+    }
+}
+
+/// One line, no separators that would need care in a log (the CSV writer quotes anyway).
+fn one_line(s: &str) -> String {
+    s.split('\n')
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// Evaluates point `index` of `plan`. Never panics on a bad machine: every failure (invalid
+/// scenario, theory not applicable, integration failure, non-finite result, even a panic in the
+/// solver) is recorded in `status`.
+pub fn evaluate(plan: &Plan, index: usize) -> PointRecord {
+    let values = plan.values(index);
+    let mut cells = Cells(Vec::new());
+    cells.text("index", index.to_string());
+    for (a, v) in plan.axes.iter().zip(&values) {
+        cells.num(a.path.clone(), *v);
+    }
+    let mut errors: Vec<String> = Vec::new();
+    let body = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let mut c = Cells(Vec::new());
+        let mut errs = Vec::new();
+        match plan.model(&values) {
+            Ok(model) => results(plan, &model, &mut c, &mut errs),
+            Err(e) => errs.push(format!("invalid machine: {}", one_line(&e))),
+        }
+        (c, errs)
+    }));
+    match body {
+        Ok((c, mut e)) => {
+            cells.0.extend(c.0);
+            errors.append(&mut e);
+        }
+        Err(p) => {
+            let msg = p
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_else(|| "unknown panic".into());
+            errors.push(format!("internal error: {}", one_line(&msg)));
+        }
+    }
+    let status = if errors.is_empty() {
+        "ok".to_string()
+    } else {
+        errors.join("; ")
+    };
+    cells.text("status", status);
+    PointRecord {
+        index,
+        cells: cells.0,
+    }
+}
+
+fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
+    let mut b = vec![0.0];
+    b.extend(model.event_times());
+    b.push(model.duration);
+    let n_windows = b.len() - 1;
+
+    // Theory per schedule interval, computed once per motor configuration.
+    let mut theory: Vec<Option<TheoryPoint>> = vec![None; n_windows];
+    if plan.compute.theory() {
+        let mut cache: Vec<(Vec<bool>, Result<TheoryPoint, String>)> = Vec::new();
+        for (k, t) in theory.iter_mut().enumerate() {
+            let on = model.motors_on_at(b[k]);
+            if !cache.iter().any(|(o, _)| *o == on) {
+                let r = theory_adapter::evaluate(model, &on).and_then(|t| {
+                    let finite = t.speed_rpm.is_finite() || !t.synchronizable;
+                    let angle_ok = t.two_alpha_deg.map_or(true, f64::is_finite);
+                    if finite && angle_ok {
+                        Ok(t)
+                    } else {
+                        Err("non-finite result".into())
+                    }
+                });
+                if let Err(e) = &r {
+                    errs.push(format!("theory: {}", one_line(e)));
+                }
+                cache.push((on.clone(), r));
+            }
+            *t = cache
+                .iter()
+                .find(|(o, _)| *o == on)
+                .and_then(|(_, r)| r.as_ref().ok().cloned());
+        }
+    }
+
+    let mut windows: Option<Vec<WindowSummary>> = None;
+    if plan.compute.simulation() {
+        match crate::simulate::simulate(model) {
+            Ok(r) => {
+                let ws = analyze_windows(model, &r.trajectory);
+                match first_non_finite(&ws) {
+                    None => windows = Some(ws),
+                    Some(what) => errs.push(format!("simulation: non-finite result ({what})")),
+                }
+            }
+            Err(e) => errs.push(format!("simulation: {}", one_line(&e.to_string()))),
+        }
+    }
+
+    let nr = model.rotors.len();
+    let names = amplitude_names(model);
+    for k in 0..n_windows {
+        let p = format!("w{}_", k + 1);
+        let on = model.motors_on_at(b[k]);
+        let on_names: Vec<&str> = model
+            .motors
+            .iter()
+            .zip(&on)
+            .filter(|(_, &o)| o)
+            .map(|(m, _)| m.name.as_str())
+            .collect();
+        c.text(format!("{p}motors_on"), on_names.join("+"));
+        if plan.compute.theory() {
+            let t = theory[k].as_ref();
+            c.text(
+                format!("{p}theory_synchronized"),
+                t.map(|t| t.predicts_synchronization().to_string())
+                    .unwrap_or_default(),
+            );
+            c.opt(
+                format!("{p}theory_2alpha_deg"),
+                t.and_then(|t| t.two_alpha_deg),
+            );
+            c.opt(format!("{p}theory_speed_rpm"), t.map(|t| t.speed_rpm));
+            c.opt(format!("{p}theory_margin"), t.map(|t| t.margin()));
+            c.opt(format!("{p}theory_tc_nm"), t.map(|t| t.tc_nm));
+            c.opt(format!("{p}theory_td_nm"), t.map(|t| t.td_nm));
+            c.opt(format!("{p}theory_zeta"), t.map(|t| t.zeta));
+            c.opt(format!("{p}theory_h0"), t.map(|t| t.h0));
+            c.text(
+                format!("{p}theory_region"),
+                t.map(|t| t.region().label()).unwrap_or_default(),
+            );
+        }
+        let w = windows.as_ref().and_then(|ws| ws.get(k));
+        if plan.compute.simulation() {
+            c.text(
+                format!("{p}synchronized"),
+                w.and_then(|w| w.synchronized)
+                    .map(|s| s.to_string())
+                    .unwrap_or_default(),
+            );
+            for j in 1..nr {
+                let sfx = if nr == 2 {
+                    String::new()
+                } else {
+                    format!("_1{}", j + 1)
+                };
+                c.opt(
+                    format!("{p}2alpha_deg{sfx}"),
+                    w.and_then(|w| w.phase_deg.get(j - 1).copied()),
+                );
+                c.opt(
+                    format!("{p}spread_deg{sfx}"),
+                    w.and_then(|w| w.phase_spread_deg.get(j - 1).copied()),
+                );
+            }
+            for i in 0..nr {
+                c.opt(
+                    format!("{p}speed_rpm_{}", i + 1),
+                    w.and_then(|w| w.speed_rpm.get(i).copied()),
+                );
+            }
+            for n in &names {
+                c.opt(
+                    format!("{p}amp_{n}"),
+                    w.and_then(|w| w.amplitudes.get(n).copied()),
+                );
+            }
+        }
+        if plan.compute.theory() && plan.compute.simulation() {
+            let (err, agree) = match (theory[k].as_ref(), w) {
+                (Some(t), Some(w)) => {
+                    let sim_sync = w.synchronized.unwrap_or(false);
+                    let th_sync = t.predicts_synchronization();
+                    let err = match (t.two_alpha_deg, w.phase_deg.first()) {
+                        (Some(a), Some(b)) if th_sync && sim_sync => Some(wrap_pm180(a - b)),
+                        _ => None,
+                    };
+                    let agree =
+                        th_sync == sim_sync && err.map_or(true, |e| e.abs() <= plan.tolerance_deg);
+                    (err, Some(agree))
+                }
+                _ => (None, None),
+            };
+            c.opt(format!("{p}phase_error_deg"), err);
+            c.text(
+                format!("{p}agree"),
+                agree.map(|a| a.to_string()).unwrap_or_default(),
+            );
+        }
+    }
+}
+
+/// Names of the amplitudes the analysis reports for this model, in its order.
+fn amplitude_names(model: &Model) -> Vec<String> {
+    let mut v: Vec<String> = model
+        .body
+        .dofs
+        .iter()
+        .map(|d| format!("{}_{}", d.name(), d.unit()))
+        .collect();
+    for p in &model.points {
+        for axis in ["x", "y", "z"] {
+            v.push(format!("{}.{}_m", p.name, axis));
+        }
+    }
+    v.sort();
+    v
+}
+
+fn first_non_finite(ws: &[WindowSummary]) -> Option<String> {
+    for (k, w) in ws.iter().enumerate() {
+        let k = k + 1;
+        for (i, v) in w.speed_rpm.iter().enumerate() {
+            if !v.is_finite() {
+                return Some(format!("w{k}_speed_rpm_{} = {}", i + 1, fmt_f64(*v)));
+            }
+        }
+        for v in &w.phase_deg {
+            if !v.is_finite() {
+                return Some(format!("w{k}_2alpha_deg = {}", fmt_f64(*v)));
+            }
+        }
+        for (n, v) in &w.amplitudes {
+            if !v.is_finite() {
+                return Some(format!("w{k}_amp_{n} = {}", fmt_f64(*v)));
+            }
+        }
+    }
+    None
+}
