@@ -1,0 +1,124 @@
+//! The averaged theory against the time-domain simulation of the full model, for the paper's
+//! rig with eta in {1.0, 0.8} and r_psi in {0.3, 0.6, 0.9, 1.1, 1.5}: both motors on, then
+//! motor 2 off. Steady speed within 0.05 r/min and 2alpha within 0.1 deg, except where
+//! docs/theory.md documents a larger bound (the (m1 - m2) l0 inertial coupling that eq. (9)
+//! omits; it vanishes for eta = 1).
+
+use vibrosync::analysis::{analyze_windows, wrap_pm180};
+use vibrosync::theory::{self, Options};
+
+/// Motor 1 on at 0 s, motor 2 on at 3 s, motor 2 off at 40 s, end at 70 s.
+fn case(eta: f64, r_psi: f64) -> vibrosync::Model {
+    let mut spec = vibrosync::scenarios::builtin("paper-fig9").unwrap();
+    spec.rotors[1].mass = eta * spec.rotors[0].mass;
+    spec.rotors[0].axial_r_psi = Some(r_psi);
+    spec.rotors[1].axial_r_psi = Some(-r_psi);
+    spec.schedule[2].t = 40.0;
+    spec.duration = 70.0;
+    spec.validate().unwrap()
+}
+
+/// Phase bound (deg) documented in docs/theory.md for the cases where 0.1 deg does not hold.
+fn phase_bound(eta: f64, r_psi: f64) -> f64 {
+    if eta != 1.0 && r_psi == 1.1 {
+        0.2
+    } else {
+        0.1
+    }
+}
+
+#[test]
+fn theory_matches_simulation_on_the_papers_rig() {
+    let mut table = String::from("eta  r_psi  motors    sim r/min   theory r/min  d r/min   sim 2a deg  theory 2a deg  d deg\n");
+    let mut failures = vec![];
+    for eta in [1.0, 0.8] {
+        for r_psi in [0.3, 0.6, 0.9, 1.1, 1.5] {
+            let model = case(eta, r_psi);
+            let th = theory::analyze(&model, &Options::default()).unwrap();
+            let run = vibrosync::simulate::simulate(&model).unwrap();
+            let windows = analyze_windows(&model, &run.trajectory);
+            assert_eq!(windows.len(), 3);
+            for w in &windows[1..] {
+                let cfg = th
+                    .configurations
+                    .iter()
+                    .find(|c| c.intervals.iter().any(|iv| iv[0] == w.interval[0]))
+                    .unwrap();
+                let label = w.motors_on.join("+");
+                let Some(s) = cfg.stable() else {
+                    // No synchronized state in theory: the simulation must not lock either.
+                    assert_eq!(
+                        w.synchronized,
+                        Some(false),
+                        "eta {eta} r_psi {r_psi} {label}: {}",
+                        cfg.verdict
+                    );
+                    table.push_str(&format!("{eta:<4} {r_psi:<6} {label:<15} not synchronized (theory and simulation)\n"));
+                    continue;
+                };
+                let q = &s.quantities;
+                assert_eq!(
+                    w.synchronized,
+                    Some(true),
+                    "eta {eta} r_psi {r_psi} {label}"
+                );
+                let d_speed = w.speed_rpm[0] - q.speed_rpm;
+                let d_speed2 = w.speed_rpm[1] - q.speed_rpm;
+                let d_phase = wrap_pm180(w.phase_deg[0] - q.two_alpha_deg);
+                table.push_str(&format!(
+                    "{eta:<4} {r_psi:<6} {label:<15} {:>10.4} {:>12.4} {:>8.4} {:>11.4} {:>12.4} {:>8.4}\n",
+                    w.speed_rpm[0], q.speed_rpm, d_speed, w.phase_deg[0], q.two_alpha_deg, d_phase
+                ));
+                if d_speed.abs() > 0.05
+                    || d_speed2.abs() > 0.05
+                    || d_phase.abs() > phase_bound(eta, r_psi)
+                {
+                    failures.push(format!("eta {eta} r_psi {r_psi} {label}: d speed {d_speed:.4} r/min, d phase {d_phase:.4} deg"));
+                }
+                if eta == 1.0 {
+                    // Without the (m1 - m2) l0 coupling the agreement is far tighter than the
+                    // specification: the remaining difference is the averaging error itself.
+                    assert!(
+                        d_speed.abs() < 1e-3 && d_phase.abs() < 1e-3,
+                        "eta 1 r_psi {r_psi} {label}: {d_speed} {d_phase}"
+                    );
+                }
+            }
+        }
+    }
+    println!("{table}");
+    assert!(failures.is_empty(), "{}\n{table}", failures.join("\n"));
+}
+
+#[test]
+fn fig9_and_fig10_scenarios_match_the_theory() {
+    // The built-in experiments: both motors on, and the switch-off interval of Fig. 9 (long
+    // enough to settle); Fig. 10's 3 s switch-off interval is too short to settle and is not
+    // compared.
+    for (name, intervals) in [("paper-fig9", vec![1, 2]), ("paper-fig10", vec![1, 3])] {
+        let model = vibrosync::scenarios::builtin(name)
+            .unwrap()
+            .validate()
+            .unwrap();
+        let th = theory::analyze(&model, &Options::default()).unwrap();
+        let run = vibrosync::simulate::simulate(&model).unwrap();
+        let windows = analyze_windows(&model, &run.trajectory);
+        for k in intervals {
+            let w = &windows[k];
+            let cfg = th
+                .configurations
+                .iter()
+                .find(|c| c.intervals.iter().any(|iv| iv[0] == w.interval[0]))
+                .unwrap();
+            let q = &cfg.stable().unwrap().quantities;
+            assert!(
+                (w.speed_rpm[0] - q.speed_rpm).abs() < 0.05,
+                "{name} interval {k}"
+            );
+            assert!(
+                wrap_pm180(w.phase_deg[0] - q.two_alpha_deg).abs() < 0.1,
+                "{name} interval {k}"
+            );
+        }
+    }
+}
