@@ -97,15 +97,6 @@ pub fn trajectory_csv(model: &Model, r: &SimulationResult) -> String {
     s
 }
 
-/// A number in the shortest readable form (scientific notation for very small or large values).
-pub fn fmt_num(v: f64) -> String {
-    if v != 0.0 && (v.abs() < 1e-3 || v.abs() >= 1e6) {
-        format!("{v:e}")
-    } else {
-        format!("{}", (v * 1e9).round() / 1e9)
-    }
-}
-
 /// Short human-readable summary.
 pub fn print_summary(model: &Model, s: &Summary) {
     println!(
@@ -123,7 +114,7 @@ pub fn print_summary(model: &Model, s: &Summary) {
             format!(
                 "{} = {} {} ({:?})",
                 p.name,
-                fmt_num(p.value),
+                vibrosync::analysis::fmt_num(p.value),
                 p.unit,
                 p.source
             )

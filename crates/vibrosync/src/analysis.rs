@@ -109,6 +109,15 @@ pub fn rpm(w: f64) -> f64 {
     w * 60.0 / (2.0 * std::f64::consts::PI)
 }
 
+/// A number in the shortest readable form (scientific notation for very small or large values).
+pub fn fmt_num(v: f64) -> String {
+    if v != 0.0 && (v.abs() < 1e-3 || v.abs() >= 1e6) {
+        format!("{v:e}")
+    } else {
+        format!("{}", (v * 1e9).round() / 1e9)
+    }
+}
+
 /// Half the peak-to-peak value of a sampled signal, with the extremes refined by a parabola
 /// through the extreme sample and its neighbours.
 pub fn half_peak_to_peak(v: &[f64]) -> f64 {

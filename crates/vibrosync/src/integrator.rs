@@ -360,8 +360,8 @@ impl DenseStep for HermiteDense<'_> {
         let h10 = s * s * s - 2.0 * s * s + s;
         let h01 = -2.0 * s * s * s + 3.0 * s * s;
         let h11 = s * s * s - s * s;
-        for i in 0..out.len() {
-            out[i] = h00 * self.y0[i]
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = h00 * self.y0[i]
                 + h10 * self.h * self.f0[i]
                 + h01 * self.y1[i]
                 + h11 * self.h * self.f1[i];

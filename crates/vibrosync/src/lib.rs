@@ -10,6 +10,8 @@
 //! [`analysis::Summary`].
 
 pub mod analysis;
+pub mod check;
+pub mod design;
 pub mod dynamics;
 pub mod error;
 pub mod induction_motor;

@@ -1,0 +1,331 @@
+//! `vibrosync check`: the design check, in the terminal and as a self-contained HTML report.
+
+use crate::output::write_atomic;
+use anyhow::{Context, Result};
+use std::fmt::Write as _;
+use std::path::Path;
+use vibrosync::check::{simulated_check, Experiment, MotionType};
+use vibrosync::design::{design_findings, DesignFindings};
+
+/// Options of the command.
+pub struct CheckArgs<'a> {
+    /// Built-in name or TOML path.
+    pub scenario: &'a str,
+    /// Output directory of the report.
+    pub out: &'a Path,
+    /// One line per question (for CI logs).
+    pub compact: bool,
+}
+
+fn motion_words(m: Option<MotionType>) -> &'static str {
+    match m {
+        Some(MotionType::Circle) => "spatial circle motion",
+        Some(MotionType::Cone) => "spatial cone motion",
+        Some(MotionType::Mixed) => "mixed motion",
+        None => "single rotor",
+    }
+}
+
+fn verdict(e: &Experiment) -> String {
+    let w = &e.result;
+    match w.synchronized {
+        Some(true) => format!(
+            "synchronized at {:.2} r/min, 2alpha = {:.2} deg ({})",
+            w.speed_rpm[0],
+            deg360(w.phase_deg[0]),
+            motion_words(e.motion)
+        ),
+        Some(false) => format!(
+            "NOT synchronized (speeds {} r/min, phase drift {:.1} deg over the window)",
+            w.speed_rpm
+                .iter()
+                .map(|v| format!("{v:.1}"))
+                .collect::<Vec<_>>()
+                .join(" / "),
+            w.phase_drift_deg.first().copied().unwrap_or(0.0)
+        ),
+        None => "single rotor".into(),
+    }
+}
+
+/// Text lines of the check: (question, answer), shared by the terminal and the HTML.
+fn answers(f: &DesignFindings) -> Vec<(String, String)> {
+    let s = &f.simulated;
+    let mut v = Vec::new();
+    let t = &f.theory;
+    v.push((
+        "Will it synchronize?".to_string(),
+        format!(
+            "{} Time domain (all motors on from t = 0): {}.",
+            t.synchronize_text,
+            verdict(&s.startup)
+        ),
+    ));
+    let mut amp = String::new();
+    for (k, a) in &s.startup.result.amplitudes {
+        if k.ends_with("_m") && !k.ends_with(".z_m") {
+            let _ = write!(amp, "{k} {:.3} mm, ", a * 1e3);
+        }
+    }
+    v.push((
+        "In which state?".to_string(),
+        format!(
+            "{} Amplitudes: {}.",
+            t.state_text,
+            amp.trim_end_matches(", ")
+        ),
+    ));
+    v.push((
+        "How robust?".to_string(),
+        format!(
+            "{} Time to lock after start-up: {}.",
+            t.robust_text,
+            match s.time_to_lock_s {
+                Some(x) => format!(
+                    "{x:.1} s (phase within {} deg of its final value)",
+                    s.lock_tolerance_deg
+                ),
+                None => "does not lock within the run".into(),
+            }
+        ),
+    ));
+    for (e, th) in s.motor_failure.iter().zip(&t.failure_text) {
+        v.push((
+            format!("What if {}?", e.label),
+            format!("{th} Time domain: {}.", verdict(e)),
+        ));
+    }
+    v.push(("What to change?".to_string(), t.change_text.clone()));
+    v.push(("What was assumed?".to_string(), f.assumptions.join(" ")));
+    v
+}
+
+/// Degrees in [0, 360) for display: values that round to 360.00 show as 0.00.
+fn deg360(a: f64) -> f64 {
+    if a >= 359.995 {
+        0.0
+    } else {
+        a
+    }
+}
+
+fn brief(s: &Option<vibrosync::design::StateBrief>) -> String {
+    match s {
+        Some(b) => format!(
+            "2alpha={:.2}deg {:.2}rpm {:?}",
+            deg360(b.two_alpha_deg),
+            b.speed_rpm,
+            b.motion
+        )
+        .to_lowercase(),
+        None => "none".into(),
+    }
+}
+
+fn sim_brief(e: &Experiment) -> String {
+    match e.result.synchronized {
+        Some(true) => format!(
+            "synchronized 2alpha={:.2}deg {:.2}rpm",
+            deg360(e.result.phase_deg[0]),
+            e.result.speed_rpm[0]
+        ),
+        Some(false) => "not-synchronized".into(),
+        None => "single-rotor".into(),
+    }
+}
+
+/// The compact form: one line per question, key=value, for CI logs.
+fn compact(f: &DesignFindings) -> Vec<String> {
+    let t = &f.theory;
+    let s = &f.simulated;
+    let mut v = vec![format!(
+        "check {}: sync theory={} margin={} zeta={} | sim {}",
+        f.scenario,
+        if t.stable.is_some() {
+            "yes"
+        } else if t.applies {
+            "no"
+        } else {
+            "n/a"
+        },
+        t.margin.map_or("-".into(), |m| if m.is_finite() {
+            format!("{m:.2}")
+        } else {
+            "inf".into()
+        }),
+        t.zeta.map_or("-".into(), |z| format!("{z:.3}")),
+        sim_brief(&s.startup)
+    )];
+    v.push(format!(
+        "state theory {} | sim {}",
+        brief(&t.stable),
+        sim_brief(&s.startup)
+    ));
+    let slowest = t
+        .eigenvalues
+        .iter()
+        .map(|e| e[0])
+        .fold(f64::NEG_INFINITY, f64::max);
+    let bounds: Vec<String> = t
+        .boundaries
+        .iter()
+        .map(|b| {
+            format!(
+                "{}={}",
+                b.parameter,
+                b.nearest.map_or("none".into(), |x| format!("{x:.2}"))
+            )
+        })
+        .collect();
+    v.push(format!(
+        "robust slowest_eig={slowest:.3}/s boundary {} lock={}",
+        bounds.join(" "),
+        s.time_to_lock_s
+            .map_or("never".into(), |x| format!("{x:.1}s"))
+    ));
+    for (k, e) in s.motor_failure.iter().enumerate() {
+        v.push(format!(
+            "fail {} theory {} | sim {}",
+            e.label.split(' ').next().unwrap_or(""),
+            brief(t.failure_states.get(k).unwrap_or(&None)),
+            sim_brief(e)
+        ));
+    }
+    v
+}
+
+fn img_tag(path: &Path, alt: &str) -> Result<String> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    Ok(format!(
+        "<figure><img alt=\"{alt}\" src=\"data:image/png;base64,{}\"><figcaption>{alt}</figcaption></figure>",
+        base64(&bytes)
+    ))
+}
+
+/// Standard base64 (RFC 4648) of bytes.
+pub fn base64(b: &[u8]) -> String {
+    const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut s = String::with_capacity(b.len().div_ceil(3) * 4);
+    for c in b.chunks(3) {
+        let n = (c[0] as u32) << 16
+            | (*c.get(1).unwrap_or(&0) as u32) << 8
+            | *c.get(2).unwrap_or(&0) as u32;
+        s.push(T[(n >> 18) as usize & 63] as char);
+        s.push(T[(n >> 12) as usize & 63] as char);
+        s.push(if c.len() > 1 {
+            T[(n >> 6) as usize & 63] as char
+        } else {
+            '='
+        });
+        s.push(if c.len() > 2 {
+            T[n as usize & 63] as char
+        } else {
+            '='
+        });
+    }
+    s
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+/// The command.
+pub fn run(args: &CheckArgs) -> Result<()> {
+    let (_spec, model) = crate::scenario_arg::load(args.scenario)?;
+    let (sim, runs) = simulated_check(&model)?;
+    let findings = design_findings(&model, sim);
+    let qa = answers(&findings);
+    if args.compact {
+        for line in compact(&findings) {
+            println!("{line}");
+        }
+    } else {
+        println!("design check of {}\n", model.name);
+        for (q, a) in &qa {
+            println!("{q}\n  {a}\n");
+        }
+    }
+    // Pictures into a scratch folder inside DIR, embedded into the report, then removed.
+    let scratch = args.out.join(".check-pictures");
+    std::fs::create_dir_all(&scratch)?;
+    let mut figs = String::new();
+    let (m0, r0) = &runs.startup;
+    let w = findings.simulated.startup.result.window;
+    crate::plot_sim::orbit_figure(m0, r0, w, &scratch.join("orbits"))?;
+    figs.push_str(&img_tag(
+        &scratch.join("orbits.png"),
+        "Orbits of the named points over one revolution (steady state after start-up)",
+    )?);
+
+    let d = scratch.join("startup");
+    crate::plot_sim::simulation_panel(m0, r0, &d)?;
+    figs.push_str(&img_tag(
+        &d.join("simulation.png"),
+        "Start-up with all motors on",
+    )?);
+    for (k, (mk, rk)) in runs.failures.iter().enumerate() {
+        let d = scratch.join(format!("failure-{k}"));
+        crate::plot_sim::simulation_panel(mk, rk, &d)?;
+        figs.push_str(&img_tag(
+            &d.join("simulation.png"),
+            &format!("{} switched off", model.motors[k].name),
+        )?);
+    }
+    let json = serde_json::to_string_pretty(&findings)?;
+    let mut html = String::new();
+    let _ = write!(
+        html,
+        "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>vibrosync design check: {name}</title>\
+<style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}}\
+h2{{border-bottom:1px solid #ccc}}figure{{margin:1em 0}}img{{max-width:100%;border:1px solid #ddd}}\
+table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:3px 8px;text-align:right}}\
+.q{{font-weight:bold;margin-top:1em}}pre{{background:#f6f6f6;padding:1em;overflow:auto;font-size:12px}}</style></head><body>\
+<h1>Design check: {name}</h1><p>{desc}</p>",
+        name = esc(&model.name),
+        desc = esc(&model.description)
+    );
+    for (q, a) in &qa {
+        let _ = write!(html, "<h2>{}</h2><p>{}</p>", esc(q), esc(a));
+        if q == "How robust?" {
+            html.push_str(&findings.theory.robust_html);
+        }
+    }
+    html.push_str("<h2>Pictures</h2>");
+    html.push_str(&figs);
+    let _ = write!(html, "<h2>All numbers</h2><pre>{}</pre>", esc(&json));
+    // Self-check of the page: every picture decoded (read by the browser test).
+    html.push_str(
+        "<p id=\"selfcheck\"></p><script>window.addEventListener('load',function(){\
+var imgs=Array.prototype.slice.call(document.images);\
+var bad=imgs.filter(function(i){return !i.complete||i.naturalWidth===0;});\
+var p=document.getElementById('selfcheck');\
+p.setAttribute('data-images',imgs.length);p.setAttribute('data-broken',bad.length);\
+p.textContent=imgs.length+' pictures, '+bad.length+' missing';});</script></body></html>",
+    );
+    write_atomic(&args.out.join("report.html"), html.as_bytes())?;
+    write_atomic(&args.out.join("check.json"), json.as_bytes())?;
+    let _ = std::fs::remove_dir_all(&scratch);
+    println!("wrote {}", args.out.join("report.html").display());
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn base64_matches_rfc4648_vectors() {
+        for (i, o) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg=="),
+            ("fooba", "Zm9vYmE="),
+            ("foobar", "Zm9vYmFy"),
+        ] {
+            assert_eq!(super::base64(i.as_bytes()), o);
+        }
+    }
+}

@@ -1,0 +1,262 @@
+//! The design check: runs the time-domain experiments an engineer would ask for (start-up with
+//! all motors on, each motor failing in turn) and turns them into findings. The averaged
+//! theory's findings are added where the machine is of the paper's geometry.
+
+use crate::analysis::{analyze_windows, wrap_pm180, WindowSummary};
+use crate::error::Result;
+use crate::model::{Dof, Model, Source, SwitchEvent};
+use crate::simulate::{simulate, SimulationResult};
+use serde::Serialize;
+
+/// Motion of the body that a phase difference means for two co-axial rotors.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MotionType {
+    /// 2alpha near 0: the exciting forces add, the body translates (spatial circle motion).
+    Circle,
+    /// 2alpha near 180: the forces form a couple, the body tilts (spatial cone motion).
+    Cone,
+    /// Anything in between.
+    Mixed,
+}
+
+impl MotionType {
+    /// Classifies a phase difference in degrees (within 30 deg of 0 or 180).
+    pub fn from_phase_deg(two_alpha: f64) -> MotionType {
+        let a = wrap_pm180(two_alpha).abs();
+        if a <= 30.0 {
+            MotionType::Circle
+        } else if a >= 150.0 {
+            MotionType::Cone
+        } else {
+            MotionType::Mixed
+        }
+    }
+}
+
+/// One time-domain experiment of the check.
+#[derive(Debug, Clone, Serialize)]
+pub struct Experiment {
+    /// What was done, in words.
+    pub label: String,
+    /// The schedule used.
+    pub schedule: Vec<SwitchEvent>,
+    /// Duration, s.
+    pub duration: f64,
+    /// The steady window of the interval that matters (the last one).
+    pub result: WindowSummary,
+    /// Motion type of that window (two rotors).
+    pub motion: Option<MotionType>,
+}
+
+/// The simulated part of the design check.
+#[derive(Debug, Clone, Serialize)]
+pub struct SimulatedCheck {
+    /// The scenario's own schedule, every window.
+    pub scenario_windows: Vec<WindowSummary>,
+    /// All motors on from t = 0.
+    pub startup: Experiment,
+    /// Time after start-up when the phase difference stays within `lock_tolerance_deg` of its
+    /// final value, s (`None`: it never does within the run).
+    pub time_to_lock_s: Option<f64>,
+    /// Tolerance of the lock time, deg.
+    pub lock_tolerance_deg: f64,
+    /// For each motor switched off in turn (after the start-up settled).
+    pub motor_failure: Vec<Experiment>,
+    /// Free modes of the body that are lightly damped or near the operating speed.
+    pub modes: Vec<ModeNote>,
+    /// Parameters that came from a default rather than the scenario.
+    pub defaults: Vec<String>,
+}
+
+/// A body degree of freedom seen from the averaged theory's assumptions.
+#[derive(Debug, Clone, Serialize)]
+pub struct ModeNote {
+    /// Degree of freedom.
+    pub dof: Dof,
+    /// Natural frequency of the uncoupled DOF, Hz.
+    pub natural_frequency_hz: f64,
+    /// Damping ratio.
+    pub damping_ratio: f64,
+    /// Natural frequency over the rotation frequency at the steady speed.
+    pub frequency_ratio: f64,
+    /// Decay time 1 / (xi omega_n) of its free vibration, s.
+    pub decay_time_s: f64,
+}
+
+/// Start-up duration of the check's experiments, s.
+pub const STARTUP_S: f64 = 20.0;
+/// Time the machine runs after a motor is switched off, s.
+pub const AFTER_FAILURE_S: f64 = 20.0;
+
+/// Initial angle offset of rotor i in the check's own experiments: i * this, rad. Starting all
+/// rotors at the same angle with identical motors would put the machine on the invariant
+/// manifold phi_1 = phi_2, which it never leaves even where that state is unstable.
+pub const START_OFFSET_RAD: f64 = 1.0;
+
+fn run(
+    model: &Model,
+    schedule: Vec<SwitchEvent>,
+    duration: f64,
+) -> Result<(Model, SimulationResult, Vec<WindowSummary>)> {
+    let mut m = model.clone();
+    m.schedule = schedule;
+    m.duration = duration;
+    for (i, r) in m.rotors.iter_mut().enumerate() {
+        r.initial_angle += START_OFFSET_RAD * i as f64;
+    }
+    let r = simulate(&m)?;
+    let w = analyze_windows(&m, &r.trajectory);
+    Ok((m, r, w))
+}
+
+/// Schedule with every motor on at t = 0.
+pub fn all_on(model: &Model) -> Vec<SwitchEvent> {
+    (0..model.motors.len())
+        .map(|k| SwitchEvent {
+            t: 0.0,
+            motor: k,
+            on: true,
+        })
+        .collect()
+}
+
+/// Time after which phi_1 - phi_2 stays within `tol_deg` of its value at the end of the run.
+pub fn lock_time(r: &SimulationResult, tol_deg: f64) -> Option<f64> {
+    let tr = &r.trajectory;
+    if tr.nr < 2 || tr.len() < 2 {
+        return None;
+    }
+    let n = tr.len();
+    let d = |s: usize| (tr.phi(s, 0) - tr.phi(s, 1)).to_degrees();
+    let fin = d(n - 1);
+    let mut last_out = None;
+    for s in 0..n {
+        if wrap_pm180(d(s) - fin).abs() > tol_deg {
+            last_out = Some(s);
+        }
+    }
+    match last_out {
+        None => Some(tr.t[0]),
+        Some(s) if s + 1 < n && tr.t[s + 1] < tr.t[n - 1] - 1.0 => Some(tr.t[s + 1]),
+        _ => None,
+    }
+}
+
+/// The runs behind a [`SimulatedCheck`], for pictures: (model with the schedule used, result).
+pub struct CheckRuns {
+    /// The start-up run.
+    pub startup: (Model, SimulationResult),
+    /// One run per failing motor.
+    pub failures: Vec<(Model, SimulationResult)>,
+}
+
+/// Runs the time-domain part of the design check.
+pub fn simulated_check(model: &Model) -> Result<(SimulatedCheck, CheckRuns)> {
+    let own = simulate(model)?;
+    let scenario_windows = analyze_windows(model, &own.trajectory);
+    let (m0, r0, w0) = run(model, all_on(model), STARTUP_S)?;
+    let last = w0
+        .last()
+        .cloned()
+        .ok_or_else(|| crate::Error::Integration {
+            t: 0.0,
+            reason: "no window".into(),
+        })?;
+    let motion = last
+        .phase_deg
+        .first()
+        .map(|&p| MotionType::from_phase_deg(p));
+    let lock_tolerance_deg = 5.0;
+    let time_to_lock_s = if last.synchronized == Some(true) {
+        lock_time(&r0, lock_tolerance_deg)
+    } else {
+        None
+    };
+    let startup = Experiment {
+        label: format!(
+            "all motors on at t = 0, rotor k starting (k - 1) x {START_OFFSET_RAD} rad ahead"
+        ),
+        schedule: all_on(model),
+        duration: STARTUP_S,
+        result: last.clone(),
+        motion,
+    };
+    let mut motor_failure = Vec::new();
+    let mut failures = Vec::new();
+    for k in 0..model.motors.len() {
+        let mut s = all_on(model);
+        s.push(SwitchEvent {
+            t: STARTUP_S,
+            motor: k,
+            on: false,
+        });
+        let (mk, rk, w) = run(model, s.clone(), STARTUP_S + AFTER_FAILURE_S)?;
+        if let Some(lw) = w.last() {
+            motor_failure.push(Experiment {
+                label: format!("{} switched off at {STARTUP_S} s", model.motors[k].name),
+                schedule: s,
+                duration: STARTUP_S + AFTER_FAILURE_S,
+                result: lw.clone(),
+                motion: lw.phase_deg.first().map(|&p| MotionType::from_phase_deg(p)),
+            });
+        }
+        failures.push((mk, rk));
+    }
+    let omega = last.speed_rpm.first().copied().unwrap_or(0.0) * 2.0 * std::f64::consts::PI / 60.0;
+    let modes = model
+        .body
+        .dofs
+        .iter()
+        .map(|&d| {
+            let wn = model.body.natural_frequency(d);
+            let xi = model.body.damping_ratio(d);
+            ModeNote {
+                dof: d,
+                natural_frequency_hz: wn / (2.0 * std::f64::consts::PI),
+                damping_ratio: xi,
+                frequency_ratio: if omega > 0.0 { wn / omega } else { f64::NAN },
+                decay_time_s: 1.0 / (xi * wn),
+            }
+        })
+        .collect();
+    let defaults = model
+        .resolved
+        .iter()
+        .filter(|p| p.source != Source::Scenario)
+        .map(|p| {
+            let how = if p.source == Source::Default {
+                "default"
+            } else {
+                "derived"
+            };
+            let note = if p.note.is_empty() {
+                String::new()
+            } else {
+                format!(" — {}", p.note)
+            };
+            format!(
+                "{} = {} {} ({how}){note}",
+                p.name,
+                crate::analysis::fmt_num(p.value),
+                p.unit
+            )
+        })
+        .collect();
+    let check = SimulatedCheck {
+        scenario_windows,
+        startup,
+        time_to_lock_s,
+        lock_tolerance_deg,
+        motor_failure,
+        modes,
+        defaults,
+    };
+    Ok((
+        check,
+        CheckRuns {
+            startup: (m0, r0),
+            failures,
+        },
+    ))
+}

@@ -1,0 +1,450 @@
+//! Design answers: combines the averaged theory ([`crate::theory`]) with the time-domain
+//! experiments of [`crate::check`] into the answers an engineer asks for — will it
+//! synchronize, in which state, how robustly, what if a motor fails, what to change, and what
+//! was assumed.
+
+use crate::check::{MotionType, SimulatedCheck};
+use crate::model::Model;
+use crate::theory::{self, Configuration, Machine, Motion, Options};
+use serde::Serialize;
+
+/// A boundary of the design space found along one design parameter.
+#[derive(Debug, Clone, Serialize)]
+pub struct Boundary {
+    /// Design parameter (`r_psi` or `eta`).
+    pub parameter: String,
+    /// Value of the design.
+    pub design_value: f64,
+    /// Nearest value where the stable state changes, or `None` within the scanned range.
+    pub nearest: Option<f64>,
+    /// What happens there.
+    pub what: String,
+}
+
+/// A steady state in brief.
+#[derive(Debug, Clone, Serialize)]
+pub struct StateBrief {
+    /// Speed, r/min.
+    pub speed_rpm: f64,
+    /// 2alpha in [0, 360), deg.
+    pub two_alpha_deg: f64,
+    /// Motion type.
+    pub motion: Motion,
+}
+
+/// The theory's side of the design check, as sentences and numbers.
+#[derive(Debug, Clone, Serialize, Default)]
+pub struct TheoryFindings {
+    /// Whether the theory applies (paper's geometry).
+    pub applies: bool,
+    /// Answer to "will it synchronize?".
+    pub synchronize_text: String,
+    /// Answer to "in which state?".
+    pub state_text: String,
+    /// Answer to "how robust?".
+    pub robust_text: String,
+    /// Per motor switched off: the theory's answer.
+    pub failure_text: Vec<String>,
+    /// Answer to "what to change?".
+    pub change_text: String,
+    /// The stable state with all motors on.
+    pub stable: Option<StateBrief>,
+    /// The stable state with each motor switched off in turn.
+    pub failure_states: Vec<Option<StateBrief>>,
+    /// Margin |T_C| / |T_D| of the all-motors-on state (infinite for T_D = 0).
+    pub margin: Option<f64>,
+    /// zeta (eq. 23) of that state.
+    pub zeta: Option<f64>,
+    /// Eigenvalues of C (eq. 25) of that state, [re, im] in 1/s.
+    pub eigenvalues: Vec<[f64; 2]>,
+    /// Routh–Hurwitz terms (c1, c2, c3, c1 c2 - c3) of (26)/(29).
+    pub routh_hurwitz: Vec<(String, f64)>,
+    /// Simplified coefficients H0', H1', H2', H3' (28).
+    pub h_simplified: Vec<(String, f64)>,
+    /// Nearest boundaries in the design parameters.
+    pub boundaries: Vec<Boundary>,
+    /// HTML table of the stability numbers (for reports).
+    pub robust_html: String,
+}
+
+/// All answers of the design check.
+#[derive(Debug, Clone, Serialize)]
+pub struct DesignFindings {
+    /// Scenario name.
+    pub scenario: String,
+    /// The theory's answers.
+    pub theory: TheoryFindings,
+    /// The time-domain experiments.
+    pub simulated: SimulatedCheck,
+    /// Everything assumed, as sentences.
+    pub assumptions: Vec<String>,
+}
+
+fn motion_name(m: Motion) -> &'static str {
+    match m {
+        Motion::Circle => "spatial circle motion",
+        Motion::Cone => "spatial cone motion",
+        Motion::Mixed => "mixed motion",
+    }
+}
+
+/// The stable motion along r_psi (or eta) for a machine: `None` where no stable state exists.
+fn stable_motion(m: &Machine, on: [bool; 2], opts: &Options) -> Option<(Motion, f64)> {
+    let c = theory::configuration(m, on, opts);
+    c.stable().map(|s| (s.motion, s.quantities.two_alpha_deg))
+}
+
+fn describe(s: Option<(Motion, f64)>) -> String {
+    match s {
+        Some((m, a)) => format!("{} (2alpha = {a:.1} deg)", motion_name(m)),
+        None => "no stable synchronized state".into(),
+    }
+}
+
+/// Scans a design parameter from the design value up and down and returns the nearest value at
+/// which the stable state changes kind (motion type, or existence).
+fn scan(
+    values_up: &[f64],
+    values_down: &[f64],
+    design: f64,
+    eval: &dyn Fn(f64) -> Option<(Motion, f64)>,
+    name: &str,
+) -> Boundary {
+    let here = eval(design);
+    let kind = |s: &Option<(Motion, f64)>| s.map(|x| x.0);
+    let mut best: Option<(f64, String)> = None;
+    for values in [values_up, values_down] {
+        let mut prev = design;
+        for &v in values {
+            let s = eval(v);
+            if kind(&s) != kind(&here) {
+                let at = 0.5 * (prev + v);
+                if best
+                    .as_ref()
+                    .is_none_or(|b| (at - design).abs() < (b.0 - design).abs())
+                {
+                    best = Some((at, format!("{} becomes {}", describe(here), describe(s))));
+                }
+                break;
+            }
+            prev = v;
+        }
+    }
+    Boundary {
+        parameter: name.into(),
+        design_value: design,
+        nearest: best.as_ref().map(|b| b.0),
+        what: best
+            .map(|b| b.1)
+            .unwrap_or_else(|| format!("{} throughout the scanned range", describe(here))),
+    }
+}
+
+fn theory_findings(model: &Model, sim: &SimulatedCheck) -> TheoryFindings {
+    let machine = match Machine::from_model(model) {
+        Ok(m) => m,
+        Err(e) => {
+            let t = format!("The averaged theory does not apply to this machine ({e}); only the time-domain answers below hold.");
+            return TheoryFindings {
+                synchronize_text: t.clone(),
+                state_text: "Theory: not applicable.".into(),
+                robust_text: "Theory: not applicable.".into(),
+                failure_text: vec!["Theory: not applicable.".into(); sim.motor_failure.len()],
+                change_text: "The theory-based directions need the paper's geometry (two co-rotating rotors at z = +-l0).".into(),
+                ..Default::default()
+            };
+        }
+    };
+    let opts = Options::default();
+    let fast = Options {
+        scan_points: 600,
+        ..Options::default()
+    };
+    let all_on = [true, true];
+    let cfg: Configuration = theory::configuration(&machine, all_on, &opts);
+    let mut f = TheoryFindings {
+        applies: true,
+        ..Default::default()
+    };
+    let r_psi = machine.r_psi();
+    let (r_m, eta) = (machine.r_m(), machine.eta);
+    match cfg.stable() {
+        Some(s) => {
+            let q = &s.quantities;
+            f.stable = Some(StateBrief {
+                speed_rpm: q.speed_rpm,
+                two_alpha_deg: q.two_alpha_deg,
+                motion: s.motion,
+            });
+            let margin = if q.T_D.abs() > 0.0 {
+                q.T_C.abs() / q.T_D.abs()
+            } else {
+                f64::INFINITY
+            };
+            f.margin = Some(margin);
+            f.zeta = Some(q.zeta);
+            f.synchronize_text = format!(
+                "Theory: yes. Synchronization condition |T_C| >= |T_D| (eq. 22): |T_C| = {:.4} N m, |T_D| = {:.3e} N m, margin |T_C|/|T_D| = {}; coefficient of synchronization ability zeta = {:.3} (eq. 23).",
+                q.T_C.abs(),
+                q.T_D.abs(),
+                if margin.is_finite() { format!("{margin:.1}") } else { "infinite (T_D = 0: symmetric machine)".into() },
+                q.zeta
+            );
+            let sim_phase = sim
+                .startup
+                .result
+                .phase_deg
+                .first()
+                .copied()
+                .unwrap_or(f64::NAN);
+            let sim_speed = sim
+                .startup
+                .result
+                .speed_rpm
+                .first()
+                .copied()
+                .unwrap_or(f64::NAN);
+            f.state_text = format!(
+                "Theory: stable 2alpha0 = {:.2} deg at {:.2} r/min, {}. Simulation: 2alpha = {:.2} deg at {:.2} r/min ({}).",
+                q.two_alpha_deg,
+                q.speed_rpm,
+                motion_name(s.motion),
+                sim_phase,
+                sim_speed,
+                match sim.startup.motion {
+                    Some(MotionType::Circle) => "circle",
+                    Some(MotionType::Cone) => "cone",
+                    Some(MotionType::Mixed) => "mixed",
+                    None => "-",
+                }
+            );
+            let slowest = q
+                .eigenvalues
+                .iter()
+                .map(|e| e[0])
+                .fold(f64::NEG_INFINITY, f64::max);
+            f.eigenvalues = q.eigenvalues.clone();
+            let c = q.c;
+            f.routh_hurwitz = vec![
+                ("c1".into(), c[0]),
+                ("c2".into(), c[1]),
+                ("c3".into(), c[2]),
+                ("c1 c2 - c3".into(), c[0] * c[1] - c[2]),
+            ];
+            f.h_simplified = vec![
+                ("H0'".into(), q.H0p),
+                ("H1'".into(), q.H1p),
+                ("H2'".into(), q.H2p),
+                ("H3'".into(), q.H3p),
+            ];
+            f.robust_text = format!(
+                "Routh–Hurwitz (29): c1 = {:.3}, c3 = {:.3e}, c1 c2 - c3 = {:.3e} ({}); slowest eigenvalue of C (eq. 25) has real part {:.3} 1/s (phase disturbances decay with a time constant of {:.2} s); H0' = {:.3}, H3' = {:.3e}.",
+                c[0],
+                c[2],
+                c[0] * c[1] - c[2],
+                if q.routh_hurwitz { "all > 0: stable" } else { "violated" },
+                slowest,
+                -1.0 / slowest,
+                q.H0p,
+                q.H3p
+            );
+        }
+        None => {
+            f.synchronize_text = format!("Theory: no. {}.", cfg.verdict);
+            f.state_text = "Theory: no stable synchronized state.".into();
+            f.robust_text = "Theory: no stable state to be robust.".into();
+        }
+    }
+    // Boundaries along r_psi and eta.
+    let r_psi_max = theory::r_psi_max(r_m, eta, theory::Formulas::Corrected);
+    let up: Vec<f64> = (1..=300)
+        .map(|k| r_psi + 0.01 * k as f64)
+        .filter(|&v| v < r_psi_max)
+        .collect();
+    let down: Vec<f64> = (1..=300)
+        .map(|k| r_psi - 0.01 * k as f64)
+        .filter(|&v| v > 0.02)
+        .collect();
+    let eval_r = |v: f64| stable_motion(&machine.with_dimensionless(r_m, eta, v), all_on, &fast);
+    f.boundaries.push(scan(&up, &down, r_psi, &eval_r, "r_psi"));
+    let eta_up: Vec<f64> = (1..=100)
+        .map(|k| eta + 0.01 * k as f64)
+        .filter(|&v| v <= 1.0 + 1e-12)
+        .collect();
+    let eta_down: Vec<f64> = (1..=100)
+        .map(|k| eta - 0.01 * k as f64)
+        .filter(|&v| v > 0.05)
+        .collect();
+    let eval_e = |v: f64| stable_motion(&machine.with_dimensionless(r_m, v, r_psi), all_on, &fast);
+    f.boundaries
+        .push(scan(&eta_up, &eta_down, eta, &eval_e, "eta"));
+    let l_psi = machine.l_psi();
+    let b = &f.boundaries[0];
+    let dist = match b.nearest {
+        Some(v) => format!(
+            "the nearest boundary in r_psi is at {v:.2} (l0 = {:.3} m, {:+.2} from the design): {}",
+            v * l_psi,
+            v - r_psi,
+            b.what
+        ),
+        None => format!(
+            "no boundary in r_psi within [0.02, {:.2}]: {}",
+            r_psi_max.min(r_psi + 3.0),
+            b.what
+        ),
+    };
+    let be = &f.boundaries[1];
+    let dist_eta = match be.nearest {
+        Some(v) => format!("in eta at {v:.2}: {}", be.what),
+        None => format!("none in eta within [0.05, 1]: {}", be.what),
+    };
+    f.robust_text = format!(
+        "{} Distance to the boundaries (W_c = 0, |T_C| = |T_D|, H0' = 0): {dist}; {dist_eta}.",
+        f.robust_text
+    );
+    // Motor failure.
+    for k in 0..sim.motor_failure.len() {
+        let motor_of = [model.rotors[0].motor, model.rotors[1].motor];
+        let on = [motor_of[0] != k, motor_of[1] != k];
+        let c = theory::configuration(&machine, on, &opts);
+        f.failure_text.push(format!(
+            "Theory (vibratory synchronization transmission): {}.",
+            c.verdict
+        ));
+        f.failure_states.push(c.stable().map(|s| StateBrief {
+            speed_rpm: s.quantities.speed_rpm,
+            two_alpha_deg: s.quantities.two_alpha_deg,
+            motion: s.motion,
+        }));
+    }
+    // What to change.
+    let here = stable_motion(&machine, all_on, &opts);
+    let mut change = vec![format!(
+        "r_psi = {r_psi:.2} (l0 = {:.3} m): {}.",
+        machine.l0,
+        describe(here)
+    )];
+    let target = match here.map(|x| x.0) {
+        Some(Motion::Cone) => Some(Motion::Circle),
+        Some(Motion::Circle) => Some(Motion::Cone),
+        _ => None,
+    };
+    if let Some(t) = target {
+        let candidates: Vec<f64> = (1..=400)
+            .map(|k| 0.01 * k as f64)
+            .filter(|&v| v < r_psi_max)
+            .collect();
+        let hit: Vec<f64> = candidates
+            .iter()
+            .copied()
+            .filter(|&v| {
+                stable_motion(&machine.with_dimensionless(r_m, eta, v), all_on, &fast).map(|x| x.0)
+                    == Some(t)
+            })
+            .collect();
+        if let (Some(&lo), Some(&hi)) = (hit.first(), hit.last()) {
+            let v = if t == Motion::Circle { lo } else { hi };
+            let rel = if t == Motion::Circle {
+                "exceed"
+            } else {
+                "stay below"
+            };
+            let probe = if t == Motion::Circle {
+                (lo + 0.1).min(hi)
+            } else {
+                (hi - 0.1).max(lo)
+            };
+            let pm = machine.with_dimensionless(r_m, eta, probe);
+            let pc = theory::configuration(&pm, all_on, &opts);
+            let extra = pc.stable().map(|s| format!(" At r_psi = {probe:.2} (l0 = {:.3} m): |T_C| = {:.3} N m, zeta = {:.3}, 2alpha0 = {:.1} deg.", probe * l_psi, s.quantities.T_C.abs(), s.quantities.zeta, s.quantities.two_alpha_deg)).unwrap_or_default();
+            change.push(format!(
+                "For {}, r_psi must {rel} about {v:.2} (l0 {} {:.3} m).{extra}",
+                motion_name(t),
+                if t == Motion::Circle { ">" } else { "<" },
+                v * l_psi
+            ));
+        }
+    }
+    if let Some(m) = f.margin {
+        if m.is_finite() && m < 2.0 {
+            change.push(format!("The margin |T_C|/|T_D| = {m:.2} is small: make the rotors and motors more alike (eta -> 1) or move r_psi away from 1."));
+        }
+    }
+    change.push(format!(
+        "Buildable limit (eq. 35, corrected): r_psi < {r_psi_max:.2} (l0 < {:.3} m).",
+        r_psi_max * l_psi
+    ));
+    f.change_text = change.join(" ");
+    // HTML table.
+    let mut h = String::from("<table><tr><th>quantity</th><th>value</th></tr>");
+    for (k, v) in f.routh_hurwitz.iter().chain(&f.h_simplified) {
+        h.push_str(&format!("<tr><td>{k}</td><td>{v:.4e}</td></tr>"));
+    }
+    for (i, e) in f.eigenvalues.iter().enumerate() {
+        h.push_str(&format!(
+            "<tr><td>eigenvalue {} of C</td><td>{:.4} {:+.4} i</td></tr>",
+            i + 1,
+            e[0],
+            e[1]
+        ));
+    }
+    h.push_str("</table>");
+    f.robust_html = h;
+    f
+}
+
+/// Combines the theory with the time-domain experiments.
+pub fn design_findings(model: &Model, sim: SimulatedCheck) -> DesignFindings {
+    let theory = theory_findings(model, &sim);
+    let mut assumptions = Vec::new();
+    if !sim.defaults.is_empty() {
+        assumptions.push(format!(
+            "Not from the scenario: {}.",
+            sim.defaults.join("; ")
+        ));
+    }
+    let ratio_max = sim
+        .modes
+        .iter()
+        .map(|m| m.frequency_ratio)
+        .fold(0.0, f64::max);
+    let decay_max = sim.modes.iter().map(|m| m.decay_time_s).fold(0.0, f64::max);
+    let xi_min = sim
+        .modes
+        .iter()
+        .map(|m| m.damping_ratio)
+        .fold(f64::INFINITY, f64::min);
+    assumptions.push(format!(
+        "The averaged theory assumes operation far from resonance, small damping and a steady body response. Here the highest natural frequency is {:.2} of the rotation frequency ({}), the smallest damping ratio is {:.3} ({}), and the slowest free mode decays in {:.1} s ({}).",
+        ratio_max,
+        if ratio_max < 0.5 { "far from resonance: holds" } else { "close to resonance: weak" },
+        xi_min,
+        if xi_min < 0.1 { "small: holds" } else { "not small: weak" },
+        decay_max,
+        if decay_max < 2.0 { "the body settles quickly" } else { "lightly damped: start-up transients and switching take long to settle, and the steady windows must be long" }
+    ));
+    if theory.applies {
+        if let (Some(tp), Some(sp)) = (theory_state(model), sim.startup.result.phase_deg.first()) {
+            let dphi = crate::analysis::wrap_pm180(tp.1 - sp).abs();
+            let dn = (tp.0 - sim.startup.result.speed_rpm[0]).abs();
+            assumptions.push(format!(
+                "Theory against simulation (all motors on): speed differs by {dn:.3} r/min, 2alpha by {dphi:.3} deg ({}).",
+                if dn < 0.05 && dphi < 0.1 { "agree" } else { "the averaged theory's assumptions are weak here" }
+            ));
+        }
+    }
+    assumptions.push("Motion types: circle within 30 deg of 2alpha = 0, cone within 30 deg of 180 (time domain); the theory uses 45 deg.".into());
+    DesignFindings {
+        scenario: model.name.clone(),
+        theory,
+        simulated: sim,
+        assumptions,
+    }
+}
+
+fn theory_state(model: &Model) -> Option<(f64, f64)> {
+    let m = Machine::from_model(model).ok()?;
+    let c = theory::configuration(&m, [true, true], &Options::default());
+    c.stable()
+        .map(|s| (s.quantities.speed_rpm, s.quantities.two_alpha_deg))
+}
