@@ -1,8 +1,5 @@
 //! The `vibrosync` command line.
 
-mod analyze_cmd;
-mod check_cmd;
-mod figures_cmd;
 mod output;
 mod plot;
 mod plot_sim;
@@ -15,11 +12,7 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
 #[derive(Parser)]
-#[command(
-    name = "vibrosync",
-    version,
-    about = "Self-synchronization of eccentric rotors on a vibrating body"
-)]
+#[command(name = "vibrosync", version, about = "Self-synchronization of eccentric rotors on a vibrating body")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -45,19 +38,6 @@ enum Command {
         #[arg(long)]
         no_plots: bool,
     },
-    /// Design check: will it synchronize, in which state, how robustly, what if a motor fails,
-    /// what to change; terminal output and DIR/report.html.
-    Check {
-        /// Built-in scenario name or path to a scenario TOML file.
-        #[arg(default_value = vibrosync::scenarios::DEFAULT)]
-        scenario: String,
-        /// Output directory of the report.
-        #[arg(long, default_value = "out/check")]
-        out: PathBuf,
-        /// One line per question (for CI logs).
-        #[arg(long)]
-        compact: bool,
-    },
     /// Sweep a grid of machines (theory and/or simulation) in parallel; DIR/points.csv and maps.
     Sweep {
         /// Built-in sweep name (paper-regions, paper-transmission) or path to a sweep TOML file.
@@ -71,28 +51,6 @@ enum Command {
         /// Do not draw maps.
         #[arg(long)]
         no_plots: bool,
-    },
-    /// Averaged theory (docs/theory.md): synchronization condition, stable phase, speed and
-    /// stability for each motor configuration of the scenario's schedule.
-    Analyze {
-        /// Built-in scenario name or path to a scenario TOML file.
-        #[arg(default_value = vibrosync::scenarios::DEFAULT)]
-        scenario: String,
-        /// Also write the results as JSON to this file.
-        #[arg(long)]
-        json: Option<PathBuf>,
-        /// Use the formulas as printed in the paper (for comparison only).
-        #[arg(long)]
-        as_printed: bool,
-    },
-    /// Data (CSV) and pictures (PNG, SVG) of the paper's Figs. 2-7 from the averaged theory.
-    Figures {
-        /// Output directory.
-        #[arg(long, default_value = "out/figures")]
-        out: PathBuf,
-        /// Use the formulas as printed in the paper where they differ from the corrected ones.
-        #[arg(long)]
-        as_printed: bool,
     },
     /// List the built-in scenarios, or print one as TOML.
     Scenarios {
@@ -111,32 +69,12 @@ fn main() {
 fn run() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
-        Command::Simulate {
-            scenario,
-            out,
-            summary_only,
-            rtol,
-            no_plots,
-        } => {
+        Command::Simulate { scenario, out, summary_only, rtol, no_plots } => {
             if let Some(r) = rtol {
-                anyhow::ensure!(
-                    r.is_finite() && (1e-14..=1e-2).contains(&r),
-                    "--rtol: must lie within [1e-14, 1e-2], got {r}"
-                );
+                anyhow::ensure!(r.is_finite() && (1e-14..=1e-2).contains(&r), "--rtol: must lie within [1e-14, 1e-2], got {r}");
             }
-            simulate_cmd::run(&simulate_cmd::SimulateArgs {
-                scenario: &scenario,
-                out: &out,
-                summary_only,
-                rtol,
-                no_plots,
-            })
+            simulate_cmd::run(&simulate_cmd::SimulateArgs { scenario: &scenario, out: &out, summary_only, rtol, no_plots })
         }
-        Command::Check { scenario, out, compact } => check_cmd::run(&check_cmd::CheckArgs {
-            scenario: &scenario,
-            out: &out,
-            compact,
-        }),
         Command::Sweep {
             sweep,
             out,
@@ -148,12 +86,6 @@ fn run() -> Result<()> {
             threads,
             no_plots,
         }),
-        Command::Analyze { scenario, json, as_printed } => analyze_cmd::run(&analyze_cmd::AnalyzeArgs {
-            scenario: &scenario,
-            json: json.as_deref(),
-            as_printed,
-        }),
-        Command::Figures { out, as_printed } => figures_cmd::run(&figures_cmd::FiguresArgs { out: &out, as_printed }),
         Command::Scenarios { name } => {
             match name {
                 Some(n) => print!("{}", vibrosync::scenarios::builtin_text(&n)?),

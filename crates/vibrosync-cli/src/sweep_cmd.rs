@@ -1,0 +1,525 @@
+//! `vibrosync sweep`: run a sweep (built-in or TOML file) in parallel with a progress bar, write
+//! DIR/points.csv and the maps DIR/*.png + .svg.
+
+use crate::plot::{self, Figure, HeatMap, Panel, Series, Style};
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use vibrosync::sweep::{self, Observer, Plan, PointRecord, RunOptions, Table};
+
+/// Options of the command.
+pub struct SweepArgs<'a> {
+    /// Built-in sweep name or TOML path.
+    pub sweep: &'a str,
+    /// Output directory (default `out/sweep-<name>`).
+    pub out: Option<&'a Path>,
+    /// Worker threads (default: one per core).
+    pub threads: Option<usize>,
+    /// Skip the maps.
+    pub no_plots: bool,
+}
+
+/// Progress on stderr: points done, rate, time left. Hidden when stderr is not a terminal.
+struct Progress(ProgressBar);
+
+impl Observer for Progress {
+    fn started(&self, total: usize, already_done: usize) {
+        self.0.set_length(total as u64);
+        self.0.set_position(already_done as u64);
+        self.0.reset_eta();
+    }
+    fn point_finished(&self, _record: &PointRecord) {
+        self.0.inc(1);
+    }
+}
+
+fn progress_bar() -> ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::new(0);
+    if let Ok(style) = ProgressStyle::with_template(
+        "{bar:40} {pos}/{len} points  {per_sec}  elapsed {elapsed}  ETA {eta}",
+    ) {
+        pb.set_style(style);
+    }
+    pb
+}
+
+/// Runs the command.
+pub fn run(args: &SweepArgs) -> Result<()> {
+    if args.threads == Some(0) {
+        anyhow::bail!("--threads: must be >= 1, got 0");
+    }
+    let plan = Plan::load(args.sweep)?;
+    let out: PathBuf = match args.out {
+        Some(p) => p.to_path_buf(),
+        None => PathBuf::from("out").join(format!("sweep-{}", plan.name)),
+    };
+    let progress = Progress(progress_bar());
+    let start = Instant::now();
+    let report = sweep::run(
+        &plan,
+        &RunOptions {
+            threads: args.threads,
+            dir: Some(&out),
+        },
+        &progress,
+    )
+    .with_context(|| format!("sweep {}", plan.name))?;
+    progress.0.finish_and_clear();
+    let wall = start.elapsed().as_secs_f64();
+    let t = &report.table;
+    let failed = t
+        .column("status")
+        .map_or(0, |s| s.iter().filter(|s| **s != "ok").count());
+    println!(
+        "sweep {}: {} points ({} computed, {} already done), {} failed, {:.1} s, {:.2} points/s",
+        plan.name,
+        t.rows.len(),
+        report.computed,
+        report.skipped,
+        failed,
+        wall,
+        if wall > 0.0 {
+            report.computed as f64 / wall
+        } else {
+            0.0
+        }
+    );
+    print_agreement(&plan, t);
+    println!("wrote {}", out.join(sweep::store::TABLE).display());
+    if !args.no_plots {
+        let n = maps(&plan, t, &out)?;
+        if n > 0 {
+            println!("wrote {n} maps (png + svg) in {}", out.display());
+        }
+    }
+    Ok(())
+}
+
+fn windows(t: &Table) -> Vec<usize> {
+    (1..)
+        .take_while(|k| t.column(&format!("w{k}_motors_on")).is_some())
+        .collect()
+}
+
+fn point_label(plan: &Plan, t: &Table, row: usize) -> String {
+    plan.axes
+        .iter()
+        .map(|a| {
+            let v = t.column(&a.path).map(|c| c[row]).unwrap_or("");
+            format!("{} = {}", a.path, short(v))
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn short(v: &str) -> String {
+    v.parse::<f64>()
+        .map(|x| format!("{x:.4}"))
+        .unwrap_or_else(|_| v.to_string())
+        .trim_end_matches('0')
+        .trim_end_matches('.')
+        .to_string()
+}
+
+/// Theory versus simulation, per schedule interval: counts and where they disagree.
+fn print_agreement(plan: &Plan, t: &Table) {
+    for k in windows(t) {
+        let Some(agree) = t.column(&format!("w{k}_agree")) else {
+            continue;
+        };
+        let motors = t
+            .column(&format!("w{k}_motors_on"))
+            .and_then(|c| c.first().map(|s| s.to_string()))
+            .unwrap_or_default();
+        let th = t
+            .column(&format!("w{k}_theory_synchronized"))
+            .unwrap_or_default();
+        let sim = t.column(&format!("w{k}_synchronized")).unwrap_or_default();
+        let err = t
+            .numbers(&format!("w{k}_phase_error_deg"))
+            .unwrap_or_default();
+        let compared = agree.iter().filter(|a| !a.is_empty()).count();
+        let bad: Vec<usize> = (0..agree.len()).filter(|&i| agree[i] == "false").collect();
+        println!(
+            "interval {k} ({}): theory and simulation compared at {compared} points, disagree at {} (tolerance {} deg)",
+            if motors.is_empty() { "no motor on" } else { &motors },
+            bad.len(),
+            plan.tolerance_deg
+        );
+        for &i in bad.iter().take(40) {
+            let why = match (th.get(i).copied(), sim.get(i).copied()) {
+                (Some("true"), Some("false")) => "theory synchronized, simulation not".to_string(),
+                (Some("false"), Some("true")) => "simulation synchronized, theory not".to_string(),
+                _ => format!(
+                    "2alpha differs by {:.1} deg",
+                    err.get(i).copied().unwrap_or(f64::NAN)
+                ),
+            };
+            println!("  {}: {why}", point_label(plan, t, i));
+        }
+        if bad.len() > 40 {
+            println!("  ... and {} more (column w{k}_agree)", bad.len() - 40);
+        }
+    }
+}
+
+/// Sorted order of an axis and the sorted values (the maps need increasing cell centres).
+fn sorted_axis(values: &[f64], log: bool) -> (Vec<usize>, Vec<f64>) {
+    let mut order: Vec<usize> = (0..values.len()).collect();
+    order.sort_by(|&a, &b| values[a].total_cmp(&values[b]));
+    let v = order
+        .iter()
+        .map(|&k| if log { values[k].log10() } else { values[k] })
+        .collect();
+    (order, v)
+}
+
+fn axis_label(a: &vibrosync::sweep::Axis) -> String {
+    if a.log {
+        format!("log10({})", a.path)
+    } else {
+        a.path.clone()
+    }
+}
+
+/// A grid of a column over two axes, as the heat map wants it.
+struct Grid {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    xo: Vec<usize>,
+    yo: Vec<usize>,
+    ny_plan: usize,
+}
+
+impl Grid {
+    fn new(plan: &Plan) -> Grid {
+        let (xo, x) = sorted_axis(&plan.axes[0].values, plan.axes[0].log);
+        let (yo, y) = sorted_axis(&plan.axes[1].values, plan.axes[1].log);
+        Grid {
+            ny_plan: plan.axes[1].values.len(),
+            x,
+            y,
+            xo,
+            yo,
+        }
+    }
+    /// Values of a per-point vector laid out as `values[iy * nx + ix]`.
+    fn layout(&self, v: &[f64]) -> Vec<f64> {
+        let mut out = Vec::with_capacity(self.x.len() * self.y.len());
+        for &jy in &self.yo {
+            for &jx in &self.xo {
+                out.push(v.get(jx * self.ny_plan + jy).copied().unwrap_or(f64::NAN));
+            }
+        }
+        out
+    }
+    fn edges(c: &[f64]) -> Vec<f64> {
+        let n = c.len();
+        if n == 1 {
+            let h = if c[0] == 0.0 { 0.5 } else { 0.05 * c[0].abs() };
+            return vec![c[0] - h, c[0] + h];
+        }
+        let mut e = vec![c[0] - 0.5 * (c[1] - c[0])];
+        e.extend(c.windows(2).map(|w| 0.5 * (w[0] + w[1])));
+        e.push(c[n - 1] + 0.5 * (c[n - 1] - c[n - 2]));
+        e
+    }
+    /// Cell edges between cells of different (finite) codes, as one polyline with NaN breaks.
+    fn boundaries(&self, codes: &[f64], label: &str) -> Option<Series> {
+        let (nx, ny) = (self.x.len(), self.y.len());
+        let (ex, ey) = (Self::edges(&self.x), Self::edges(&self.y));
+        let (mut xs, mut ys) = (Vec::new(), Vec::new());
+        let c = |ix: usize, iy: usize| codes[iy * nx + ix];
+        let differ = |a: f64, b: f64| a.is_finite() && b.is_finite() && a != b;
+        for iy in 0..ny {
+            for ix in 0..nx {
+                if ix + 1 < nx && differ(c(ix, iy), c(ix + 1, iy)) {
+                    xs.extend([ex[ix + 1], ex[ix + 1], f64::NAN]);
+                    ys.extend([ey[iy], ey[iy + 1], f64::NAN]);
+                }
+                if iy + 1 < ny && differ(c(ix, iy), c(ix, iy + 1)) {
+                    xs.extend([ex[ix], ex[ix + 1], f64::NAN]);
+                    ys.extend([ey[iy + 1], ey[iy + 1], f64::NAN]);
+                }
+            }
+        }
+        (!xs.is_empty()).then(|| Series {
+            label: label.to_string(),
+            x: xs,
+            y: ys,
+            style: Style::Line,
+        })
+    }
+}
+
+const REGIONS: [(&str, f64); 4] = [("I", 1.0), ("II", 2.0), ("III", 3.0), ("unstable", 4.0)];
+
+fn region_codes(t: &Table, k: usize) -> Option<Vec<f64>> {
+    let c = t.column(&format!("w{k}_theory_region"))?;
+    Some(
+        c.iter()
+            .map(|r| {
+                REGIONS
+                    .iter()
+                    .find(|(n, _)| n == r)
+                    .map_or(f64::NAN, |(_, v)| *v)
+            })
+            .collect(),
+    )
+}
+
+/// Agreement categories per point.
+fn agreement_codes(t: &Table, k: usize) -> Option<Vec<f64>> {
+    let agree = t.column(&format!("w{k}_agree"))?;
+    let th = t.column(&format!("w{k}_theory_synchronized"))?;
+    let sim = t.column(&format!("w{k}_synchronized"))?;
+    Some(
+        (0..agree.len())
+            .map(|i| match (agree[i], th[i], sim[i]) {
+                ("true", "true", _) => 1.0,
+                ("true", _, _) => 2.0,
+                ("false", "true", "false") => 3.0,
+                ("false", "false", "true") => 4.0,
+                ("false", _, _) => 5.0,
+                _ => f64::NAN,
+            })
+            .collect(),
+    )
+}
+
+/// Draws the maps; returns how many.
+fn maps(plan: &Plan, t: &Table, out: &Path) -> Result<usize> {
+    match plan.axes.len() {
+        1 => line_plots(plan, t, out),
+        2 => heat_maps(plan, t, out),
+        _ => Ok(0),
+    }
+}
+
+fn heat_maps(plan: &Plan, t: &Table, out: &Path) -> Result<usize> {
+    let g = Grid::new(plan);
+    let mut n = 0;
+    let base = HeatMap {
+        x_label: axis_label(&plan.axes[0]),
+        y_label: axis_label(&plan.axes[1]),
+        x: g.x.clone(),
+        y: g.y.clone(),
+        ..Default::default()
+    };
+    let ws = windows(t);
+    for &k in &ws {
+        let motors = t
+            .column(&format!("w{k}_motors_on"))
+            .and_then(|c| c.first().map(|s| s.to_string()))
+            .unwrap_or_default();
+        let when = format!("{} - interval {k} ({motors} on)", plan.name);
+        let regions = region_codes(t, k).map(|c| g.layout(&c));
+        let overlay: Vec<Series> = regions
+            .as_ref()
+            .and_then(|r| g.boundaries(r, "region boundary (theory)"))
+            .into_iter()
+            .collect();
+        let mut draw = |stem: String, map: HeatMap| -> Result<()> {
+            plot::draw_heatmap(&map, &out.join(stem))?;
+            n += 1;
+            Ok(())
+        };
+        if let Some(r) = &regions {
+            draw(
+                format!("w{k}_theory_region"),
+                HeatMap {
+                    title: format!("Regions of synchronized motion, theory (Fig. 3) - {when}"),
+                    values: r.clone(),
+                    color_label: "region".into(),
+                    categories: Some(vec![
+                        (1.0, "I: 2alpha in (-90, 90) deg".into()),
+                        (2.0, "II: 2alpha in (90, 270) deg".into()),
+                        (3.0, "III: no synchronized motion".into()),
+                        (4.0, "no stable state".into()),
+                    ]),
+                    overlay: overlay.clone(),
+                    ..base.clone()
+                },
+            )?;
+        }
+        let cont = |col: &str| t.numbers(&format!("w{k}_{col}")).map(|v| g.layout(&v));
+        if let Some(v) = cont("theory_2alpha_deg") {
+            draw(
+                format!("w{k}_theory_2alpha"),
+                HeatMap {
+                    title: format!("Stable phase difference 2alpha, theory (eq. 21) - {when}"),
+                    values: v,
+                    color_label: "2alpha (deg)".into(),
+                    overlay: overlay.clone(),
+                    ..base.clone()
+                },
+            )?;
+        }
+        if let Some(v) = cont("theory_margin") {
+            draw(
+                format!("w{k}_theory_margin"),
+                HeatMap {
+                    title: format!("Margin log10(|T_C| / |T_D|), theory (eq. 22) - {when}"),
+                    values: v.iter().map(|m| m.log10().clamp(-3.0, 3.0)).collect(),
+                    color_label: "log10 |T_C|/|T_D|".into(),
+                    overlay: overlay.clone(),
+                    ..base.clone()
+                },
+            )?;
+        }
+        if let (Some(s), Some(a)) = (cont("synchronized"), cont("2alpha_deg")) {
+            draw(
+                format!("w{k}_sim_synchronized"),
+                HeatMap {
+                    title: format!("Synchronized in the simulation - {when}"),
+                    values: s.clone(),
+                    color_label: "synchronized".into(),
+                    categories: Some(vec![(0.0, "no".into()), (1.0, "yes".into())]),
+                    overlay: overlay.clone(),
+                    ..base.clone()
+                },
+            )?;
+            draw(
+                format!("w{k}_sim_2alpha"),
+                HeatMap {
+                    title: format!("Phase difference 2alpha, simulation (locked points) - {when}"),
+                    values: a
+                        .iter()
+                        .zip(&s)
+                        .map(|(a, s)| if *s == 1.0 { *a } else { f64::NAN })
+                        .collect(),
+                    color_label: "2alpha (deg)".into(),
+                    overlay: overlay.clone(),
+                    ..base.clone()
+                },
+            )?;
+        }
+        if let Some(v) = cont("phase_error_deg") {
+            if v.iter().any(|x| x.is_finite()) {
+                draw(
+                    format!("w{k}_phase_error"),
+                    HeatMap {
+                        title: format!("2alpha theory minus simulation - {when}"),
+                        values: v,
+                        color_label: "error (deg)".into(),
+                        overlay: overlay.clone(),
+                        ..base.clone()
+                    },
+                )?;
+            }
+        }
+        if let Some(v) = agreement_codes(t, k) {
+            draw(
+                format!("w{k}_agreement"),
+                HeatMap {
+                    title: format!("Theory versus simulation - {when}"),
+                    values: g.layout(&v),
+                    color_label: "agreement".into(),
+                    categories: Some(vec![
+                        (1.0, "both synchronized, same 2alpha".into()),
+                        (2.0, "both not synchronized".into()),
+                        (3.0, "theory only".into()),
+                        (4.0, "simulation only".into()),
+                        (5.0, "2alpha differs".into()),
+                    ]),
+                    overlay: overlay.clone(),
+                    ..base.clone()
+                },
+            )?;
+        }
+    }
+    Ok(n)
+}
+
+fn line_plots(plan: &Plan, t: &Table, out: &Path) -> Result<usize> {
+    let a = &plan.axes[0];
+    let (order, x) = sorted_axis(&a.values, a.log);
+    let col = |name: &str| {
+        t.numbers(name)
+            .map(|v| order.iter().map(|&i| v[i]).collect::<Vec<f64>>())
+    };
+    let mut n = 0;
+    for k in windows(t) {
+        let mut panels = Vec::new();
+        let series = |label: &str, col_name: &str, style: Style| {
+            col(&format!("w{k}_{col_name}")).map(|y| Series {
+                label: label.into(),
+                x: x.clone(),
+                y,
+                style,
+            })
+        };
+        let mut phase = Panel {
+            title: "Phase difference 2alpha".into(),
+            x_label: axis_label(a),
+            y_label: "2alpha (deg)".into(),
+            y_range: Some((0.0, 360.0)),
+            ..Default::default()
+        };
+        phase
+            .series
+            .extend(series("theory (stable)", "theory_2alpha_deg", Style::Line));
+        if let (Some(mut s), Some(sync)) = (
+            series("simulation", "2alpha_deg", Style::Points),
+            col(&format!("w{k}_synchronized")),
+        ) {
+            for (y, s) in s.y.iter_mut().zip(&sync) {
+                if *s != 1.0 {
+                    *y = f64::NAN;
+                }
+            }
+            phase.series.push(s);
+        }
+        if !phase.series.is_empty() {
+            panels.push(phase);
+        }
+        let mut sync = Panel {
+            title: "Synchronized (1) or not (0)".into(),
+            x_label: axis_label(a),
+            y_label: "synchronized".into(),
+            y_range: Some((-0.1, 1.1)),
+            ..Default::default()
+        };
+        sync.series
+            .extend(series("theory", "theory_synchronized", Style::Line));
+        sync.series
+            .extend(series("simulation", "synchronized", Style::Points));
+        if !sync.series.is_empty() {
+            panels.push(sync);
+        }
+        if let Some(mut s) = series("|T_C| / |T_D|", "theory_margin", Style::Line) {
+            s.y = s.y.iter().map(|m| m.log10().clamp(-3.0, 3.0)).collect();
+            panels.push(Panel {
+                title: "Margin log10(|T_C| / |T_D|) (eq. 22)".into(),
+                x_label: axis_label(a),
+                y_label: "log10 margin".into(),
+                series: vec![s],
+                ..Default::default()
+            });
+        }
+        if panels.is_empty() {
+            continue;
+        }
+        let motors = t
+            .column(&format!("w{k}_motors_on"))
+            .and_then(|c| c.first().map(|s| s.to_string()))
+            .unwrap_or_default();
+        let cols = panels.len();
+        plot::draw_figure(
+            &Figure {
+                title: format!("{} - interval {k} ({motors} on)", plan.name),
+                panels,
+                columns: cols,
+                panel_size: (520, 380),
+            },
+            &out.join(format!("w{k}_lines")),
+        )?;
+        n += 1;
+    }
+    Ok(n)
+}
