@@ -1,10 +1,14 @@
 //! The `vibrosync` command line.
 
+mod analyze_cmd;
+mod check_cmd;
+mod figures_cmd;
 mod output;
 mod plot;
 mod plot_sim;
 mod scenario_arg;
 mod simulate_cmd;
+mod sweep_cmd;
 mod sweep_cmd;
 
 use anyhow::Result;
@@ -12,7 +16,11 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
 #[derive(Parser)]
-#[command(name = "vibrosync", version, about = "Self-synchronization of eccentric rotors on a vibrating body")]
+#[command(
+    name = "vibrosync",
+    version,
+    about = "Self-synchronization of eccentric rotors on a vibrating body"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -37,6 +45,55 @@ enum Command {
         /// Do not draw pictures.
         #[arg(long)]
         no_plots: bool,
+    },
+    /// Design check: will it synchronize, in which state, how robustly, what if a motor fails,
+    /// what to change; terminal output and DIR/report.html.
+    Check {
+        /// Built-in scenario name or path to a scenario TOML file.
+        #[arg(default_value = vibrosync::scenarios::DEFAULT)]
+        scenario: String,
+        /// Output directory of the report.
+        #[arg(long, default_value = "out/check")]
+        out: PathBuf,
+        /// One line per question (for CI logs).
+        #[arg(long)]
+        compact: bool,
+    },
+    /// Sweep a grid of machines (theory and/or simulation) in parallel; DIR/points.csv and maps.
+    Sweep {
+        /// Built-in sweep name (paper-regions, paper-transmission) or path to a sweep TOML file.
+        sweep: String,
+        /// Output directory (default out/sweep-<name>); rerunning on it resumes the sweep.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (default: one per core).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Do not draw maps.
+        #[arg(long)]
+        no_plots: bool,
+    },
+    /// Averaged theory (docs/theory.md): synchronization condition, stable phase, speed and
+    /// stability for each motor configuration of the scenario's schedule.
+    Analyze {
+        /// Built-in scenario name or path to a scenario TOML file.
+        #[arg(default_value = vibrosync::scenarios::DEFAULT)]
+        scenario: String,
+        /// Also write the results as JSON to this file.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Use the formulas as printed in the paper (for comparison only).
+        #[arg(long)]
+        as_printed: bool,
+    },
+    /// Data (CSV) and pictures (PNG, SVG) of the paper's Figs. 2-7 from the averaged theory.
+    Figures {
+        /// Output directory.
+        #[arg(long, default_value = "out/figures")]
+        out: PathBuf,
+        /// Use the formulas as printed in the paper where they differ from the corrected ones.
+        #[arg(long)]
+        as_printed: bool,
     },
     /// Sweep a grid of machines (theory and/or simulation) in parallel; DIR/points.csv and maps.
     Sweep {
@@ -69,12 +126,49 @@ fn main() {
 fn run() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
-        Command::Simulate { scenario, out, summary_only, rtol, no_plots } => {
+        Command::Simulate {
+            scenario,
+            out,
+            summary_only,
+            rtol,
+            no_plots,
+        } => {
             if let Some(r) = rtol {
-                anyhow::ensure!(r.is_finite() && (1e-14..=1e-2).contains(&r), "--rtol: must lie within [1e-14, 1e-2], got {r}");
+                anyhow::ensure!(
+                    r.is_finite() && (1e-14..=1e-2).contains(&r),
+                    "--rtol: must lie within [1e-14, 1e-2], got {r}"
+                );
             }
-            simulate_cmd::run(&simulate_cmd::SimulateArgs { scenario: &scenario, out: &out, summary_only, rtol, no_plots })
+            simulate_cmd::run(&simulate_cmd::SimulateArgs {
+                scenario: &scenario,
+                out: &out,
+                summary_only,
+                rtol,
+                no_plots,
+            })
         }
+        Command::Check { scenario, out, compact } => check_cmd::run(&check_cmd::CheckArgs {
+            scenario: &scenario,
+            out: &out,
+            compact,
+        }),
+        Command::Sweep {
+            sweep,
+            out,
+            threads,
+            no_plots,
+        } => sweep_cmd::run(&sweep_cmd::SweepArgs {
+            sweep: &sweep,
+            out: out.as_deref(),
+            threads,
+            no_plots,
+        }),
+        Command::Analyze { scenario, json, as_printed } => analyze_cmd::run(&analyze_cmd::AnalyzeArgs {
+            scenario: &scenario,
+            json: json.as_deref(),
+            as_printed,
+        }),
+        Command::Figures { out, as_printed } => figures_cmd::run(&figures_cmd::FiguresArgs { out: &out, as_printed }),
         Command::Sweep {
             sweep,
             out,
