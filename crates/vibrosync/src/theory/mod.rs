@@ -244,7 +244,8 @@ pub struct DofResponse {
 /// The dimensionless parameters of eq. (14) and Appendix B at one speed.
 #[derive(Debug, Clone, Serialize)]
 pub struct Coefficients {
-    /// omega_m0, rad/s.
+    /// omega_m0, rad/s (not serialized: [`Quantities`] carries it).
+    #[serde(skip)]
     pub omega_m0: f64,
     /// r_m = m0 / M (eq. 14).
     pub r_m: f64,
