@@ -11,7 +11,6 @@ mod plot_sim;
 mod scenario_arg;
 mod simulate_cmd;
 mod sweep_cmd;
-mod sweep_cmd;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -97,20 +96,6 @@ enum Command {
         #[arg(long)]
         as_printed: bool,
     },
-    /// Sweep a grid of machines (theory and/or simulation) in parallel; DIR/points.csv and maps.
-    Sweep {
-        /// Built-in sweep name (paper-regions, paper-transmission) or path to a sweep TOML file.
-        sweep: String,
-        /// Output directory (default out/sweep-<name>); rerunning on it resumes the sweep.
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Worker threads (default: one per core).
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Do not draw maps.
-        #[arg(long)]
-        no_plots: bool,
-    },
     /// Averaged theory (docs/theory.md): synchronization condition, stable phase, speed and
     /// stability for each motor configuration of the scenario's schedule.
     Analyze {
@@ -193,17 +178,6 @@ fn run() -> Result<()> {
             as_printed,
         }),
         Command::Figures { out, as_printed } => figures_cmd::run(&figures_cmd::FiguresArgs { out: &out, as_printed }),
-        Command::Sweep {
-            sweep,
-            out,
-            threads,
-            no_plots,
-        } => sweep_cmd::run(&sweep_cmd::SweepArgs {
-            sweep: &sweep,
-            out: out.as_deref(),
-            threads,
-            no_plots,
-        }),
         Command::Analyze { scenario, json, as_printed } => analyze_cmd::run(&analyze_cmd::AnalyzeArgs {
             scenario: &scenario,
             json: json.as_deref(),
