@@ -86,7 +86,7 @@ fn write_figure(fig: &FigureData, out: &Path) -> Result<()> {
                     style: if c.dashed { Style::Dashed } else { Style::Line },
                 })
                 .collect(),
-            x_range: None,
+            x_range: p.x_range,
             y_range: p.y_range,
             shade_x: p.not_buildable.clone(),
         })

@@ -72,6 +72,8 @@ pub struct PanelData {
     pub curves: Vec<Curve>,
     /// x spans of machines that cannot be built, with a label.
     pub not_buildable: Vec<(f64, f64, String)>,
+    /// Fixed x range, if any.
+    pub x_range: Option<(f64, f64)>,
     /// Fixed y range, if any.
     pub y_range: Option<(f64, f64)>,
 }
@@ -127,12 +129,14 @@ pub struct PointEval {
     pub t_d: f64,
     /// |T_C| >= |T_D| (eq. 22).
     pub synchronizes: bool,
-    /// Stable 2alpha0 in [0, 360) deg, NaN without a stable state.
+    /// Stable 2alpha0 in [-90, 270) deg (so that both branches plot without a wrap), NaN
+    /// without a stable state.
     pub two_alpha_deg: f64,
     /// zeta (eq. 23) at the stable state; without synchronization at the clamped
     /// sin 2alpha = +-1.
     pub zeta: f64,
-    /// H_0' (eq. 28) at the stable state (NaN without one).
+    /// H_0' (eq. 28) on the branch with W_c cos 2alpha0 > 0 (eq. 33) wherever (22) holds, so
+    /// that its zero crossing (loss of stability) shows; NaN where (22) fails.
     pub h0p: f64,
     /// H_1' (eq. 28).
     pub h1p: f64,
@@ -171,7 +175,10 @@ pub fn evaluate(base: &Machine, r_m: f64, eta: f64, r_psi: f64, opts: &FigureOpt
     let q = quantities(&m, on, omega, two_alpha, opts.formulas);
     out.zeta = q.zeta;
     if synchronizes && q.stable {
-        out.two_alpha_deg = q.two_alpha_deg;
+        let d = q.two_alpha_deg;
+        out.two_alpha_deg = if d >= 270.0 { d - 360.0 } else { d };
+    }
+    if synchronizes {
         out.h0p = q.H0p;
         out.h1p = q.H1p;
         out.h3p = q.H3p;
@@ -198,11 +205,7 @@ fn shades(r_m: f64, etas: &[f64], end: f64, formulas: Formulas) -> Vec<(f64, f64
     let mut v = vec![];
     if lo < end {
         if hi > lo {
-            v.push((
-                lo,
-                hi.min(end),
-                "not buildable for the larger eta".to_string(),
-            ));
+            v.push((lo, hi.min(end), "partly buildable".to_string()));
         }
         if hi < end {
             v.push((hi, end, "not buildable".to_string()));
@@ -244,6 +247,7 @@ fn sweep_panel(
         y_label: y_label.into(),
         curves,
         not_buildable: shades(r_m, &opts.etas, opts.r_psi_end, opts.formulas),
+        x_range: Some((0.0, opts.r_psi_end)),
         y_range: None,
     }
 }
@@ -290,6 +294,7 @@ pub fn fig2(opts: &FigureOptions) -> FigureData {
             y_label: "r_psi_max".into(),
             curves,
             not_buildable: vec![],
+            x_range: None,
             y_range: Some((0.0, 15.0)),
         }],
     }
@@ -297,7 +302,8 @@ pub fn fig2(opts: &FigureOptions) -> FigureData {
 
 /// Fig. 3: regions of synchronization in the (r_psi, eta) plane at r_m = `opts.r_m`.
 pub fn fig3(base: &Machine, opts: &FigureOptions) -> RegionMap {
-    let r_psi = grid(0.0, opts.r_psi_end, 2 * opts.points.max(3) / 3);
+    // Fine in r_psi: Region III is a thin wedge around W_c = 0.
+    let r_psi = grid(0.0, opts.r_psi_end, 8 * opts.points.max(3));
     let eta = grid(0.02, 1.0, 50);
     let mut region = Vec::with_capacity(r_psi.len() * eta.len());
     for &e in &eta {
@@ -379,7 +385,7 @@ pub fn fig5(base: &Machine, opts: &FigureOptions) -> FigureData {
         "zeta = |T_C / T_L|",
         |e| e.zeta,
     );
-    p.y_range = Some((0.0, 40.0));
+    p.y_range = Some((0.0, 100.0));
     FigureData {
         id: "fig5".into(),
         title: format!(
@@ -400,7 +406,7 @@ pub fn fig6(base: &Machine, opts: &FigureOptions) -> FigureData {
         "2alpha0 (deg)",
         |e| e.two_alpha_deg,
     );
-    p.y_range = Some((-10.0, 370.0));
+    p.y_range = Some((-90.0, 270.0));
     FigureData {
         id: "fig6".into(),
         title: format!(
