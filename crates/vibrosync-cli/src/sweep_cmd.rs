@@ -257,6 +257,12 @@ impl Grid {
     }
 }
 
+/// 2alpha shown in [-90, 270) deg: Region I's states (-90, 90) and Region II's (90, 270) each
+/// stay in one piece of the colour scale.
+fn fold(a: f64) -> f64 {
+    (a + 90.0).rem_euclid(360.0) - 90.0
+}
+
 const REGIONS: [(&str, f64); 4] = [("I", 1.0), ("II", 2.0), ("III", 3.0), ("unstable", 4.0)];
 
 fn region_codes(t: &Table, k: usize) -> Option<Vec<f64>> {
@@ -353,8 +359,8 @@ fn heat_maps(plan: &Plan, t: &Table, out: &Path) -> Result<usize> {
                 format!("w{k}_theory_2alpha"),
                 HeatMap {
                     title: format!("Stable phase difference 2alpha, theory (eq. 21) - {when}"),
-                    values: v,
-                    color_label: "2alpha (deg)".into(),
+                    values: v.iter().map(|a| fold(*a)).collect(),
+                    color_label: "2alpha (deg, in [-90, 270))".into(),
                     overlay: overlay.clone(),
                     ..base.clone()
                 },
@@ -391,9 +397,9 @@ fn heat_maps(plan: &Plan, t: &Table, out: &Path) -> Result<usize> {
                     values: a
                         .iter()
                         .zip(&s)
-                        .map(|(a, s)| if *s == 1.0 { *a } else { f64::NAN })
+                        .map(|(a, s)| if *s == 1.0 { fold(*a) } else { f64::NAN })
                         .collect(),
-                    color_label: "2alpha (deg)".into(),
+                    color_label: "2alpha (deg, in [-90, 270))".into(),
                     overlay: overlay.clone(),
                     ..base.clone()
                 },
@@ -457,21 +463,22 @@ fn line_plots(plan: &Plan, t: &Table, out: &Path) -> Result<usize> {
         let mut phase = Panel {
             title: "Phase difference 2alpha".into(),
             x_label: axis_label(a),
-            y_label: "2alpha (deg)".into(),
-            y_range: Some((0.0, 360.0)),
+            y_label: "2alpha (deg, in [-90, 270))".into(),
+            y_range: Some((-90.0, 270.0)),
             ..Default::default()
         };
-        phase
-            .series
-            .extend(series("theory (stable)", "theory_2alpha_deg", Style::Line));
+        phase.series.extend(
+            series("theory (stable)", "theory_2alpha_deg", Style::Line).map(|mut s| {
+                s.y = s.y.iter().map(|a| fold(*a)).collect();
+                s
+            }),
+        );
         if let (Some(mut s), Some(sync)) = (
             series("simulation", "2alpha_deg", Style::Points),
             col(&format!("w{k}_synchronized")),
         ) {
             for (y, s) in s.y.iter_mut().zip(&sync) {
-                if *s != 1.0 {
-                    *y = f64::NAN;
-                }
+                *y = if *s == 1.0 { fold(*y) } else { f64::NAN };
             }
             phase.series.push(s);
         }

@@ -125,7 +125,7 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
             if !cache.iter().any(|(o, _)| *o == on) {
                 let r = theory_adapter::evaluate(model, &on).and_then(|t| {
                     let finite = t.speed_rpm.is_finite() || !t.synchronizable;
-                    let angle_ok = t.two_alpha_deg.map_or(true, f64::is_finite);
+                    let angle_ok = !matches!(t.two_alpha_deg, Some(a) if !a.is_finite());
                     if finite && angle_ok {
                         Ok(t)
                     } else {
@@ -238,8 +238,8 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
                         (Some(a), Some(b)) if th_sync && sim_sync => Some(wrap_pm180(a - b)),
                         _ => None,
                     };
-                    let agree =
-                        th_sync == sim_sync && err.map_or(true, |e| e.abs() <= plan.tolerance_deg);
+                    let agree = th_sync == sim_sync
+                        && !matches!(err, Some(e) if e.abs() > plan.tolerance_deg);
                     (err, Some(agree))
                 }
                 _ => (None, None),
