@@ -427,7 +427,7 @@ pub struct Quantities {
     pub kappa2: f64,
     /// A of eq. (19)-(20).
     pub A: [[f64; 2]; 2],
-    /// The bracket b_ij of B = -omega_m0 [b_ij] (eq. 20).
+    /// The matrix b_ij of B = -omega_m0 (b_ij) (eq. 20).
     pub b: [[f64; 2]; 2],
     /// u_1, u_2 of eq. (20) (zero at a steady state).
     pub u: [f64; 2],
