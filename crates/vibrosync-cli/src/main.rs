@@ -64,7 +64,7 @@ enum Command {
     Sweep {
         /// Built-in sweep name (paper-regions, paper-transmission) or path to a sweep TOML file.
         sweep: String,
-        /// Output directory (default out/sweep-<name>); rerunning on it resumes the sweep.
+        /// Output directory (default `out/sweep-NAME`); rerunning on it resumes the sweep.
         #[arg(long)]
         out: Option<PathBuf>,
         /// Worker threads (default: one per core).

@@ -245,7 +245,7 @@ impl Plan {
     }
 
     /// The scenario of a point with the given axis values: plain paths first, then the derived
-    /// ones (`eta` then scales the rotor[0].mass of the point).
+    /// ones (`eta` then scales the `rotor[0].mass` of the point).
     pub fn spec(&self, values: &[f64]) -> Result<Spec, String> {
         let mut v = self.base.clone();
         let mut order: Vec<usize> = (0..self.axes.len()).collect();

@@ -8,9 +8,9 @@
 //! `rotor[0].position[2]`, `motor[0].voltage_rms`, or a motor by name, `motor.motor2.voltage_rms`.
 //! Derived paths are the inputs engineers think in:
 //!
-//! - `r_psi`: rotor[0].axial_r_psi = +v and rotor[1].axial_r_psi = -v (the rotors sit on
+//! - `r_psi`: `rotor[0].axial_r_psi` = +v and `rotor[1].axial_r_psi` = -v (the rotors sit on
 //!   opposite sides of the centre of mass, l0 = r_psi l_psi, eq. (14));
-//! - `eta`: rotor[1].mass = v * rotor[0].mass (eta = m2 / m1, eq. (14));
+//! - `eta`: `rotor[1].mass` = v * `rotor[0].mass` (eta = m2 / m1, eq. (14));
 //! - `radius`: the eccentric radius r of every rotor.
 
 use toml::Value;
