@@ -11,6 +11,8 @@
 use crate::output::with_temp_file;
 use anyhow::{anyhow, bail, Result};
 use plotters::chart::SeriesAnno;
+use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint, Ranged};
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::element::{Circle, EmptyElement, PathElement, Rectangle, Text};
 use plotters::prelude::{
@@ -186,14 +188,25 @@ pub fn draw_figure_with(fig: &Figure, options: &FigureOptions, stem: &Path) -> R
     let rows = fig.panels.len().max(1).div_ceil(cols);
     let pw = fig.panel_size.0.clamp(160, 4000);
     let ph = fig.panel_size.1.clamp(120, 4000);
-    let title_h = if fig.title.trim().is_empty() { 0 } else { 44 };
     let w = pw.saturating_mul(cols as u32);
+    let title_lines = wrap_text(
+        &fig.title,
+        FIGURE_TITLE_SIZE,
+        w.saturating_sub(40) as f64,
+        3,
+    );
+    let title_h = if title_lines.is_empty() {
+        0
+    } else {
+        16 + 28 * title_lines.len() as u32
+    };
     let h = ph.saturating_mul(rows as u32).saturating_add(title_h);
     check_size(w, h)?;
     let layout = FigureLayout {
         cols,
         rows,
         title_h,
+        title_lines,
         options: *options,
     };
     with_temp_file(&with_extension(stem, "png"), |tmp| {
@@ -306,7 +319,42 @@ struct FigureLayout {
     cols: usize,
     rows: usize,
     title_h: u32,
+    title_lines: Vec<String>,
     options: FigureOptions,
+}
+
+/// Breaks a text into at most `max_lines` lines no wider than `max_width` pixels (at word
+/// boundaries; an overlong rest is cut with an ellipsis).
+fn wrap_text(text: &str, size: f64, max_width: f64, max_lines: usize) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    let mut cur = String::new();
+    let words: Vec<&str> = text.split_whitespace().collect();
+    for (i, word) in words.iter().enumerate() {
+        let candidate = if cur.is_empty() {
+            word.to_string()
+        } else {
+            format!("{cur} {word}")
+        };
+        if cur.is_empty() || raster::text_advance(&candidate, size) <= max_width {
+            cur = candidate;
+            continue;
+        }
+        if lines.len() + 1 == max_lines {
+            // Last line: keep what fits, then an ellipsis.
+            let mut rest = format!("{cur} {}", words[i..].join(" "));
+            while !rest.is_empty() && raster::text_advance(&format!("{rest} …"), size) > max_width
+            {
+                rest.pop();
+            }
+            lines.push(format!("{} …", rest.trim_end()));
+            return lines;
+        }
+        lines.push(std::mem::replace(&mut cur, word.to_string()));
+    }
+    if !cur.is_empty() {
+        lines.push(cur);
+    }
+    lines
 }
 
 fn draw_error<E: std::fmt::Display>(e: E) -> anyhow::Error {
@@ -371,14 +419,130 @@ fn pad_range(r: Option<(f64, f64)>, margin: f64) -> (f64, f64) {
     }
 }
 
+/// Tick positions of an axis: labelled (bold grid) and minor (light grid) values.
+struct Ticks {
+    bold: Vec<f64>,
+    light: Vec<f64>,
+    step: f64,
+}
+
+/// A linear axis with its own tick positions.
+struct TickAxis {
+    inner: RangedCoordf64,
+    ticks: Ticks,
+}
+
+impl TickAxis {
+    fn new(range: (f64, f64), ticks: Ticks) -> TickAxis {
+        TickAxis {
+            inner: (range.0..range.1).into(),
+            ticks,
+        }
+    }
+}
+
+impl Ranged for TickAxis {
+    type ValueType = f64;
+    type FormatOption = DefaultFormatting;
+    fn range(&self) -> std::ops::Range<f64> {
+        self.inner.range()
+    }
+    fn map(&self, value: &f64, limit: (i32, i32)) -> i32 {
+        self.inner.map(value, limit)
+    }
+    fn key_points<Hint: KeyPointHint>(&self, hint: Hint) -> Vec<f64> {
+        if hint.weight().allow_light_points() {
+            self.ticks.light.clone()
+        } else {
+            self.ticks.bold.clone()
+        }
+    }
+}
+
+/// Whether an axis label speaks of degrees (ticks at multiples of 15, 30, 45, 90 degrees).
+fn is_degrees(label: &str) -> bool {
+    label.contains('°') || label.contains("deg")
+}
+
+/// A 1-2-5 step not below `raw`, with its number of minor subdivisions.
+fn nice_step(raw: f64) -> (f64, usize) {
+    let mag = 10f64.powf(raw.log10().floor());
+    let m = raw / mag;
+    let (f, sub) = if m <= 1.0 + 1e-9 {
+        (1.0, 5)
+    } else if m <= 2.0 + 1e-9 {
+        (2.0, 4)
+    } else if m <= 5.0 + 1e-9 {
+        (5.0, 5)
+    } else {
+        (10.0, 5)
+    };
+    (f * mag, sub)
+}
+
+/// About `n` ticks over `range`.
+fn ticks(range: (f64, f64), n: usize, degrees: bool) -> Ticks {
+    let (lo, hi) = range;
+    let span = hi - lo;
+    if !(span > 0.0 && span.is_finite()) {
+        return Ticks {
+            bold: vec![lo],
+            light: Vec::new(),
+            step: 1.0,
+        };
+    }
+    let raw = span / n.max(1) as f64;
+    let (step, sub) = if degrees && (10.0..=360.0).contains(&raw) {
+        [
+            (15.0, 3),
+            (30.0, 3),
+            (45.0, 3),
+            (90.0, 3),
+            (180.0, 2),
+            (360.0, 4),
+        ]
+        .into_iter()
+        .find(|(st, _)| *st >= raw)
+        .unwrap_or((360.0, 4))
+    } else {
+        nice_step(raw)
+    };
+    let tol = step * 1e-9;
+    let multiples = |st: f64| {
+        let first = ((lo - tol) / st).ceil() as i64;
+        let last = ((hi + tol) / st).floor() as i64;
+        (first, last)
+    };
+    let (first, last) = multiples(step);
+    if last - first > 200 {
+        return Ticks {
+            bold: vec![lo, hi],
+            light: Vec::new(),
+            step: span,
+        };
+    }
+    let clean = |v: f64| if v.abs() < tol { 0.0 } else { v };
+    let bold = (first..=last).map(|k| clean(k as f64 * step)).collect();
+    let ls = step / sub as f64;
+    let (f2, l2) = multiples(ls);
+    let light = (f2..=l2)
+        .filter(|k| k.rem_euclid(sub as i64) != 0)
+        .map(|k| clean(k as f64 * ls))
+        .collect();
+    Ticks { bold, light, step }
+}
+
 /// Number formatting for tick labels spanning `range` with about `n` labels.
 fn tick_formatter(range: (f64, f64), n: usize) -> impl Fn(&f64) -> String {
-    let span = (range.1 - range.0).abs();
+    step_formatter(range, ticks(range, n, false).step)
+}
+
+/// Number formatting for tick labels at multiples of `step` over `range`.
+fn step_formatter(range: (f64, f64), step: f64) -> impl Fn(&f64) -> String {
     let mag = range.0.abs().max(range.1.abs());
-    let step = span / (n.max(1) as f64 * 2.5);
     let scientific = mag >= 1e6 || (mag > 0.0 && mag < 1e-3);
     let decimals = if step > 0.0 && step.is_finite() {
-        (-step.log10().floor()).clamp(0.0, 12.0) as usize
+        (-step.log10() - 1e-9).ceil().clamp(0.0, 12.0) as usize
     } else {
         2
     };
@@ -391,19 +555,15 @@ fn tick_formatter(range: (f64, f64), n: usize) -> impl Fn(&f64) -> String {
         if v.abs() < step * 1e-6 {
             return "0".to_string();
         }
-        let mut s = format!("{v:.decimals$}");
-        if s.contains('.') {
-            while s.ends_with('0') {
-                s.pop();
-            }
-            if s.ends_with('.') {
-                s.pop();
-            }
+        let s = format!("{v:.decimals$}");
+        if s.trim_start_matches('-')
+            .chars()
+            .all(|c| c == '0' || c == '.')
+        {
+            "0".to_string()
+        } else {
+            s
         }
-        if s == "-0" {
-            s = "0".into();
-        }
-        s
     }
 }
 
@@ -494,6 +654,19 @@ fn text_width<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, text: &str, siz
         .unwrap_or((text.chars().count() as f64 * size * 0.6) as u32)
 }
 
+/// Pixel size of a text in the embedded font, as signed offsets.
+fn text_size<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    text: &str,
+    size: f64,
+) -> (i32, i32) {
+    let (w, h) = area.estimate_text_size(text, &font(size)).unwrap_or((
+        (text.chars().count() as f64 * size * 0.6) as u32,
+        size as u32,
+    ));
+    (w.min(10_000) as i32, h.min(10_000) as i32)
+}
+
 /// Label-area sizes (bottom, left) for a chart with these ranges and axis labels.
 fn label_areas<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
@@ -502,11 +675,12 @@ fn label_areas<DB: DrawingBackend>(
     x_desc: &str,
     y_desc: &str,
 ) -> (u32, u32) {
-    let fy = tick_formatter(yr, n_y);
-    let steps = 8;
-    let widest = (0..=steps)
-        .map(|i| yr.0 + (yr.1 - yr.0) * i as f64 / steps as f64)
-        .map(|v| text_width(area, &fy(&v), TICK_SIZE))
+    let yt = ticks(yr, n_y, is_degrees(y_desc));
+    let fy = step_formatter(yr, yt.step);
+    let widest = yt
+        .bold
+        .iter()
+        .map(|v| text_width(area, &fy(v), TICK_SIZE))
         .max()
         .unwrap_or(20);
     let desc_h = (DESC_SIZE * 1.3) as u32;
@@ -535,13 +709,11 @@ fn render_figure<DB: DrawingBackend>(
     root.fill(&WHITE).map_err(draw_error)?;
     let area = if layout.title_h > 0 {
         let (w, _) = root.dim_in_pixel();
-        let style = font(FIGURE_TITLE_SIZE).pos(Pos::new(HPos::Center, VPos::Center));
-        root.draw_text(
-            &fig.title,
-            &style,
-            ((w / 2) as i32, (layout.title_h / 2) as i32),
-        )
-        .map_err(draw_error)?;
+        let style = font(FIGURE_TITLE_SIZE).pos(Pos::new(HPos::Center, VPos::Top));
+        for (i, line) in layout.title_lines.iter().enumerate() {
+            root.draw_text(line, &style, ((w / 2) as i32, 10 + 28 * i as i32))
+                .map_err(draw_error)?;
+        }
         root.split_vertically(layout.title_h).1
     } else {
         root.clone()
@@ -603,7 +775,7 @@ fn draw_panel<DB: DrawingBackend>(
         )
     });
     let (w, h) = area.dim_in_pixel();
-    let n_y = ((h as usize).saturating_sub(90) / 38).clamp(2, 10);
+    let n_y = ((h as usize).saturating_sub(90) / 30).clamp(2, 10);
     let (mut bottom, mut left) = label_areas(area, yr, n_y, &p.x_label, &p.y_label);
     let mut xr = xr;
     if options.equal_aspect {
@@ -640,18 +812,18 @@ fn draw_panel<DB: DrawingBackend>(
     if !p.title.trim().is_empty() {
         builder.caption(&p.title, font(PANEL_TITLE_SIZE));
     }
+    let n_x = (w.saturating_sub(left + MARGIN_LEFT + MARGIN_RIGHT) as usize / 85).clamp(2, 12);
+    let xt = ticks(xr, n_x, is_degrees(&p.x_label));
+    let yt = ticks(yr, n_y, is_degrees(&p.y_label));
+    let fx = step_formatter(xr, xt.step);
+    let fy = step_formatter(yr, yt.step);
     let mut chart = builder
-        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+        .build_cartesian_2d(TickAxis::new(xr, xt), TickAxis::new(yr, yt))
         .map_err(draw_error)?;
     let (pw, ph) = chart.plotting_area().dim_in_pixel();
-    let n_x = ((pw as usize) / 85).clamp(2, 12);
-    let fx = tick_formatter(xr, n_x);
-    let fy = tick_formatter(yr, n_y);
     {
         let mut mesh = chart.configure_mesh();
-        mesh.x_labels(n_x)
-            .y_labels(n_y)
-            .x_label_formatter(&fx)
+        mesh.x_label_formatter(&fx)
             .y_label_formatter(&fy)
             .label_style(font(TICK_SIZE))
             .axis_desc_style(font(DESC_SIZE))
@@ -672,6 +844,9 @@ fn draw_panel<DB: DrawingBackend>(
     let mut occupied: Vec<(f64, f64)> = Vec::new();
     let norm = |q: &(f64, f64)| ((q.0 - xr.0) / (xr.1 - xr.0), (q.1 - yr.0) / (yr.1 - yr.0));
 
+    // Right ends (data x) of the marker labels in each row, to stagger overlapping ones.
+    let mut label_rows: Vec<f64> = Vec::new();
+    let per_px = (xr.1 - xr.0) / pw.max(1) as f64;
     // Shaded spans and markers.
     for (k, (a, b, label)) in p.shade_x.iter().enumerate() {
         if !a.is_finite() || !b.is_finite() {
@@ -693,11 +868,27 @@ fn draw_panel<DB: DrawingBackend>(
                 ))
                 .map_err(draw_error)?;
             if !label.is_empty() {
+                let (tw, th) = text_size(area, label, NOTE_SIZE);
                 let style = note.pos(Pos::new(HPos::Left, VPos::Top));
                 let at = (lo, yr.1);
+                let end = lo + (tw + 8) as f64 * per_px;
+                let row = match label_rows.iter().position(|&e| e < lo) {
+                    Some(r) => r,
+                    None => {
+                        label_rows.push(f64::NEG_INFINITY);
+                        label_rows.len() - 1
+                    }
+                };
+                label_rows[row] = end;
+                let dy = row as i32 * (th + 4);
                 chart
                     .draw_series(std::iter::once(
-                        EmptyElement::at(at) + Text::new(label.clone(), (4, 4), style),
+                        EmptyElement::at(at)
+                            + Rectangle::new(
+                                [(2, 2 + dy), (tw + 6, th + 5 + dy)],
+                                WHITE.mix(0.85).filled(),
+                            )
+                            + Text::new(label.clone(), (4, 4 + dy), style),
                     ))
                     .map_err(draw_error)?;
                 for i in 0..6 {
@@ -717,11 +908,17 @@ fn draw_panel<DB: DrawingBackend>(
                 )))
                 .map_err(draw_error)?;
             if !label.is_empty() {
+                let (tw, th) = text_size(area, label, NOTE_SIZE);
                 let style = note.pos(Pos::new(HPos::Center, VPos::Top));
                 let at = (0.5 * (lo + hi), yr.1);
                 chart
                     .draw_series(std::iter::once(
-                        EmptyElement::at(at) + Text::new(label.clone(), (0, 4), style),
+                        EmptyElement::at(at)
+                            + Rectangle::new(
+                                [(-tw / 2 - 2, 2), (tw / 2 + 2, th + 5)],
+                                WHITE.mix(0.6).filled(),
+                            )
+                            + Text::new(label.clone(), (0, 4), style),
                     ))
                     .map_err(draw_error)?;
                 for i in 0..5 {
@@ -877,6 +1074,25 @@ mod raster {
         }
     }
 
+    /// Advance width of a text in the embedded font at `size`, in pixels.
+    pub(super) fn text_advance(text: &str, size: f64) -> f64 {
+        let Ok(font) = FontRef::try_from_slice(FONT_BYTES) else {
+            return text.chars().count() as f64 * size * 0.6;
+        };
+        let scaled = font.as_scaled(PxScale::from(size as f32));
+        let mut caret = 0.0f32;
+        let mut prev: Option<GlyphId> = None;
+        for c in text.chars() {
+            let id = scaled.glyph_id(c);
+            if let Some(p) = prev {
+                caret += scaled.kern(p, id);
+            }
+            caret += scaled.h_advance(id);
+            prev = Some(id);
+        }
+        caret as f64
+    }
+
     type RasterError = <BitMapBackend<'static> as DrawingBackend>::ErrorType;
 
     impl DrawingBackend for Raster<'_> {
@@ -920,7 +1136,37 @@ mod raster {
             path: I,
             style: &S,
         ) -> Result<(), DrawingErrorKind<RasterError>> {
-            self.inner.draw_path(path, style)
+            // Thick lines as one quad per segment plus round joins: the generic polygon
+            // outline of the drawing library puts long miter spikes on sharp turns.
+            let width = style.stroke_width();
+            if width <= 1 {
+                return self.inner.draw_path(path, style);
+            }
+            let color = style.color();
+            let pts: Vec<BackendCoord> = path.into_iter().collect();
+            let half = width as f64 / 2.0;
+            for seg in pts.windows(2) {
+                let (x0, y0) = (seg[0].0 as f64, seg[0].1 as f64);
+                let (x1, y1) = (seg[1].0 as f64, seg[1].1 as f64);
+                let len = (x1 - x0).hypot(y1 - y0);
+                if len == 0.0 {
+                    continue;
+                }
+                let (nx, ny) = (-(y1 - y0) / len * half, (x1 - x0) / len * half);
+                let quad = [
+                    ((x0 + nx).round() as i32, (y0 + ny).round() as i32),
+                    ((x1 + nx).round() as i32, (y1 + ny).round() as i32),
+                    ((x1 - nx).round() as i32, (y1 - ny).round() as i32),
+                    ((x0 - nx).round() as i32, (y0 - ny).round() as i32),
+                ];
+                self.inner.fill_polygon(quad, &color)?;
+            }
+            if width >= 3 || pts.len() == 1 {
+                for &p in &pts {
+                    self.inner.draw_circle(p, width / 2, &color, true)?;
+                }
+            }
+            Ok(())
         }
         fn draw_circle<S: BackendStyle>(
             &mut self,
@@ -1165,22 +1411,22 @@ fn render_heatmap<DB: DrawingBackend>(
     let (_, h) = main.dim_in_pixel();
     let n_y = ((h as usize).saturating_sub(90) / 45).clamp(2, 10);
     let (bottom, left) = label_areas(&main, yr, n_y, &map.x_label, &map.y_label);
-    let margin = 10;
+    let margin: u32 = 10;
+    let (mw, _) = main.dim_in_pixel();
+    let n_x = (mw.saturating_sub(left + 2 * margin) as usize / 90).clamp(2, 12);
+    let xt = ticks(xr, n_x, is_degrees(&map.x_label));
+    let yt = ticks(yr, n_y, is_degrees(&map.y_label));
+    let fx = step_formatter(xr, xt.step);
+    let fy = step_formatter(yr, yt.step);
     let mut chart = ChartBuilder::on(&main)
         .margin(margin)
         .x_label_area_size(bottom)
         .y_label_area_size(left)
-        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+        .build_cartesian_2d(TickAxis::new(xr, xt), TickAxis::new(yr, yt))
         .map_err(draw_error)?;
-    let (pw, _) = chart.plotting_area().dim_in_pixel();
-    let n_x = ((pw as usize) / 90).clamp(2, 12);
-    let fx = tick_formatter(xr, n_x);
-    let fy = tick_formatter(yr, n_y);
     {
         let mut mesh = chart.configure_mesh();
         mesh.disable_mesh()
-            .x_labels(n_x)
-            .y_labels(n_y)
             .x_label_formatter(&fx)
             .y_label_formatter(&fy)
             .label_style(font(TICK_SIZE))
@@ -1293,14 +1539,22 @@ fn render_heatmap<DB: DrawingBackend>(
                 .margin_right(4)
                 .x_label_area_size(bottom)
                 .right_y_label_area_size(side_w.saturating_sub(14 + 4 + 24))
-                .build_cartesian_2d(0.0..1.0, grid.vrange.0..grid.vrange.1)
+                .build_cartesian_2d(
+                    0.0..1.0,
+                    TickAxis::new(
+                        grid.vrange,
+                        ticks(grid.vrange, n_y, is_degrees(&map.color_label)),
+                    ),
+                )
                 .map_err(draw_error)?;
-            let fv = tick_formatter(grid.vrange, n_y);
+            let fv = step_formatter(
+                grid.vrange,
+                ticks(grid.vrange, n_y, is_degrees(&map.color_label)).step,
+            );
             {
                 let mut mesh = bar.configure_mesh();
                 mesh.disable_mesh()
                     .disable_x_axis()
-                    .y_labels(n_y)
                     .y_label_formatter(&fv)
                     .label_style(font(TICK_SIZE))
                     .axis_desc_style(font(DESC_SIZE))
@@ -1328,12 +1582,12 @@ fn render_heatmap<DB: DrawingBackend>(
             .map_err(draw_error)?;
             if any_missing {
                 let (_, sh) = side.dim_in_pixel();
-                let y = sh as i32 - margin - bottom as i32 + 16;
+                let y = sh as i32 - margin as i32 - bottom as i32 + 16;
                 draw_swatch(&side, (14, y), NO_VALUE, "no value")?;
             }
         }
         Some(cats) => {
-            let mut y = margin + 6;
+            let mut y = margin as i32 + 6;
             if !map.color_label.trim().is_empty() {
                 let style = font(LEGEND_SIZE + 1.0).pos(Pos::new(HPos::Left, VPos::Top));
                 side.draw_text(&map.color_label, &style, (14, y))

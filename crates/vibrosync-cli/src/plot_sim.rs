@@ -265,10 +265,22 @@ pub fn simulation_panel(model: &Model, result: &SimulationResult, out: &Path) ->
     for (i, p) in panels.iter_mut().enumerate() {
         p.title = format!("({}) {}", panel_letter(i), p.title);
     }
-    let title = if model.description.trim().is_empty() {
+    let schedule: Vec<String> = model
+        .schedule
+        .iter()
+        .map(|e| {
+            let name = model
+                .motors
+                .get(e.motor)
+                .map(|m| m.name.as_str())
+                .unwrap_or("motor");
+            format!("{name} {} at {} s", if e.on { "on" } else { "off" }, e.t)
+        })
+        .collect();
+    let title = if schedule.is_empty() {
         format!("{}: simulated run", model.name)
     } else {
-        format!("{}: {}", model.name, model.description.trim())
+        format!("{}: simulated run ({})", model.name, schedule.join(", "))
     };
     let fig = Figure {
         title,
@@ -320,7 +332,8 @@ pub fn orbit_figure(
     } else {
         f64::INFINITY
     };
-    let begin = (end - period).max(start_window);
+    // One sample more than a period, so that the orbit closes.
+    let begin = (end - period - model.sample_interval).max(start_window);
     let samples: Vec<usize> = (0..tr.len())
         .filter(|&s| tr.t[s] >= begin - 1e-12 && tr.t[s] <= end + 1e-12)
         .collect();
@@ -378,4 +391,38 @@ pub fn orbit_figure(
         panel_size: (460, 440),
     };
     draw_figure_with(&fig, &FigureOptions { equal_aspect: true }, stem)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn simulation_and_orbit_pictures() {
+        let (_, mut model) = crate::scenario_arg::load("paper-fig9").expect("built-in scenario");
+        model.duration = 8.0;
+        let result = vibrosync::simulate::simulate(&model).expect("simulation");
+        let dir = std::env::temp_dir().join(format!("vibrosync-plot-sim-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        simulation_panel(&model, &result, &dir).expect("simulation panel");
+        orbit_figure(&model, &result, [6.0, 8.0], &dir.join("orbits")).expect("orbit figure");
+        for name in [
+            "simulation.png",
+            "simulation.svg",
+            "orbits.png",
+            "orbits.svg",
+        ] {
+            let len = std::fs::metadata(dir.join(name))
+                .expect("picture written")
+                .len();
+            assert!(len > 10_000 && len < 2_000_000, "{name}: {len} bytes");
+        }
+        let img = image::open(dir.join("orbits.png"))
+            .expect("PNG decodes")
+            .to_rgb8();
+        assert_eq!(img.width(), 460 * model.points.len().clamp(1, 3) as u32);
+        if std::env::var_os("VIBROSYNC_KEEP_TEST_PLOTS").is_none() {
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+    }
 }
