@@ -3,8 +3,6 @@
 mod analyze_cmd;
 mod check_cmd;
 mod figures_cmd;
-mod analyze_cmd;
-mod figures_cmd;
 mod output;
 mod plot;
 mod plot_sim;
@@ -96,28 +94,6 @@ enum Command {
         #[arg(long)]
         as_printed: bool,
     },
-    /// Averaged theory (docs/theory.md): synchronization condition, stable phase, speed and
-    /// stability for each motor configuration of the scenario's schedule.
-    Analyze {
-        /// Built-in scenario name or path to a scenario TOML file.
-        #[arg(default_value = vibrosync::scenarios::DEFAULT)]
-        scenario: String,
-        /// Also write the results as JSON to this file.
-        #[arg(long)]
-        json: Option<PathBuf>,
-        /// Use the formulas as printed in the paper (for comparison only).
-        #[arg(long)]
-        as_printed: bool,
-    },
-    /// Data (CSV) and pictures (PNG, SVG) of the paper's Figs. 2-7 from the averaged theory.
-    Figures {
-        /// Output directory.
-        #[arg(long, default_value = "out/figures")]
-        out: PathBuf,
-        /// Use the formulas as printed in the paper where they differ from the corrected ones.
-        #[arg(long)]
-        as_printed: bool,
-    },
     /// List the built-in scenarios, or print one as TOML.
     Scenarios {
         /// Name of a built-in scenario to print.
@@ -172,12 +148,6 @@ fn run() -> Result<()> {
             threads,
             no_plots,
         }),
-        Command::Analyze { scenario, json, as_printed } => analyze_cmd::run(&analyze_cmd::AnalyzeArgs {
-            scenario: &scenario,
-            json: json.as_deref(),
-            as_printed,
-        }),
-        Command::Figures { out, as_printed } => figures_cmd::run(&figures_cmd::FiguresArgs { out: &out, as_printed }),
         Command::Analyze { scenario, json, as_printed } => analyze_cmd::run(&analyze_cmd::AnalyzeArgs {
             scenario: &scenario,
             json: json.as_deref(),

@@ -227,10 +227,10 @@ fn responses_of_eq13_solve_the_body_equations_of_eq9() {
             r * m.l0 * w2 * (-m1 * ph1.sin() + m2 * ph2.sin()),
             r * m.l0 * w2 * (m1 * ph1.cos() - m2 * ph2.cos()),
         ];
-        for j in 0..4 {
+        for (j, &force) in forcing.iter().enumerate() {
             let lhs =
                 m.dof_inertia(j) * f(j, 2) + m.damping[j] * f(j, 1) + m.stiffness[j] * f(j, 0);
-            close(lhs, forcing[j], 1e-9, &format!("dof {j} at t = {t}"));
+            close(lhs, force, 1e-9, &format!("dof {j} at t = {t}"));
         }
     }
 }
@@ -282,10 +282,10 @@ fn characteristic_polynomial_27_matches_the_matrix_c_of_eq25() {
             for s in &cfg.steady_states {
                 let q = &s.quantities;
                 let inv = theory::poly::char_poly3(&q.C);
-                for k in 0..3 {
+                for (k, &ck) in inv.iter().enumerate() {
                     close(
                         q.c[k],
-                        inv[k],
+                        ck,
                         1e-8,
                         &format!("c{} at r_psi {rp} eta {eta}", k + 1),
                     );
