@@ -132,7 +132,11 @@ fn run() -> Result<()> {
                 no_plots,
             })
         }
-        Command::Check { scenario, out, compact } => check_cmd::run(&check_cmd::CheckArgs {
+        Command::Check {
+            scenario,
+            out,
+            compact,
+        } => check_cmd::run(&check_cmd::CheckArgs {
             scenario: &scenario,
             out: &out,
             compact,
@@ -148,12 +152,19 @@ fn run() -> Result<()> {
             threads,
             no_plots,
         }),
-        Command::Analyze { scenario, json, as_printed } => analyze_cmd::run(&analyze_cmd::AnalyzeArgs {
+        Command::Analyze {
+            scenario,
+            json,
+            as_printed,
+        } => analyze_cmd::run(&analyze_cmd::AnalyzeArgs {
             scenario: &scenario,
             json: json.as_deref(),
             as_printed,
         }),
-        Command::Figures { out, as_printed } => figures_cmd::run(&figures_cmd::FiguresArgs { out: &out, as_printed }),
+        Command::Figures { out, as_printed } => figures_cmd::run(&figures_cmd::FiguresArgs {
+            out: &out,
+            as_printed,
+        }),
         Command::Scenarios { name } => {
             match name {
                 Some(n) => print!("{}", vibrosync::scenarios::builtin_text(&n)?),
