@@ -1,28 +1,18 @@
 //! File output: atomic writes (temporary name, then rename) so nothing is half-written.
 
 use anyhow::{Context, Result};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Writes `bytes` to `path` through a temporary file in the same directory and a rename.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("cannot create directory {}", dir.display()))?;
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().to_string())
-        .unwrap_or_default();
-    let tmp: PathBuf = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, path)
-        .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))?;
-    Ok(())
+    with_temp_file(path, |tmp| {
+        std::fs::write(tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))
+    })
 }
 
-/// Renders a plot into a temporary file through `draw`, then renames it into place.
+/// Lets `draw` write a temporary file next to `path` (same extension, so that writers that
+/// look at it pick the right format), then renames it into place; on error the temporary file
+/// is removed and `path` is left as it was.
 pub fn with_temp_file(path: &Path, draw: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
     let dir = path
         .parent()

@@ -1,0 +1,85 @@
+//! The `sweep` command through the real binary: a small sweep, its table, its resume.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("vibrosync-sweep-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn run(args: &[&str], out: &std::path::Path) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_vibrosync"))
+        .arg("sweep")
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn a_small_sweep_writes_its_table_and_resumes_without_recomputing() {
+    let dir = temp_dir("small");
+    let desc = dir.join("small.toml");
+    std::fs::write(
+        &desc,
+        r#"
+name = "small"
+base = "paper-fig9"
+compute = "theory"
+
+[[axis]]
+path = "r_psi"
+values = [0.6, 1.1]
+
+[[axis]]
+path = "eta"
+values = [0.8, 1.0]
+"#,
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let st = run(&[desc.to_str().unwrap(), "--no-plots"], &out);
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let table = std::fs::read_to_string(out.join("points.csv")).unwrap();
+    let mut lines = table.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert!(header.contains(&"r_psi") && header.contains(&"eta") && header.contains(&"status"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 4);
+    let status = header.iter().position(|h| *h == "status").unwrap();
+    assert!(rows.iter().all(|r| r[status] == "ok"), "{table}");
+    // Rerunning on the same directory computes nothing and leaves the same table.
+    let st = run(&[desc.to_str().unwrap(), "--no-plots"], &out);
+    assert!(st.status.success());
+    assert_eq!(
+        std::fs::read_to_string(out.join("points.csv")).unwrap(),
+        table
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_bad_sweep_path_is_a_clear_error_and_writes_nothing() {
+    let dir = temp_dir("bad");
+    let desc = dir.join("bad.toml");
+    std::fs::write(
+        &desc,
+        "base = \"paper-fig9\"\n[[axis]]\npath = \"rotor[1].mas\"\nvalues = [1.0]\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let st = run(&[desc.to_str().unwrap()], &out);
+    assert!(!st.status.success());
+    let err = String::from_utf8_lossy(&st.stderr);
+    assert!(err.contains("rotor[1].mas"), "{err}");
+    assert!(!out.join("points.csv").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
