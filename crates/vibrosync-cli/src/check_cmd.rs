@@ -4,8 +4,9 @@ use crate::output::write_atomic;
 use anyhow::{Context, Result};
 use std::fmt::Write as _;
 use std::path::Path;
-use vibrosync::check::{simulated_check, Experiment, MotionType};
+use vibrosync::check::{simulated_check, Experiment};
 use vibrosync::design::{design_findings, DesignFindings};
+use vibrosync::theory::Motion;
 
 /// Options of the command.
 pub struct CheckArgs<'a> {
@@ -17,11 +18,11 @@ pub struct CheckArgs<'a> {
     pub compact: bool,
 }
 
-fn motion_words(m: Option<MotionType>) -> &'static str {
+fn motion_words(m: Option<Motion>) -> &'static str {
     match m {
-        Some(MotionType::Circle) => "spatial circle motion",
-        Some(MotionType::Cone) => "spatial cone motion",
-        Some(MotionType::Mixed) => "mixed motion",
+        Some(Motion::Circle) => "spatial circle motion",
+        Some(Motion::Cone) => "spatial cone motion",
+        Some(Motion::Mixed) => "mixed motion",
         None => "single rotor",
     }
 }

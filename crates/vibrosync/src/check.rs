@@ -8,31 +8,7 @@ use crate::model::{Dof, Model, Source, SwitchEvent};
 use crate::simulate::{simulate, SimulationResult};
 use serde::Serialize;
 
-/// Motion of the body that a phase difference means for two co-axial rotors.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum MotionType {
-    /// 2alpha near 0: the exciting forces add, the body translates (spatial circle motion).
-    Circle,
-    /// 2alpha near 180: the forces form a couple, the body tilts (spatial cone motion).
-    Cone,
-    /// Anything in between.
-    Mixed,
-}
-
-impl MotionType {
-    /// Classifies a phase difference in degrees (within 30 deg of 0 or 180).
-    pub fn from_phase_deg(two_alpha: f64) -> MotionType {
-        let a = wrap_pm180(two_alpha).abs();
-        if a <= 30.0 {
-            MotionType::Circle
-        } else if a >= 150.0 {
-            MotionType::Cone
-        } else {
-            MotionType::Mixed
-        }
-    }
-}
+pub use crate::theory::Motion;
 
 /// One time-domain experiment of the check.
 #[derive(Debug, Clone, Serialize)]
@@ -46,7 +22,7 @@ pub struct Experiment {
     /// The steady window of the interval that matters (the last one).
     pub result: WindowSummary,
     /// Motion type of that window (two rotors).
-    pub motion: Option<MotionType>,
+    pub motion: Option<Motion>,
 }
 
 /// The simulated part of the design check.
@@ -163,10 +139,7 @@ pub fn simulated_check(model: &Model) -> Result<(SimulatedCheck, CheckRuns)> {
             t: 0.0,
             reason: "no window".into(),
         })?;
-    let motion = last
-        .phase_deg
-        .first()
-        .map(|&p| MotionType::from_phase_deg(p));
+    let motion = last.phase_deg.first().map(|&p| Motion::of(p));
     let lock_tolerance_deg = 5.0;
     let time_to_lock_s = if last.synchronized == Some(true) {
         lock_time(&r0, lock_tolerance_deg)
@@ -198,7 +171,7 @@ pub fn simulated_check(model: &Model) -> Result<(SimulatedCheck, CheckRuns)> {
                 schedule: s,
                 duration: STARTUP_S + AFTER_FAILURE_S,
                 result: lw.clone(),
-                motion: lw.phase_deg.first().map(|&p| MotionType::from_phase_deg(p)),
+                motion: lw.phase_deg.first().map(|&p| Motion::of(p)),
             });
         }
         failures.push((mk, rk));

@@ -3,7 +3,7 @@
 //! synchronize, in which state, how robustly, what if a motor fails, what to change, and what
 //! was assumed.
 
-use crate::check::{MotionType, SimulatedCheck};
+use crate::check::SimulatedCheck;
 use crate::model::Model;
 use crate::theory::{self, Configuration, Machine, Motion, Options};
 use serde::Serialize;
@@ -212,9 +212,9 @@ fn theory_findings(model: &Model, sim: &SimulatedCheck) -> TheoryFindings {
                 sim_phase,
                 sim_speed,
                 match sim.startup.motion {
-                    Some(MotionType::Circle) => "circle",
-                    Some(MotionType::Cone) => "cone",
-                    Some(MotionType::Mixed) => "mixed",
+                    Some(Motion::Circle) => "circle",
+                    Some(Motion::Cone) => "cone",
+                    Some(Motion::Mixed) => "mixed",
                     None => "-",
                 }
             );
@@ -433,7 +433,7 @@ pub fn design_findings(model: &Model, sim: SimulatedCheck) -> DesignFindings {
             ));
         }
     }
-    assumptions.push("Motion types: circle within 30 deg of 2alpha = 0, cone within 30 deg of 180 (time domain); the theory uses 45 deg.".into());
+    assumptions.push("Motion types: circle within 45 deg of 2alpha = 0, cone within 45 deg of 180, mixed in between (theory and time domain alike).".into());
     DesignFindings {
         scenario: model.name.clone(),
         theory,

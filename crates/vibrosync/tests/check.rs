@@ -1,7 +1,7 @@
 //! The design check's answers for the paper's two experiments, and its behaviour for a machine
 //! the averaged theory does not cover.
 
-use vibrosync::check::{lock_time, simulated_check, MotionType};
+use vibrosync::check::{lock_time, simulated_check};
 use vibrosync::design::design_findings;
 use vibrosync::scenarios::builtin;
 use vibrosync::theory::Motion;
@@ -17,7 +17,7 @@ fn paper_fig9_is_cone_motion_and_survives_a_motor_failure() {
     let f = findings("paper-fig9");
     let t = f.theory.stable.as_ref().expect("theory: stable state");
     assert_eq!(t.motion, Motion::Cone);
-    assert_eq!(f.simulated.startup.motion, Some(MotionType::Cone));
+    assert_eq!(f.simulated.startup.motion, Some(Motion::Cone));
     assert_eq!(f.simulated.startup.result.synchronized, Some(true));
     // Theory and simulation agree on the state.
     assert!((t.speed_rpm - f.simulated.startup.result.speed_rpm[0]).abs() < 0.05);
@@ -56,7 +56,7 @@ fn paper_fig10_is_circle_motion() {
     let f = findings("paper-fig10");
     let t = f.theory.stable.as_ref().expect("theory: stable state");
     assert_eq!(t.motion, Motion::Circle);
-    assert_eq!(f.simulated.startup.motion, Some(MotionType::Circle));
+    assert_eq!(f.simulated.startup.motion, Some(Motion::Circle));
     assert!(f.theory.change_text.contains("cone"));
 }
 
