@@ -101,13 +101,8 @@ fn answers(f: &DesignFindings) -> Vec<(String, String)> {
     v
 }
 
-/// Degrees in [0, 360) for display: values that round to 360.00 show as 0.00.
 fn deg360(a: f64) -> f64 {
-    if a >= 359.995 {
-        0.0
-    } else {
-        a
-    }
+    vibrosync::analysis::for_display_360(a, 2)
 }
 
 fn brief(s: &Option<vibrosync::design::StateBrief>) -> String {

@@ -94,6 +94,17 @@ pub fn wrap_360(a: f64) -> f64 {
     }
 }
 
+/// An angle in [0, 360) for printing with `decimals` decimals: values that would print as 360
+/// print as 0.
+pub fn for_display_360(a: f64, decimals: i32) -> f64 {
+    let w = wrap_360(a);
+    if w >= 360.0 - 0.5 * 10f64.powi(-decimals) {
+        0.0
+    } else {
+        w
+    }
+}
+
 /// Wraps an angle in degrees to (-180, 180].
 pub fn wrap_pm180(a: f64) -> f64 {
     let w = wrap_360(a);
@@ -355,6 +366,9 @@ mod tests {
         assert_eq!(wrap_pm180(190.0), -170.0);
         assert_eq!(wrap_pm180(180.0), 180.0);
         assert_eq!(wrap_pm180(-180.0), 180.0);
+        assert_eq!(for_display_360(359.9999, 2), 0.0);
+        assert_eq!(for_display_360(359.99, 2), 359.99);
+        assert_eq!(for_display_360(-0.001, 1), 0.0);
     }
 
     #[test]

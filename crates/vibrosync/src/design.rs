@@ -184,9 +184,9 @@ fn theory_findings(model: &Model, sim: &SimulatedCheck) -> TheoryFindings {
             f.margin = Some(margin);
             f.zeta = Some(q.zeta);
             f.synchronize_text = format!(
-                "Theory: yes. Synchronization condition |T_C| >= |T_D| (eq. 22): |T_C| = {:.4} N m, |T_D| = {:.3e} N m, margin |T_C|/|T_D| = {}; coefficient of synchronization ability zeta = {:.3} (eq. 23).",
+                "Theory: yes. Synchronization condition |T_C| >= |T_D| (eq. 22): |T_C| = {:.4} N m, |T_D| = {} N m, margin |T_C|/|T_D| = {}; coefficient of synchronization ability zeta = {:.3} (eq. 23).",
                 q.T_C.abs(),
-                q.T_D.abs(),
+                crate::analysis::fmt_num(q.T_D.abs()),
                 if margin.is_finite() { format!("{margin:.1}") } else { "infinite (T_D = 0: symmetric machine)".into() },
                 q.zeta
             );
@@ -195,8 +195,7 @@ fn theory_findings(model: &Model, sim: &SimulatedCheck) -> TheoryFindings {
                 .result
                 .phase_deg
                 .first()
-                .copied()
-                .unwrap_or(f64::NAN);
+                .map_or(f64::NAN, |&p| crate::analysis::for_display_360(p, 2));
             let sim_speed = sim
                 .startup
                 .result
@@ -206,7 +205,7 @@ fn theory_findings(model: &Model, sim: &SimulatedCheck) -> TheoryFindings {
                 .unwrap_or(f64::NAN);
             f.state_text = format!(
                 "Theory: stable 2alpha0 = {:.2} deg at {:.2} r/min, {}. Simulation: 2alpha = {:.2} deg at {:.2} r/min ({}).",
-                q.two_alpha_deg,
+                crate::analysis::for_display_360(q.two_alpha_deg, 2),
                 q.speed_rpm,
                 motion_name(s.motion),
                 sim_phase,
