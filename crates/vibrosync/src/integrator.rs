@@ -1,7 +1,8 @@
 //! ODE integration behind a thin trait of our own.
 //!
 //! [`Dp54`] is the Dormand–Prince 5(4) pair with FSAL, standard step control and Hairer's
-//! 4th-order dense output (the method of `dopri5`). [`Rk4`] is the classical fixed-step
+//! 4th-order dense output (the method of `dopri5`). [`Dop853`] is the Dormand–Prince 8(5,3)
+//! pair with Hairer's 7th-order dense output (the method of `dop853`). [`Rk4`] is the classical fixed-step
 //! Runge–Kutta method with cubic Hermite interpolation, kept as a simple test oracle.
 //!
 //! Every call of [`Integrator::integrate`] ends exactly at `t1`: the caller integrates interval
@@ -13,6 +14,9 @@
 //! statistics exact. See `docs/solver.md` for the evaluation of the crates.
 
 use crate::error::{Error, Result};
+
+mod dop853;
+pub use dop853::Dop853;
 
 /// A first-order system dy/dt = f(t, y).
 pub trait OdeSystem {
@@ -559,5 +563,148 @@ mod tests {
                 y2[i]
             );
         }
+    }
+
+    #[test]
+    fn dop853_meets_its_tolerance_on_a_closed_form_problem() {
+        for rtol in [1e-6, 1e-9, 1e-11] {
+            let mut o = Osc {
+                w: 2.0 * std::f64::consts::PI * 15.0,
+                a: 3.0,
+            };
+            let mut y = [1.0, 0.0, 1.0];
+            let mut dp = Dop853::new(rtol, 0.01, 10_000_000);
+            dp.integrate(&mut o, 0.0, 2.0, &mut y, &mut |_| {}).unwrap();
+            let e = exact(&o, 2.0);
+            let err = ((y[0] - e[0]).powi(2) + ((y[1] - e[1]) / o.w).powi(2)).sqrt();
+            // Global error over 30 periods stays within a few hundred times the local tolerance.
+            assert!(err < 3e3 * rtol, "rtol {rtol}: error {err}");
+            assert!((y[2] - e[2]).abs() < 1e3 * rtol);
+        }
+    }
+
+    #[test]
+    fn dop853_ends_exactly_at_t1_and_counts_evaluations() {
+        let mut o = Osc { w: 3.0, a: 1.0 };
+        let mut y = [1.0, 0.0, 1.0];
+        // A first trial step far too large forces rejections.
+        let mut dp = Dop853::new(1e-10, 0.5, 1_000_000);
+        dp.h = 0.5;
+        let mut last_end = 0.0;
+        let mut prev_end = 0.0;
+        let mut end_mismatch: f64 = 0.0;
+        let mut y_end = [0.0; 3];
+        let calls = [(0.0, 1.2345), (1.2345, 2.0), (2.0, 2.0 + 1e-3)];
+        for (a, b) in calls {
+            dp.integrate(&mut o, a, b, &mut y, &mut |d| {
+                // Steps tile the interval without gaps.
+                assert_eq!(d.t_start(), prev_end);
+                prev_end = d.t_end();
+                last_end = d.t_end();
+                d.eval(d.t_end(), &mut y_end);
+            })
+            .unwrap();
+            assert_eq!(last_end, b);
+            // The interpolant ends on the step's solution.
+            for i in 0..3 {
+                end_mismatch = end_mismatch.max((y_end[i] - y[i]).abs());
+            }
+        }
+        assert!(end_mismatch < 1e-14, "{end_mismatch}");
+        let s = dp.stats();
+        assert!(s.rejected_steps > 0);
+        // Per call one initial evaluation; per attempt 11 stages; per accepted step the FSAL
+        // stage and the 3 dense-output stages.
+        assert_eq!(
+            s.rhs_evaluations,
+            calls.len() as u64 + 11 * (s.steps + s.rejected_steps) + 4 * s.steps
+        );
+        let e = exact(&o, 2.001);
+        assert!((y[0] - e[0]).abs() < 1e-7, "{} vs {}", y[0], e[0]);
+    }
+
+    #[test]
+    fn dop853_dense_output_is_seventh_order() {
+        // Interpolation error at step midpoints falls like h^8 (local) when the step halves.
+        let mid_error = |h: f64| {
+            let mut o = Osc { w: 1.0, a: 0.0 };
+            let mut y = [1.0, 0.0, 1.0];
+            let mut dp = Dop853::new(1.0, h, 1_000_000); // loose rtol: steps fixed at max_step
+            dp.h = h;
+            let mut worst: f64 = 0.0;
+            dp.integrate(&mut o, 0.0, 4.0, &mut y, &mut |d| {
+                assert!((d.t_end() - d.t_start() - h).abs() < 1e-12);
+                let tm = 0.5 * (d.t_start() + d.t_end());
+                let mut out = [0.0; 3];
+                d.eval(tm, &mut out);
+                // The global error of the 8th-order steps is of the same order and smaller.
+                worst = worst.max((out[0] - tm.cos()).abs());
+            })
+            .unwrap();
+            worst
+        };
+        let e1 = mid_error(0.8);
+        let e2 = mid_error(0.4);
+        let order = (e1 / e2).log2();
+        assert!(
+            order > 6.5,
+            "dense output order {order} (errors {e1}, {e2})"
+        );
+    }
+
+    #[test]
+    fn dop853_agrees_with_the_rk4_oracle() {
+        let mut o = Osc { w: 20.0, a: 1.5 };
+        let mut y1 = [1.0, 0.0, 1.0];
+        let mut y2 = y1;
+        Dop853::new(1e-11, 0.01, 10_000_000)
+            .integrate(&mut o, 0.0, 1.0, &mut y1, &mut |_| {})
+            .unwrap();
+        Rk4::new(1e-4)
+            .integrate(&mut o, 0.0, 1.0, &mut y2, &mut |_| {})
+            .unwrap();
+        for i in 0..3 {
+            assert!(
+                (y1[i] - y2[i]).abs() < 1e-8 * (1.0 + y1[i].abs()),
+                "{i}: {} vs {}",
+                y1[i],
+                y2[i]
+            );
+        }
+    }
+
+    /// y' = y^2, y(0) = 1: y = 1 / (1 - t) blows up at t = 1.
+    struct BlowUp;
+    impl OdeSystem for BlowUp {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
+            dy[0] = y[0] * y[0];
+        }
+    }
+
+    #[test]
+    fn dop853_reports_blow_up_and_the_step_budget() {
+        let mut y = [1.0];
+        let r = Dop853::new(1e-9, 0.01, 1_000_000).integrate(
+            &mut BlowUp,
+            0.0,
+            2.0,
+            &mut y,
+            &mut |_| {},
+        );
+        match r {
+            Err(Error::Integration { t, .. }) => assert!(t > 0.9 && t < 1.0 + 1e-6, "t {t}"),
+            other => panic!("expected an integration error, got {other:?}"),
+        }
+        let mut y = [1.0];
+        let mut dp = Dop853::new(1e-9, 0.01, 10);
+        let r = dp.integrate(&mut BlowUp, 0.0, 0.5, &mut y, &mut |_| {});
+        match r {
+            Err(Error::Integration { reason, .. }) => assert!(reason.contains("max_steps")),
+            other => panic!("expected the step budget error, got {other:?}"),
+        }
+        assert_eq!(dp.stats().steps + dp.stats().rejected_steps, 10);
     }
 }
