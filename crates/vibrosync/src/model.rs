@@ -153,6 +153,8 @@ pub struct BodyPoint {
 pub enum Method {
     /// Dormand–Prince 5(4) with step control and dense output.
     Dp54,
+    /// Dormand–Prince 8(5,3) with step control and 7th-order dense output.
+    Dop853,
     /// Classical fixed-step Runge–Kutta 4 (test oracle).
     Rk4,
 }
@@ -860,12 +862,13 @@ impl Spec {
         let s = self.solver.clone().unwrap_or_default();
         let method = match s.method.as_deref() {
             None | Some("dp54") => Method::Dp54,
+            Some("dop853") => Method::Dop853,
             Some("rk4") => Method::Rk4,
             Some(o) => {
                 c.err(
                     "solver.method",
                     format!("\"{o}\""),
-                    "must be \"dp54\" or \"rk4\"",
+                    "must be \"dp54\", \"dop853\" or \"rk4\"",
                 );
                 Method::Dp54
             }

@@ -3,7 +3,7 @@
 
 use crate::dynamics::{acc, Dynamics, Workspace};
 use crate::error::Result;
-use crate::integrator::{DenseStep, Dp54, Integrator, OdeSystem, Rk4, Stats};
+use crate::integrator::{DenseStep, Dop853, Dp54, Integrator, OdeSystem, Rk4, Stats};
 use crate::model::{Method, Model};
 
 /// Sampled time response of a run.
@@ -128,6 +128,11 @@ pub fn simulate_with(model: &Model, rtol: f64) -> Result<SimulationResult> {
     let dynamics = Dynamics::new(model);
     let mut integrator: Box<dyn Integrator> = match model.solver.method {
         Method::Dp54 => Box::new(Dp54::new(
+            rtol,
+            model.solver.max_step,
+            model.solver.max_steps,
+        )),
+        Method::Dop853 => Box::new(Dop853::new(
             rtol,
             model.solver.max_step,
             model.solver.max_steps,

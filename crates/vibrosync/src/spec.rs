@@ -184,7 +184,8 @@ pub struct PointSpec {
 #[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct SolverSpec {
-    /// `dp54` (Dormand–Prince 5(4), default) or `rk4` (fixed-step oracle).
+    /// `dp54` (Dormand–Prince 5(4), default), `dop853` (Dormand–Prince 8(5,3)) or `rk4`
+    /// (fixed-step oracle).
     #[serde(default)]
     pub method: Option<String>,
     /// Relative tolerance (default 1e-9).

@@ -352,6 +352,51 @@ fn adaptive_integrator_agrees_with_the_rk4_oracle() {
 }
 
 #[test]
+fn dop853_reproduces_the_dp54_run_of_paper_fig9() {
+    let spec = builtin("paper-fig9").unwrap();
+    let mut dp54 = spec.clone();
+    dp54.solver = Some(SolverSpec {
+        method: Some("dp54".into()),
+        ..Default::default()
+    });
+    let mut dop853 = spec.clone();
+    dop853.solver = Some(SolverSpec {
+        method: Some("dop853".into()),
+        ..Default::default()
+    });
+    let model = dop853.validate().unwrap();
+    let r = simulate(&model).unwrap();
+    assert!(r.method.starts_with("dop853"), "{}", r.method);
+    let e = r.energy;
+    assert!(
+        e.relative_closure_error < 1e-6,
+        "closure {:e}",
+        e.relative_closure_error
+    );
+    assert!(e.mechanical_closure_error_j.abs() < 1e-6 * e.motor_shaft_work_j);
+    let a = windows(&dp54);
+    let b = analyze_windows(&model, &r.trajectory);
+    assert_eq!(a.len(), b.len());
+    for (wa, wb) in a.iter().zip(&b) {
+        for i in 0..2 {
+            assert!(
+                (wa.speed_rpm[i] - wb.speed_rpm[i]).abs() < 0.01,
+                "speed {} vs {}",
+                wa.speed_rpm[i],
+                wb.speed_rpm[i]
+            );
+        }
+        let d = vibrosync::analysis::wrap_pm180(wa.phase_deg[0] - wb.phase_deg[0]);
+        assert!(
+            d.abs() < 0.01,
+            "phase {} vs {}",
+            wa.phase_deg[0],
+            wb.phase_deg[0]
+        );
+    }
+}
+
+#[test]
 fn summary_numbers_are_bit_identical_between_runs() {
     let model = builtin("paper-fig10").unwrap().validate().unwrap();
     let run = || {
