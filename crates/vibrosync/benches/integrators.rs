@@ -1,5 +1,7 @@
-//! Integrator evaluation on the paper's rig: vibrosync's Dormand–Prince 5(4) against the
-//! DOPRI5 and DOP853 of the `ode_solvers` crate, on the same right-hand side.
+//! Integrator evaluation on the paper's rig: vibrosync's Dormand–Prince 5(4) and 8(5,3) against
+//! the DOPRI5 and DOP853 of the `ode_solvers` crate, on the same right-hand side. vibrosync's
+//! dop853 always computes its three dense-output stages (the simulation samples every step);
+//! the crate's sparse runs do not.
 //!
 //! The problem: `paper-fig9` with both motors on from t = 0 (rotor 2 one radian ahead), 10 s,
 //! one interval. For each method and tolerance: right-hand-side evaluations, the median wall
@@ -9,7 +11,7 @@
 use std::cell::RefCell;
 use std::time::Instant;
 use vibrosync::dynamics::{Dynamics, Workspace};
-use vibrosync::integrator::{Dp54, Integrator, OdeSystem};
+use vibrosync::integrator::{Dop853, Dp54, Integrator, OdeSystem};
 use vibrosync::model::SwitchEvent;
 
 type V = ode_solvers::DVector<f64>;
@@ -73,40 +75,54 @@ fn main() {
     let d = Dynamics::new(&model);
     let y0 = d.initial_state();
     let (p0, p1, w0) = (d.layout.phi(0), d.layout.phi(1), d.layout.omega(0));
-    let ours = |rtol: f64| {
+    let ours = |rtol: f64, high_order: bool| {
         let mut sys = Ours {
             d: &d,
             ws: d.workspace(),
             scales: d.nominal_scales(),
         };
         let mut y = y0.clone();
-        let mut dp = Dp54::new(rtol, 0.01, 100_000_000);
+        let mut dp: Box<dyn Integrator> = if high_order {
+            Box::new(Dop853::new(rtol, 0.01, 100_000_000))
+        } else {
+            Box::new(Dp54::new(rtol, 0.01, 100_000_000))
+        };
         dp.integrate(&mut sys, 0.0, t_end, &mut y, &mut |_| {})
             .unwrap();
         (y, dp.stats().rhs_evaluations, String::new())
     };
-    let (reference, _, _) = ours(1e-13);
+    let (reference, _, _) = ours(1e-13, false);
+    let (check, _, _) = ours(1e-13, true);
     println!(
         "integrator evaluation: paper-fig9, both motors on, {t_end} s, {} states",
         y0.len()
     );
     println!(
+        "reference: dp54 at rtol 1e-13; dop853 at 1e-13 differs by {:.1e} deg, {:.1e} r/min",
+        ((check[p0] - check[p1]) - (reference[p0] - reference[p1]))
+            .to_degrees()
+            .abs(),
+        (check[w0] - reference[w0]).abs() * 60.0 / (2.0 * std::f64::consts::PI)
+    );
+    println!(
         "{:<26} {:>8} {:>10} {:>10} {:>14} {:>14}  note",
         "method", "rtol", "rhs evals", "median ms", "phase err deg", "speed err rpm"
     );
-    for rtol in [1e-6, 1e-8, 1e-10] {
+    for rtol in [1e-6, 1e-8, 1e-9, 1e-10] {
         type Row = (String, Vec<f64>, u64, Vec<f64>, String);
         let mut rows: Vec<Row> = vec![];
-        // vibrosync dp54
-        let mut times = vec![];
-        let mut last = None;
-        for _ in 0..5 {
-            let s = Instant::now();
-            last = Some(ours(rtol));
-            times.push(s.elapsed().as_secs_f64() * 1e3);
+        // vibrosync dp54 and dop853
+        for (name, high_order) in [("vibrosync dp54", false), ("vibrosync dop853", true)] {
+            let mut times = vec![];
+            let mut last = None;
+            for _ in 0..5 {
+                let s = Instant::now();
+                last = Some(ours(rtol, high_order));
+                times.push(s.elapsed().as_secs_f64() * 1e3);
+            }
+            let (y, n, note) = last.unwrap();
+            rows.push((name.into(), y, n, times, note));
         }
-        let (y, n, note) = last.unwrap();
-        rows.push(("vibrosync dp54".into(), y, n, times, note));
         // ode_solvers Dopri5 and Dop853 (atol = 1e-3 rtol, the body's scale)
         for (which, out_type) in [
             ("ode_solvers Dopri5 sparse", true),

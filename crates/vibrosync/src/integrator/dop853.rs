@@ -399,14 +399,14 @@ impl Integrator for Dop853 {
             }
             self.stats.rhs_evaluations += 11;
             combine(&mut self.kb, &self.k, B);
-            for i in 0..n {
-                self.ynew[i] = y[i] + h * self.kb[i];
+            for ((yn, yi), kb) in self.ynew.iter_mut().zip(y.iter()).zip(&self.kb) {
+                *yn = yi + h * kb;
             }
             // Error estimate of dop853.f: the 5th-order estimate, corrected by the 3rd-order one.
             let (mut err5, mut err3) = (0.0, 0.0);
             combine(&mut self.ytmp, &self.k, ER);
-            for i in 0..n {
-                let sk = self.rtol * (y[i].abs().max(self.ynew[i].abs()) + sys.scale(i));
+            for (i, yi) in y.iter().enumerate() {
+                let sk = self.rtol * (yi.abs().max(self.ynew[i].abs()) + sys.scale(i));
                 let e3 = self.kb[i] - BHH.iter().map(|&(j, b)| b * self.k[j][i]).sum::<f64>();
                 err5 += (self.ytmp[i] / sk) * (self.ytmp[i] / sk);
                 err3 += (e3 / sk) * (e3 / sk);
