@@ -11,7 +11,7 @@
 //! Why our own and not a crate: the problem is small (tens of states) and not stiff, so an
 //! explicit pair with dense output is all it needs; owning the loop lets the step end exactly
 //! at events, lets the observer see each step's interpolant without allocation, and keeps the
-//! statistics exact. See `docs/solver.md` for the evaluation of the crates.
+//! statistics exact. See `docs/model.md` §3 for the evaluation of the crates.
 
 use crate::error::{Error, Result};
 
