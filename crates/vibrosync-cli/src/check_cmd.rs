@@ -49,6 +49,22 @@ fn verdict(e: &Experiment) -> String {
     }
 }
 
+/// What the second start-up says about the first.
+fn start_dependence(s: &vibrosync::check::SimulatedCheck) -> String {
+    match s.start_independent {
+        Some(true) => format!(
+            " A start-up from another initial phase ({}) ends in the same state.",
+            s.startup_alt.label
+        ),
+        Some(false) => format!(
+            " But a start-up from another initial phase ({}) ends {}: the final state depends on the start, so the coupling does not pull the rotors into one state.",
+            s.startup_alt.label,
+            verdict(&s.startup_alt)
+        ),
+        None => String::new(),
+    }
+}
+
 /// Text lines of the check: (question, answer), shared by the terminal and the HTML.
 fn answers(f: &DesignFindings) -> Vec<(String, String)> {
     let s = &f.simulated;
@@ -57,9 +73,10 @@ fn answers(f: &DesignFindings) -> Vec<(String, String)> {
     v.push((
         "Will it synchronize?".to_string(),
         format!(
-            "{} Time domain (all motors on from t = 0): {}.",
+            "{} Time domain (all motors on from t = 0): {}.{}",
             t.synchronize_text,
-            verdict(&s.startup)
+            verdict(&s.startup),
+            start_dependence(s)
         ),
     ));
     let mut amp = String::new();
@@ -86,6 +103,12 @@ fn answers(f: &DesignFindings) -> Vec<(String, String)> {
                     "{x:.1} s (phase within {} deg of its final value)",
                     s.lock_tolerance_deg
                 ),
+                None if s.start_independent == Some(false) => {
+                    "none: the final phase depends on the start".into()
+                }
+                None if s.startup.result.synchronized == Some(true) => {
+                    "none: the phase started at its final value".into()
+                }
                 None => "does not lock within the run".into(),
             }
         ),
@@ -152,6 +175,13 @@ fn compact(f: &DesignFindings) -> Vec<String> {
         t.zeta.map_or("-".into(), |z| format!("{z:.3}")),
         sim_brief(&s.startup)
     )];
+    if let Some(si) = s.start_independent {
+        v[0].push_str(if si {
+            " same-state-from-other-start=yes"
+        } else {
+            " same-state-from-other-start=NO"
+        });
+    }
     v.push(format!(
         "state theory {} | sim {}",
         brief(&t.stable),
@@ -161,7 +191,8 @@ fn compact(f: &DesignFindings) -> Vec<String> {
         .eigenvalues
         .iter()
         .map(|e| e[0])
-        .fold(f64::NEG_INFINITY, f64::max);
+        .reduce(f64::max)
+        .map_or("-".to_string(), |x| format!("{x:.3}/s"));
     let bounds: Vec<String> = t
         .boundaries
         .iter()
@@ -174,7 +205,7 @@ fn compact(f: &DesignFindings) -> Vec<String> {
         })
         .collect();
     v.push(format!(
-        "robust slowest_eig={slowest:.3}/s boundary {} lock={}",
+        "robust slowest_eig={slowest} boundary {} lock={}",
         bounds.join(" "),
         s.time_to_lock_s
             .map_or("never".into(), |x| format!("{x:.1}s"))

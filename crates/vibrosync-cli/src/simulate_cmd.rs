@@ -110,23 +110,22 @@ pub fn print_summary(model: &Model, s: &Summary) {
         .parameters
         .iter()
         .filter(|p| p.source != vibrosync::model::Source::Scenario)
-        .map(|p| {
-            format!(
-                "{} = {} {} ({:?})",
-                p.name,
-                vibrosync::analysis::fmt_num(p.value),
-                p.unit,
-                p.source
-            )
-            .to_lowercase()
-        })
+        .map(|p| p.describe())
         .collect();
     if !defaults.is_empty() {
         println!("not from the scenario: {}", defaults.join("; "));
     }
     for w in &s.windows {
         let speeds: Vec<String> = w.speed_rpm.iter().map(|v| format!("{v:.2}")).collect();
-        let phases: Vec<String> = w.phase_deg.iter().map(|v| format!("{v:.2}")).collect();
+        // A mean phase of a drifting pair means nothing: print it only when locked.
+        let phases: Vec<String> = w
+            .phase_deg
+            .iter()
+            .map(|v| match w.synchronized {
+                Some(true) => format!("{:.2}", vibrosync::analysis::for_display_360(*v, 2)),
+                _ => "-".into(),
+            })
+            .collect();
         println!(
             "  [{:5.1}, {:5.1}] s, window [{:.1}, {:.1}], on: {:<16} speed {} r/min, 2alpha {} deg, {}",
             w.interval[0],
@@ -136,10 +135,15 @@ pub fn print_summary(model: &Model, s: &Summary) {
             w.motors_on.join("+"),
             speeds.join(" / "),
             phases.join(" / "),
-            match w.synchronized {
-                Some(true) => "synchronized",
-                Some(false) => "NOT synchronized",
-                None => "single rotor",
+            match (w.synchronized, w.settled) {
+                (Some(true), Some(true)) => "synchronized".to_string(),
+                (Some(true), _) => format!(
+                    "synchronized, still settling (phase spread {:.1} deg in the window)",
+                    w.phase_spread_deg.iter().fold(0.0, |a: f64, &b| a.max(b))
+                ),
+                (Some(false), _) => "NOT synchronized (phase drifts or slips)".to_string(),
+                (None, _) if w.speed_rpm.is_empty() => "too few samples in the window".to_string(),
+                (None, _) => "single rotor".to_string(),
             }
         );
     }

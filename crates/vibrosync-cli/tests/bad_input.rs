@@ -169,6 +169,7 @@ bad_inputs! {
     negative_pole_pairs: "negative-pole-pairs" => Parse(&["line 41,", "pole_pairs = -3", "invalid value: integer `-3`, expected u32"]);
     not_toml: "not-toml" => Parse(&["line 4,", "name = \"small", "invalid basic string"]);
     nan: "nan-mass" => Invalid(&[("rotor[1].mass", "NaN", "must be a finite number")]);
+    sample_rate_too_low: "sample-rate-too-low" => Invalid(&[("sample_rate", "100", "must be >= 20 samples per revolution at the fastest synchronous speed (300.0 Hz for motor \"motor2\" at 900 r/min)")]);
     infinity: "infinite-radius" => Invalid(&[("rotor[0].radius", "inf", "must be a finite number")]);
     negative_mass: "negative-mass" => Invalid(&[("rotor[1].mass", "-7.6", "must be > 0")]);
     empty_rotor_list: "empty-rotor-list" => Invalid(&[("rotor", "[]", "at least one [[rotor]] is required")]);

@@ -32,6 +32,11 @@ pub struct WindowSummary {
     /// Phase locked: no slip (spread below `max_spread_deg`) and bounded drift (below
     /// `max_drift_deg`) for every pair; `null` with a single rotor.
     pub synchronized: Option<bool>,
+    /// Synchronized and settled: the phase difference of every pair stays within
+    /// [`SETTLED_SPREAD_DEG`] peak to peak and drifts less than [`SETTLED_DRIFT_DEG`] over the
+    /// window. `false` with `synchronized = true` means locked but still in its transient (a
+    /// longer window or run tells where it settles); `null` with a single rotor.
+    pub settled: Option<bool>,
     /// Amplitudes (half peak-to-peak) over the window: `x_m`, `y_m`, `psi_rad`, `theta_rad`
     /// and `<point>.x_m`, `<point>.y_m`, `<point>.z_m`.
     pub amplitudes: BTreeMap<String, f64>,
@@ -187,6 +192,11 @@ fn slope(x: &[f64], y: &[f64]) -> f64 {
     sxy / sxx
 }
 
+/// Largest peak-to-peak phase spread of a settled window, deg.
+pub const SETTLED_SPREAD_DEG: f64 = 2.0;
+/// Largest phase drift over a settled window, deg.
+pub const SETTLED_DRIFT_DEG: f64 = 1.0;
+
 /// Analyses one window [a, b] of interval [t0, t1].
 pub fn analyze_window(
     model: &Model,
@@ -218,6 +228,7 @@ pub fn analyze_window(
         phase_drift_deg: vec![],
         phase_spread_deg: vec![],
         synchronized: None,
+        settled: None,
         amplitudes: BTreeMap::new(),
         torque_nm: vec![],
         current_rms_a: vec![],
@@ -233,6 +244,7 @@ pub fn analyze_window(
         w.speed_rpm.push(rpm(slope(&ts, &phi)));
     }
     let mut locked = true;
+    let mut settled = true;
     for k in 1..nr {
         let d: Vec<f64> = idx
             .iter()
@@ -254,9 +266,13 @@ pub fn analyze_window(
         {
             locked = false;
         }
+        if !(drift.abs() <= SETTLED_DRIFT_DEG && hi - lo <= SETTLED_SPREAD_DEG) {
+            settled = false;
+        }
     }
     if nr > 1 {
         w.synchronized = Some(locked);
+        w.settled = Some(locked && settled);
     }
     for d in &model.body.dofs {
         let v: Vec<f64> = idx.iter().map(|&s| traj.q[s][d.index()]).collect();

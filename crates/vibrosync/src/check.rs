@@ -32,6 +32,12 @@ pub struct SimulatedCheck {
     pub scenario_windows: Vec<WindowSummary>,
     /// All motors on from t = 0.
     pub startup: Experiment,
+    /// The start-up again, rotor k starting (k - 1) x [`START_OFFSET_ALT_RAD`] rad ahead.
+    pub startup_alt: Experiment,
+    /// Both start-ups end synchronized in the same state (within [`SAME_STATE_DEG`]): the
+    /// coupling pulls the rotors into it. `false`: the final phase depends on the start, or one
+    /// start-up does not synchronize. `null` with one rotor.
+    pub start_independent: Option<bool>,
     /// Time after start-up when the phase difference stays within `lock_tolerance_deg` of its
     /// final value, s (`None`: it never does within the run).
     pub time_to_lock_s: Option<f64>,
@@ -69,9 +75,23 @@ pub const AFTER_FAILURE_S: f64 = 20.0;
 /// rotors at the same angle with identical motors would put the machine on the invariant
 /// manifold phi_1 = phi_2, which it never leaves even where that state is unstable.
 pub const START_OFFSET_RAD: f64 = 1.0;
+/// The second start-up's offset, rad: a machine whose final phase differs between the two
+/// start-ups is not pulled into one state by the coupling.
+pub const START_OFFSET_ALT_RAD: f64 = 2.5;
+/// Largest difference of the final phase between the two start-ups for one state, deg.
+pub const SAME_STATE_DEG: f64 = 1.0;
 
 fn run(
     model: &Model,
+    schedule: Vec<SwitchEvent>,
+    duration: f64,
+) -> Result<(Model, SimulationResult, Vec<WindowSummary>)> {
+    run_with_offset(model, START_OFFSET_RAD, schedule, duration)
+}
+
+fn run_with_offset(
+    model: &Model,
+    offset: f64,
     schedule: Vec<SwitchEvent>,
     duration: f64,
 ) -> Result<(Model, SimulationResult, Vec<WindowSummary>)> {
@@ -79,7 +99,7 @@ fn run(
     m.schedule = schedule;
     m.duration = duration;
     for (i, r) in m.rotors.iter_mut().enumerate() {
-        r.initial_angle += START_OFFSET_RAD * i as f64;
+        r.initial_angle += offset * i as f64;
     }
     let r = simulate(&m)?;
     let w = analyze_windows(&m, &r.trajectory);
@@ -139,10 +159,45 @@ pub fn simulated_check(model: &Model) -> Result<(SimulatedCheck, CheckRuns)> {
             t: 0.0,
             reason: "no window".into(),
         })?;
-    let motion = last.phase_deg.first().map(|&p| Motion::of(p));
+    // Motion types (circle, cone) mean something for the paper's geometry only.
+    let paper_geometry = crate::theory::Machine::from_model(model).is_ok();
+    let motion_of = |w: &WindowSummary| {
+        if paper_geometry && w.synchronized == Some(true) {
+            w.phase_deg.first().map(|&p| Motion::of(p))
+        } else {
+            None
+        }
+    };
+    let motion = motion_of(&last);
+    // The same start-up from another initial phase: one state only if both end there.
+    let (_, r_alt, w_alt) = run_with_offset(model, START_OFFSET_ALT_RAD, all_on(model), STARTUP_S)?;
+    let alt = w_alt.last().cloned().unwrap_or_else(|| last.clone());
+    let start_independent = match (last.synchronized, alt.synchronized) {
+        (Some(true), Some(true)) => Some((0..last.phase_deg.len()).all(|k| {
+            crate::analysis::wrap_pm180(last.phase_deg[k] - alt.phase_deg[k]).abs()
+                <= SAME_STATE_DEG
+        })),
+        (None, _) | (_, None) => None,
+        _ => Some(false),
+    };
     let lock_tolerance_deg = 5.0;
-    let time_to_lock_s = if last.synchronized == Some(true) {
-        lock_time(&r0, lock_tolerance_deg)
+    // Lock time only where the phase had to move to its final value.
+    let moved = |r: &SimulationResult| {
+        let tr = &r.trajectory;
+        let n = tr.len();
+        n > 1 && tr.nr > 1 && {
+            let d = |s: usize| (tr.phi(s, 0) - tr.phi(s, 1)).to_degrees();
+            crate::analysis::wrap_pm180(d(0) - d(n - 1)).abs() > lock_tolerance_deg
+        }
+    };
+    let time_to_lock_s = if last.synchronized == Some(true) && start_independent == Some(true) {
+        if moved(&r0) {
+            lock_time(&r0, lock_tolerance_deg)
+        } else if moved(&r_alt) {
+            lock_time(&r_alt, lock_tolerance_deg)
+        } else {
+            None
+        }
     } else {
         None
     };
@@ -171,7 +226,7 @@ pub fn simulated_check(model: &Model) -> Result<(SimulatedCheck, CheckRuns)> {
                 schedule: s,
                 duration: STARTUP_S + AFTER_FAILURE_S,
                 result: lw.clone(),
-                motion: lw.phase_deg.first().map(|&p| Motion::of(p)),
+                motion: motion_of(lw),
             });
         }
         failures.push((mk, rk));
@@ -197,28 +252,22 @@ pub fn simulated_check(model: &Model) -> Result<(SimulatedCheck, CheckRuns)> {
         .resolved
         .iter()
         .filter(|p| p.source != Source::Scenario)
-        .map(|p| {
-            let how = if p.source == Source::Default {
-                "default"
-            } else {
-                "derived"
-            };
-            let note = if p.note.is_empty() {
-                String::new()
-            } else {
-                format!(" — {}", p.note)
-            };
-            format!(
-                "{} = {} {} ({how}){note}",
-                p.name,
-                crate::analysis::fmt_num(p.value),
-                p.unit
-            )
-        })
+        .map(|p| p.describe())
         .collect();
+    let startup_alt = Experiment {
+        label: format!(
+            "all motors on at t = 0, rotor k starting (k - 1) x {START_OFFSET_ALT_RAD} rad ahead"
+        ),
+        schedule: all_on(model),
+        duration: STARTUP_S,
+        motion: motion_of(&alt),
+        result: alt,
+    };
     let check = SimulatedCheck {
         scenario_windows,
         startup,
+        startup_alt,
+        start_independent,
         time_to_lock_s,
         lock_tolerance_deg,
         motor_failure,

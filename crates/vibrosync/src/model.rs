@@ -213,6 +213,39 @@ pub struct Resolved {
     pub note: String,
 }
 
+impl Resolved {
+    /// One line for people: `name = value unit (source) — note`; a setting without a number
+    /// (value NaN) shows its note as the value.
+    pub fn describe(&self) -> String {
+        let how = match self.source {
+            Source::Scenario => "scenario",
+            Source::Default => "default",
+            Source::Derived => "derived",
+        };
+        let unit = if self.unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {}", self.unit)
+        };
+        if self.value.is_nan() {
+            format!("{} = {} ({how})", self.name, self.note)
+        } else if self.note.is_empty() {
+            format!(
+                "{} = {}{unit} ({how})",
+                self.name,
+                crate::analysis::fmt_num(self.value)
+            )
+        } else {
+            format!(
+                "{} = {}{unit} ({how}) — {}",
+                self.name,
+                crate::analysis::fmt_num(self.value),
+                self.note
+            )
+        }
+    }
+}
+
 /// The validated model of a machine and its run.
 #[derive(Debug, Clone, Serialize)]
 pub struct Model {
@@ -421,6 +454,13 @@ impl Spec {
             }
         }
         dofs.sort_by_key(|d| d.index());
+        note(
+            "body.dofs",
+            dofs.len() as f64,
+            "",
+            src(b.dofs.is_some()),
+            &dofs.iter().map(|d| d.name()).collect::<Vec<_>>().join(", "),
+        );
         let mut inertia = [0.0; 2];
         for (k, (name, v)) in [("psi", b.inertia.psi), ("theta", b.inertia.theta)]
             .into_iter()
@@ -616,6 +656,18 @@ impl Spec {
                     "dq model with flux states",
                 );
             }
+            for (f, v, unit) in [
+                ("rs", m.rs, "ohm"),
+                ("rr", m.rr, "ohm"),
+                ("ls", m.ls, "H"),
+                ("lr", m.lr, "H"),
+                ("lm", m.lm, "H"),
+                ("pole_pairs", m.pole_pairs as f64, ""),
+                ("voltage_rms", m.voltage_rms, "V"),
+                ("frequency", m.frequency, "Hz"),
+            ] {
+                note(&p(f), v, unit, Source::Scenario, "");
+            }
             motors.push(Motor {
                 name: m.name.clone(),
                 model,
@@ -633,6 +685,31 @@ impl Spec {
         }
         let motor_index = |name: &str| self.motors.iter().position(|m| m.name == name);
 
+        // The output must resolve a revolution: at least 20 samples per revolution at the
+        // fastest synchronous speed.
+        if let Some((name, f_rev)) = motors
+            .iter()
+            .map(|m| {
+                (
+                    m.name.clone(),
+                    m.params.synchronous_speed() / (2.0 * std::f64::consts::PI),
+                )
+            })
+            .filter(|(_, f)| f.is_finite())
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+        {
+            if sample_rate.is_finite() && sample_rate > 0.0 && sample_rate < 20.0 * f_rev {
+                c.err(
+                    "sample_rate",
+                    sample_rate,
+                    format!(
+                        "must be >= 20 samples per revolution at the fastest synchronous speed ({:.1} Hz for motor \"{name}\" at {:.0} r/min)",
+                        20.0 * f_rev,
+                        60.0 * f_rev
+                    ),
+                );
+            }
+        }
         // Rotors.
         if self.rotors.is_empty() {
             c.err("rotor", "[]", "at least one [[rotor]] is required");
@@ -715,6 +792,36 @@ impl Spec {
             let w0 = r.initial_speed.unwrap_or(0.0);
             c.finite(&p("initial_angle"), a0);
             c.finite(&p("initial_speed"), w0);
+            note(&p("mass"), r.mass, "kg", Source::Scenario, "");
+            note(&p("radius"), r.radius, "m", Source::Scenario, "");
+            note(
+                &p("inertia"),
+                r.inertia,
+                "kg m^2",
+                Source::Scenario,
+                "j_0, without m r^2",
+            );
+            note(
+                &p("direction"),
+                dir as f64,
+                "",
+                src(r.direction.is_some()),
+                "",
+            );
+            note(
+                &p("initial_angle"),
+                a0,
+                "rad",
+                src(r.initial_angle.is_some()),
+                "",
+            );
+            note(
+                &p("initial_speed"),
+                w0,
+                "rad/s",
+                src(r.initial_speed.is_some()),
+                "",
+            );
             rotors.push(Rotor {
                 mass: r.mass,
                 radius: r.radius,
@@ -873,6 +980,17 @@ impl Spec {
                 Method::Dp54
             }
         };
+        note(
+            "solver.method",
+            f64::NAN,
+            "",
+            src(s.method.is_some()),
+            match method {
+                Method::Dp54 => "dp54",
+                Method::Dop853 => "dop853",
+                Method::Rk4 => "rk4",
+            },
+        );
         let rtol = s.rtol.unwrap_or(DEFAULT_RTOL);
         if c.finite("solver.rtol", rtol) && !(1e-14..=1e-2).contains(&rtol) {
             c.err("solver.rtol", rtol, "must lie within [1e-14, 1e-2]");
@@ -896,8 +1014,25 @@ impl Spec {
 
         // Analysis.
         let a = self.analysis.clone().unwrap_or_default();
-        if let Some(w) = a.window {
-            c.positive("analysis.window", w);
+        match a.window {
+            Some(w) => {
+                c.positive("analysis.window", w);
+                if w.is_finite() && w > 0.0 && sample_rate.is_finite() && w * sample_rate < 20.0 {
+                    c.err(
+                        "analysis.window",
+                        w,
+                        format!("must hold at least 20 samples at sample_rate = {sample_rate} Hz (>= {} s)", 20.0 / sample_rate),
+                    );
+                }
+                note("analysis.window", w, "s", Source::Scenario, "");
+            }
+            None => note(
+                "analysis.window",
+                f64::NAN,
+                "s",
+                Source::Default,
+                "4 s, or half of an interval shorter than 8 s",
+            ),
         }
         let max_drift_deg = a.max_drift_deg.unwrap_or(DEFAULT_MAX_DRIFT_DEG);
         c.positive("analysis.max_drift_deg", max_drift_deg);
