@@ -341,7 +341,12 @@ impl Checker {
 }
 
 const DEFAULT_SAMPLE_RATE: f64 = 1000.0;
-const DEFAULT_RTOL: f64 = 1e-9;
+/// Default relative tolerance of `dp54`.
+const DEFAULT_RTOL_DP54: f64 = 1e-9;
+/// Default relative tolerance of `dop853` (the default method): at 1e-10 it is at least as
+/// accurate over a whole paper-fig9 run as dp54 at 1e-9, with 1.8x fewer evaluations
+/// (docs/model.md §3).
+const DEFAULT_RTOL_DOP853: f64 = 1e-10;
 const DEFAULT_RK4_STEP: f64 = 1e-4;
 const DEFAULT_MAX_STEP: f64 = 0.01;
 const DEFAULT_MAX_STEPS: u64 = 50_000_000;
@@ -968,8 +973,8 @@ impl Spec {
         // Solver.
         let s = self.solver.clone().unwrap_or_default();
         let method = match s.method.as_deref() {
-            None | Some("dp54") => Method::Dp54,
-            Some("dop853") => Method::Dop853,
+            Some("dp54") => Method::Dp54,
+            None | Some("dop853") => Method::Dop853,
             Some("rk4") => Method::Rk4,
             Some(o) => {
                 c.err(
@@ -977,7 +982,7 @@ impl Spec {
                     format!("\"{o}\""),
                     "must be \"dp54\", \"dop853\" or \"rk4\"",
                 );
-                Method::Dp54
+                Method::Dop853
             }
         };
         note(
@@ -991,7 +996,10 @@ impl Spec {
                 Method::Rk4 => "rk4",
             },
         );
-        let rtol = s.rtol.unwrap_or(DEFAULT_RTOL);
+        let rtol = s.rtol.unwrap_or(match method {
+            Method::Dp54 => DEFAULT_RTOL_DP54,
+            _ => DEFAULT_RTOL_DOP853,
+        });
         if c.finite("solver.rtol", rtol) && !(1e-14..=1e-2).contains(&rtol) {
             c.err("solver.rtol", rtol, "must lie within [1e-14, 1e-2]");
         }

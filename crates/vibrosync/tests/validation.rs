@@ -321,8 +321,16 @@ fn convenience_inputs_resolve_and_say_so() {
     // Defaults are marked as such.
     assert_eq!(resolved(&m, "gravity").0, 0.0);
     assert_eq!(resolved(&m, "gravity").1, Source::Default);
-    assert_eq!(resolved(&m, "solver.rtol").0, 1e-9);
+    // The default method is dop853 with its default rtol 1e-10; dp54 defaults to 1e-9.
+    assert_eq!(resolved(&m, "solver.rtol").0, 1e-10);
     assert_eq!(resolved(&m, "solver.rtol").1, Source::Default);
+    assert_eq!(m.solver.method, vibrosync::model::Method::Dop853);
+    let mut s54 = s.clone();
+    s54.solver = Some(vibrosync::spec::SolverSpec {
+        method: Some("dp54".into()),
+        ..Default::default()
+    });
+    assert_eq!(resolved(&s54.validate().unwrap(), "solver.rtol").0, 1e-9);
     assert_eq!(resolved(&m, "sample_rate").1, Source::Scenario);
     assert_eq!(resolved(&m, "body.mass").1, Source::Scenario);
 }
