@@ -113,7 +113,7 @@ pub struct Axis {
 }
 
 /// Default tolerance of the phase comparison, deg.
-pub const DEFAULT_TOLERANCE_DEG: f64 = 15.0;
+pub const DEFAULT_TOLERANCE_DEG: f64 = 1.0;
 
 fn fe(path: impl Into<String>, value: impl ToString, rule: impl Into<String>) -> FieldError {
     FieldError {

@@ -201,6 +201,12 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
                     .map(|s| s.to_string())
                     .unwrap_or_default(),
             );
+            c.text(
+                format!("{p}settled"),
+                w.and_then(|w| w.settled)
+                    .map(|s| s.to_string())
+                    .unwrap_or_default(),
+            );
             for j in 1..nr {
                 let sfx = if nr == 2 {
                     String::new()
@@ -214,6 +220,10 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
                 c.opt(
                     format!("{p}spread_deg{sfx}"),
                     w.and_then(|w| w.phase_spread_deg.get(j - 1).copied()),
+                );
+                c.opt(
+                    format!("{p}drift_deg{sfx}"),
+                    w.and_then(|w| w.phase_drift_deg.get(j - 1).copied()),
                 );
             }
             for i in 0..nr {
