@@ -125,7 +125,14 @@ pub fn simulate(model: &Model) -> Result<SimulationResult> {
 
 /// Runs the model with an explicit relative tolerance (convergence studies).
 pub fn simulate_with(model: &Model, rtol: f64) -> Result<SimulationResult> {
-    let dynamics = Dynamics::new(model);
+    simulate_dynamics(&Dynamics::new(model), rtol)
+}
+
+/// Runs prepared equations of motion: for studies that change a term of the assembled
+/// equations (e.g. switch off the inertial couplings to measure their effect), otherwise use
+/// [`simulate`].
+pub fn simulate_dynamics(dynamics: &Dynamics<'_>, rtol: f64) -> Result<SimulationResult> {
+    let model = dynamics.model;
     let mut integrator: Box<dyn Integrator> = match model.solver.method {
         Method::Dp54 => Box::new(Dp54::new(
             rtol,
@@ -142,7 +149,7 @@ pub fn simulate_with(model: &Model, rtol: f64) -> Result<SimulationResult> {
     let mut y = dynamics.initial_state();
     let y_start = y.clone();
     let mut sys = System {
-        dynamics: &dynamics,
+        dynamics,
         on: vec![false; model.motors.len()],
         ws: dynamics.workspace(),
         scales: dynamics.nominal_scales(),

@@ -122,3 +122,52 @@ fn fig9_and_fig10_scenarios_match_the_theory() {
         }
     }
 }
+
+#[test]
+fn the_eta_08_gap_is_the_inertial_coupling_that_eq9_omits() {
+    // Switch the (m1 - m2) l0 couplings of the body mass matrix off (x-theta and y-psi entries,
+    // model-notes §1): the simulation then solves eq. (9) as printed, which is what the
+    // averaged theory averages, and the phase gap at eta = 0.8, r_psi = 1.1 must shrink.
+    let model = case(0.8, 1.1);
+    let th = theory::analyze(&model, &Options::default()).unwrap();
+    let both = th
+        .configurations
+        .iter()
+        .find(|c| c.motors_on == [true, true])
+        .and_then(|c| c.stable())
+        .unwrap()
+        .quantities
+        .two_alpha_deg;
+    let gap = |dynamics: &vibrosync::dynamics::Dynamics| {
+        let r = vibrosync::simulate::simulate_dynamics(dynamics, model.solver.rtol).unwrap();
+        let w = analyze_windows(&model, &r.trajectory);
+        wrap_pm180(w[1].phase_deg[0] - both).abs()
+    };
+    let full = vibrosync::dynamics::Dynamics::new(&model);
+    let mut printed = full.clone();
+    let nb = printed.layout.nb;
+    let idx = |d: usize| {
+        printed
+            .layout
+            .dof_index
+            .iter()
+            .position(|&x| x == d)
+            .unwrap()
+    };
+    let (x, y, psi, theta) = (idx(0), idx(1), idx(2), idx(3));
+    for (a, b) in [(x, theta), (y, psi)] {
+        assert!(
+            printed.body_mass[a * nb + b].abs() > 0.1,
+            "coupling term present"
+        );
+        printed.body_mass[a * nb + b] = 0.0;
+        printed.body_mass[b * nb + a] = 0.0;
+    }
+    let (g_full, g_printed) = (gap(&full), gap(&printed));
+    println!("phase gap to the theory: full model {g_full:.4} deg, eq. (9) as printed {g_printed:.4} deg");
+    assert!(g_full > 0.1, "full model: gap {g_full} deg");
+    assert!(
+        g_printed < 0.01,
+        "eq. (9) as printed: gap {g_printed} deg vs {g_full} deg"
+    );
+}
