@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Opens the design-check report of a built-in scenario in headless Chromium and checks that it
-# loads without console errors, that every picture decodes, and takes a screenshot.
+# loads without errors (the page's own self-check counts script errors, console.error calls and
+# failed resources; Chromium's console log is scanned as well), that every picture decodes, and
+# takes a screenshot.
 # Usage: tests/browser/check_report.sh [SCENARIO] [OUT_DIR]
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -27,6 +29,11 @@ fail=0
 if ! grep -q 'id="selfcheck"[^>]*data-broken="0"' "$out/dom.html"; then
   echo "check_report: pictures missing or page script did not run:" >&2
   grep -o '<p id="selfcheck"[^>]*>[^<]*' "$out/dom.html" >&2 || echo "(no self-check element)" >&2
+  fail=1
+fi
+if ! grep -q 'id="selfcheck"[^>]*data-errors="0"' "$out/dom.html"; then
+  echo "check_report: the page recorded script or resource errors:" >&2
+  grep -o '<p id="selfcheck"[^>]*>[^<]*' "$out/dom.html" >&2 || true
   fail=1
 fi
 images=$(grep -o 'data-images="[0-9]*"' "$out/dom.html" | grep -o '[0-9]*' || echo 0)

@@ -259,25 +259,13 @@ fn esc(s: &str) -> String {
         .replace('>', "&gt;")
 }
 
-/// The command.
-pub fn run(args: &CheckArgs) -> Result<()> {
-    let (_spec, model) = crate::scenario_arg::load(args.scenario)?;
-    let (sim, runs) = simulated_check(&model)?;
-    let findings = design_findings(&model, sim);
-    let qa = answers(&findings);
-    if args.compact {
-        for line in compact(&findings) {
-            println!("{line}");
-        }
-    } else {
-        println!("design check of {}\n", model.name);
-        for (q, a) in &qa {
-            println!("{q}\n  {a}\n");
-        }
-    }
-    // Pictures into a scratch folder inside DIR, embedded into the report, then removed.
-    let scratch = args.out.join(".check-pictures");
-    std::fs::create_dir_all(&scratch)?;
+/// Draws the report's pictures into `scratch` and returns them as HTML figures.
+fn pictures(
+    model: &vibrosync::Model,
+    findings: &DesignFindings,
+    runs: &vibrosync::check::CheckRuns,
+    scratch: &Path,
+) -> Result<String> {
     let mut figs = String::new();
     let (m0, r0) = &runs.startup;
     let w = findings.simulated.startup.result.window;
@@ -301,11 +289,40 @@ pub fn run(args: &CheckArgs) -> Result<()> {
             &format!("{} switched off", model.motors[k].name),
         )?);
     }
+    Ok(figs)
+}
+
+/// The command.
+pub fn run(args: &CheckArgs) -> Result<()> {
+    let (_spec, model) = crate::scenario_arg::load(args.scenario)?;
+    let (sim, runs) = simulated_check(&model)?;
+    let findings = design_findings(&model, sim);
+    let qa = answers(&findings);
+    if args.compact {
+        for line in compact(&findings) {
+            println!("{line}");
+        }
+    } else {
+        println!("design check of {}\n", model.name);
+        for (q, a) in &qa {
+            println!("{q}\n  {a}\n");
+        }
+    }
+    // Pictures into a scratch folder inside DIR, embedded into the report, then removed (also
+    // when drawing fails).
+    let scratch = args.out.join(".check-pictures");
+    std::fs::create_dir_all(&scratch)?;
+    let figs = pictures(&model, &findings, &runs, &scratch);
+    let _ = std::fs::remove_dir_all(&scratch);
+    let figs = figs?;
     let json = serde_json::to_string_pretty(&findings)?;
     let mut html = String::new();
     let _ = write!(
         html,
-        "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>vibrosync design check: {name}</title>\
+        "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><script>window.__errors=[];\
+window.addEventListener('error',function(e){{window.__errors.push(String(e.message||e));}},true);\
+(function(){{var ce=console.error;console.error=function(){{window.__errors.push(Array.prototype.join.call(arguments,' '));\
+return ce.apply(console,arguments);}};}})();</script><title>vibrosync design check: {name}</title>\
 <style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}}\
 h2{{border-bottom:1px solid #ccc}}figure{{margin:1em 0}}img{{max-width:100%;border:1px solid #ddd}}\
 table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:3px 8px;text-align:right}}\
@@ -330,11 +347,11 @@ var imgs=Array.prototype.slice.call(document.images);\
 var bad=imgs.filter(function(i){return !i.complete||i.naturalWidth===0;});\
 var p=document.getElementById('selfcheck');\
 p.setAttribute('data-images',imgs.length);p.setAttribute('data-broken',bad.length);\
-p.textContent=imgs.length+' pictures, '+bad.length+' missing';});</script></body></html>",
+p.setAttribute('data-errors',window.__errors.length);\
+p.textContent=imgs.length+' pictures, '+bad.length+' missing, '+window.__errors.length+' script errors';});</script></body></html>",
     );
     write_atomic(&args.out.join("report.html"), html.as_bytes())?;
     write_atomic(&args.out.join("check.json"), json.as_bytes())?;
-    let _ = std::fs::remove_dir_all(&scratch);
     println!("wrote {}", args.out.join("report.html").display());
     Ok(())
 }

@@ -266,9 +266,11 @@ fn theory_findings(model: &Model, sim: &SimulatedCheck) -> TheoryFindings {
         .collect();
     let eval_r = |v: f64| stable_motion(&machine.with_dimensionless(r_m, eta, v), all_on, &fast);
     f.boundaries.push(scan(&up, &down, r_psi, &eval_r, "r_psi"));
-    let eta_up: Vec<f64> = (1..=100)
+    // eta may exceed 1 (rotor 2 heavier); scan up to 2.
+    let eta_hi = 2.0_f64.max(eta);
+    let eta_up: Vec<f64> = (1..=200)
         .map(|k| eta + 0.01 * k as f64)
-        .filter(|&v| v <= 1.0 + 1e-12)
+        .filter(|&v| v <= eta_hi + 1e-12)
         .collect();
     let eta_down: Vec<f64> = (1..=100)
         .map(|k| eta - 0.01 * k as f64)
@@ -295,10 +297,10 @@ fn theory_findings(model: &Model, sim: &SimulatedCheck) -> TheoryFindings {
     let be = &f.boundaries[1];
     let dist_eta = match be.nearest {
         Some(v) => format!("in eta at {v:.2}: {}", be.what),
-        None => format!("none in eta within [0.05, 1]: {}", be.what),
+        None => format!("none in eta within [0.05, {eta_hi:.2}]: {}", be.what),
     };
     f.robust_text = format!(
-        "{} Distance to the boundaries (W_c = 0, |T_C| = |T_D|, H0' = 0): {dist}; {dist_eta}.",
+        "{} Nearest change of the stable state (where it changes its motion type — circle, cone, mixed by the 45 deg rule — or disappears, i.e. where W_c = 0, |T_C| = |T_D| or H0' = 0 is crossed or the phase leaves the motion band): {dist}; {dist_eta}.",
         f.robust_text
     );
     // Motor failure.
