@@ -113,6 +113,12 @@ fn configuration(s: &mut String, k: usize, c: &Configuration) {
         ivs.join(", ")
     );
     let _ = writeln!(s, "   {}", c.verdict);
+    if c.stable().is_some() && c.motors_on.iter().any(|on| !on) {
+        let _ = writeln!(
+            s,
+            "   (existence and stability only: whether a start reaches this state is a time-domain question; see docs/theory.md §9)"
+        );
+    }
     if c.speed_range[0].is_finite() {
         let _ = writeln!(
             s,
