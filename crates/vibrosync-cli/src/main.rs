@@ -102,6 +102,13 @@ enum Command {
 }
 
 fn main() {
+    // Behave like other Unix tools when the reader of stdout goes away (`vibrosync ... | head`):
+    // end quietly instead of panicking on a broken pipe.
+    #[cfg(unix)]
+    // SAFETY: restoring the default action of SIGPIPE before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     if let Err(e) = run() {
         eprintln!("error: {e:#}");
         std::process::exit(2);
