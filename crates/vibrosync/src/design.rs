@@ -319,7 +319,7 @@ fn theory_findings(model: &Model, sim: &SimulatedCheck) -> TheoryFindings {
         }));
     }
     // What to change.
-    let here = stable_motion(&machine, all_on, &opts);
+    let here = cfg.stable().map(|s| (s.motion, s.quantities.two_alpha_deg));
     let mut change = vec![format!(
         "r_psi = {r_psi:.2} (l0 = {:.3} m): {}.",
         machine.l0,
@@ -425,9 +425,9 @@ pub fn design_findings(model: &Model, sim: SimulatedCheck) -> DesignFindings {
         if decay_max < 2.0 { "the body settles quickly" } else { "lightly damped: start-up transients and switching take long to settle, and the steady windows must be long" }
     ));
     if theory.applies {
-        if let (Some(tp), Some(sp)) = (theory_state(model), sim.startup.result.phase_deg.first()) {
-            let dphi = crate::analysis::wrap_pm180(tp.1 - sp).abs();
-            let dn = (tp.0 - sim.startup.result.speed_rpm[0]).abs();
+        if let (Some(tp), Some(sp)) = (&theory.stable, sim.startup.result.phase_deg.first()) {
+            let dphi = crate::analysis::wrap_pm180(tp.two_alpha_deg - sp).abs();
+            let dn = (tp.speed_rpm - sim.startup.result.speed_rpm[0]).abs();
             assumptions.push(format!(
                 "Theory against simulation (all motors on): speed differs by {dn:.3} r/min, 2alpha by {dphi:.3} deg ({}).",
                 if dn < 0.05 && dphi < 0.1 { "agree" } else { "the averaged theory's assumptions are weak here" }
@@ -441,11 +441,4 @@ pub fn design_findings(model: &Model, sim: SimulatedCheck) -> DesignFindings {
         simulated: sim,
         assumptions,
     }
-}
-
-fn theory_state(model: &Model) -> Option<(f64, f64)> {
-    let m = Machine::from_model(model).ok()?;
-    let c = theory::configuration(&m, [true, true], &Options::default());
-    c.stable()
-        .map(|s| (s.quantities.speed_rpm, s.quantities.two_alpha_deg))
 }
