@@ -28,6 +28,23 @@ pub trait OdeSystem {
     fn scale(&self, _i: usize) -> f64 {
         1.0
     }
+    /// Whether the error of state `i` is measured relative to its magnitude (default) or
+    /// against `scale(i)` alone: angles that grow without bound (rotor angles) need a constant
+    /// absolute accuracy, not one that loosens as the angle grows.
+    fn relative(&self, _i: usize) -> bool {
+        true
+    }
+}
+
+/// Error scale of state `i`: rtol (max(|y|, |y_new|) + floor), or rtol floor for a state whose
+/// error is absolute.
+pub fn error_scale(sys: &dyn OdeSystem, rtol: f64, i: usize, y: f64, y_new: f64) -> f64 {
+    let mag = if sys.relative(i) {
+        y.abs().max(y_new.abs())
+    } else {
+        0.0
+    };
+    rtol * (mag + sys.scale(i))
 }
 
 /// Counters of an integration.
@@ -249,7 +266,7 @@ impl Integrator for Dp54 {
             for i in 0..n {
                 let e = h
                     * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
-                let sc = self.rtol * (y[i].abs().max(yn[i].abs()) + sys.scale(i));
+                let sc = error_scale(sys, self.rtol, i, y[i], yn[i]);
                 err += (e / sc) * (e / sc);
             }
             let err = (err / n as f64).sqrt();
@@ -450,6 +467,25 @@ impl Integrator for Rk4 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn error_scale_is_absolute_for_states_that_say_so() {
+        struct Angles;
+        impl OdeSystem for Angles {
+            fn dim(&self) -> usize {
+                2
+            }
+            fn rhs(&mut self, _t: f64, _y: &[f64], dy: &mut [f64]) {
+                dy.fill(0.0);
+            }
+            fn relative(&self, i: usize) -> bool {
+                i == 0
+            }
+        }
+        // A relative state's allowance grows with it, an absolute one's does not.
+        assert_eq!(error_scale(&Angles, 1e-9, 0, 3000.0, 3001.0), 1e-9 * 3002.0);
+        assert_eq!(error_scale(&Angles, 1e-9, 1, 3000.0, 3001.0), 1e-9);
+    }
 
     /// Harmonic oscillator y'' = -w^2 y with a decaying third component z' = -a z.
     struct Osc {

@@ -116,6 +116,11 @@ impl OdeSystem for System<'_, '_> {
     fn scale(&self, i: usize) -> f64 {
         self.scales[i]
     }
+    fn relative(&self, i: usize) -> bool {
+        // Rotor angles: absolute accuracy (the phase must not loosen as phi grows).
+        let l = &self.dynamics.layout;
+        !(l.phi(0)..l.phi(0) + l.nr).contains(&i)
+    }
 }
 
 /// Runs the model with its schedule from t = 0 to its duration.

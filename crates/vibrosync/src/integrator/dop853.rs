@@ -406,7 +406,7 @@ impl Integrator for Dop853 {
             let (mut err5, mut err3) = (0.0, 0.0);
             combine(&mut self.ytmp, &self.k, ER);
             for (i, yi) in y.iter().enumerate() {
-                let sk = self.rtol * (yi.abs().max(self.ynew[i].abs()) + sys.scale(i));
+                let sk = super::error_scale(sys, self.rtol, i, *yi, self.ynew[i]);
                 let e3 = self.kb[i] - BHH.iter().map(|&(j, b)| b * self.k[j][i]).sum::<f64>();
                 err5 += (self.ytmp[i] / sk) * (self.ytmp[i] / sk);
                 err3 += (e3 / sk) * (e3 / sk);
