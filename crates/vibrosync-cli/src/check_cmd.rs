@@ -311,7 +311,8 @@ pub fn run(args: &CheckArgs) -> Result<()> {
     // Pictures into a scratch folder inside DIR, embedded into the report, then removed (also
     // when drawing fails).
     let scratch = args.out.join(".check-pictures");
-    std::fs::create_dir_all(&scratch)?;
+    std::fs::create_dir_all(&scratch)
+        .with_context(|| format!("cannot create output directory {}", args.out.display()))?;
     let figs = pictures(&model, &findings, &runs, &scratch);
     let _ = std::fs::remove_dir_all(&scratch);
     let figs = figs?;

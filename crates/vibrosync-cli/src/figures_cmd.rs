@@ -3,7 +3,7 @@
 //! CSV and hands the curves to the plotting module.
 
 use crate::plot::{self, Figure, HeatMap, Panel, Series, Style};
-use anyhow::Result;
+use anyhow::{Context, Result};
 use std::fmt::Write as _;
 use std::path::Path;
 use vibrosync::theory::figures::{self, FigureData, FigureOptions, RegionMap};
@@ -28,7 +28,8 @@ pub fn run(args: &FiguresArgs) -> Result<()> {
         ..FigureOptions::default()
     };
     let base = figures::paper_machine()?;
-    std::fs::create_dir_all(args.out)?;
+    std::fs::create_dir_all(args.out)
+        .with_context(|| format!("cannot create output directory {}", args.out.display()))?;
     let map = figures::fig3(&base, &opts);
     write_region_map(&map, args.out)?;
     for fig in figures::line_figures(&base, &opts) {

@@ -14,6 +14,11 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 /// look at it pick the right format), then renames it into place; on error the temporary file
 /// is removed and `path` is left as it was.
 pub fn with_temp_file(path: &Path, draw: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    anyhow::ensure!(
+        !path.is_dir(),
+        "cannot write {}: it is a directory (give a file name)",
+        path.display()
+    );
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
@@ -34,7 +39,9 @@ pub fn with_temp_file(path: &Path, draw: impl FnOnce(&Path) -> Result<()>) -> Re
         let _ = std::fs::remove_file(&tmp);
         return r;
     }
-    std::fs::rename(&tmp, path)
-        .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))?;
+    if let Err(e) = std::fs::rename(&tmp, path) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e).with_context(|| format!("cannot write {}", path.display()));
+    }
     Ok(())
 }

@@ -1,7 +1,7 @@
 //! Pictures of a simulation run.
 
 use crate::plot::{draw_figure, draw_figure_with, Figure, FigureOptions, Panel, Series, Style};
-use anyhow::Result;
+use anyhow::{Context, Result};
 use std::path::Path;
 use vibrosync::analysis::rpm;
 use vibrosync::dynamics::point_displacement;
@@ -288,7 +288,8 @@ pub fn simulation_panel(model: &Model, result: &SimulationResult, out: &Path) ->
         columns: 2,
         panel_size: (640, 300),
     };
-    std::fs::create_dir_all(out)?;
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("cannot create output directory {}", out.display()))?;
     draw_figure(&fig, &out.join("simulation"))
 }
 
