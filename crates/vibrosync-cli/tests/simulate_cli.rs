@@ -135,3 +135,24 @@ fn scenarios_lists_and_prints_the_builtins() {
     assert!(!st.status.success());
     assert!(String::from_utf8_lossy(&st.stderr).contains("unknown built-in scenario 'nope'"));
 }
+
+#[test]
+fn a_directory_given_as_an_output_file_is_refused_and_nothing_is_left_behind() {
+    let base = temp_dir("dir-as-file");
+    let sub = base.join("sub");
+    std::fs::create_dir_all(&sub).unwrap();
+    let st = bin()
+        .args(["analyze", "paper-fig9", "--json"])
+        .arg(&sub)
+        .output()
+        .unwrap();
+    assert!(!st.status.success());
+    let err = String::from_utf8_lossy(&st.stderr);
+    assert!(err.contains("is a directory"), "{err}");
+    let left: Vec<_> = std::fs::read_dir(&base)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left, vec![std::ffi::OsString::from("sub")]);
+    let _ = std::fs::remove_dir_all(&base);
+}
