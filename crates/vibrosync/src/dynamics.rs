@@ -21,7 +21,7 @@
 //!
 //! ```text
 //! M_b qdd + sum_i b_i phidd_i = -F qd - K q + sum_i m_i r_i phid_i^2 (cos b, sin b, -c sin b, c cos b)
-//! J_0i phidd_i + b_i^T qdd   = T_ei - f_i phid_i - s_i m_i g r_i cos beta_i
+//! J_0i phidd_i + b_i^T qdd   = T_ei - f_i phid_i - T_fi tanh(phid_i / w_f) - s_i m_i g r_i cos beta_i
 //! ```
 //!
 //! which for the paper's geometry (two co-rotating rotors at c = +-l0) is eq. (9) plus the
@@ -268,9 +268,11 @@ impl<'m> Dynamics<'m> {
                 ws.a[(nb + i) * n + nb + k] = if k == i { rot.total_inertia() } else { 0.0 };
             }
             let torque = ws.motor_out[rot.motor].torque;
-            ws.f[nb + i] =
-                torque - rot.shaft_damping * w - rot.direction * rot.mass * g * rot.radius * co;
-            shaft_power += rot.shaft_damping * w * w;
+            ws.f[nb + i] = torque
+                - rot.shaft_damping * w
+                - rot.friction(w)
+                - rot.direction * rot.mass * g * rot.radius * co;
+            shaft_power += rot.shaft_damping * w * w + rot.friction(w) * w;
         }
         cholesky_solve(&mut ws.a, &mut ws.f, n);
 

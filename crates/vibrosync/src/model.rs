@@ -101,6 +101,8 @@ pub struct Rotor {
     pub inertia: f64,
     /// f_i, N m s/rad.
     pub shaft_damping: f64,
+    /// Coulomb friction torque T_f, N m (applied as T_f tanh(omega / FRICTION_SPEED)).
+    pub friction_torque: f64,
     /// Index of the driving motor.
     pub motor: usize,
     /// phi_i(0), rad.
@@ -109,7 +111,17 @@ pub struct Rotor {
     pub initial_speed: f64,
 }
 
+/// Speed scale of the friction smoothing T_f tanh(omega / FRICTION_SPEED), rad/s: at the
+/// operating speed (~94 rad/s for the paper's rig) tanh = 1 to 1e-80, at rest the torque vanishes
+/// (no stick-slip discontinuity for the integrator).
+pub const FRICTION_SPEED: f64 = 0.5;
+
 impl Rotor {
+    /// Friction torque opposing the rotation at speed `omega`, N m.
+    pub fn friction(&self, omega: f64) -> f64 {
+        self.friction_torque * (omega / FRICTION_SPEED).tanh()
+    }
+
     /// J_0i = j_0i + m_i r^2 (eq. 9).
     pub fn total_inertia(&self) -> f64 {
         self.inertia + self.mass * self.radius * self.radius
@@ -733,6 +745,15 @@ impl Spec {
             c.positive(&p("inertia"), r.inertia);
             let shaft = r.shaft_damping.unwrap_or(0.0);
             c.non_negative(&p("shaft_damping"), shaft);
+            let friction = r.friction_torque.unwrap_or(0.0);
+            c.non_negative(&p("friction_torque"), friction);
+            note(
+                &p("friction_torque"),
+                friction,
+                "N m",
+                src(r.friction_torque.is_some()),
+                "",
+            );
             note(
                 &p("shaft_damping"),
                 shaft,
@@ -834,6 +855,7 @@ impl Spec {
                 direction: dir as f64,
                 inertia: r.inertia,
                 shaft_damping: shaft,
+                friction_torque: friction,
                 motor,
                 initial_angle: a0,
                 initial_speed: w0,

@@ -63,7 +63,7 @@ pub struct EnergyBalance {
     pub copper_loss_j: f64,
     /// Mechanical work of the motor torques on the shafts.
     pub motor_shaft_work_j: f64,
-    /// Dissipation in the shaft (bearing) damping.
+    /// Dissipation in the shaft (bearing) damping and friction.
     pub shaft_damping_j: f64,
     /// Dissipation in the support damping.
     pub support_damping_j: f64,

@@ -121,6 +121,10 @@ pub struct RotorSpec {
     /// f_i: viscous shaft damping, N m s/rad (default 0).
     #[serde(default)]
     pub shaft_damping: Option<f64>,
+    /// Constant (Coulomb) friction torque opposing the rotation — bearings, seals, fan —, N m
+    /// (default 0). Smoothed as T_f tanh(omega / 0.5 rad/s) so that it vanishes at rest.
+    #[serde(default)]
+    pub friction_torque: Option<f64>,
     /// Name of the motor that drives this rotor.
     pub motor: String,
     /// Initial rotor angle phi_i(0), rad (default 0).

@@ -171,3 +171,87 @@ fn the_eta_08_gap_is_the_inertial_coupling_that_eq9_omits() {
         "eq. (9) as printed: gap {g_printed} deg vs {g_full} deg"
     );
 }
+
+/// The paper's rig with a Coulomb friction torque on both rotors, motor 2 off from 27 s.
+fn with_friction(name: &str, friction: f64) -> vibrosync::Model {
+    let mut spec = vibrosync::scenarios::builtin(name).unwrap();
+    for r in &mut spec.rotors {
+        r.friction_torque = Some(friction);
+    }
+    spec.schedule = vec![
+        vibrosync::spec::SwitchSpec {
+            t: 0.0,
+            motor: "motor1".into(),
+            action: "on".into(),
+        },
+        vibrosync::spec::SwitchSpec {
+            t: 3.0,
+            motor: "motor2".into(),
+            action: "on".into(),
+        },
+        vibrosync::spec::SwitchSpec {
+            t: 27.0,
+            motor: "motor2".into(),
+            action: "off".into(),
+        },
+    ];
+    spec.duration = 60.0;
+    spec.validate().unwrap()
+}
+
+#[test]
+fn friction_of_the_idle_motor_reproduces_both_experiments_in_theory_and_simulation() {
+    // 0.5 N m of friction per rotor: at r_psi = 0.6 (Fig. 9) the transmission holds, at
+    // r_psi = 1.1 (Fig. 10) condition (22) fails and rotor 2 coasts to rest, as the paper saw.
+    for (name, holds) in [("paper-fig9", true), ("paper-fig10", false)] {
+        let model = with_friction(name, 0.5);
+        let th = theory::analyze(&model, &Options::default()).unwrap();
+        let alone = th
+            .configurations
+            .iter()
+            .find(|c| c.motors_on == [true, false])
+            .unwrap();
+        let r = vibrosync::simulate::simulate(&model).unwrap();
+        assert!(
+            r.energy.relative_closure_error < 1e-6,
+            "{name}: energy closure"
+        );
+        let w = analyze_windows(&model, &r.trajectory);
+        let (both, off) = (&w[1], &w[2]);
+        // Both motors on: theory and simulation agree as without friction.
+        let s = th
+            .configurations
+            .iter()
+            .find(|c| c.motors_on == [true, true])
+            .and_then(|c| c.stable())
+            .unwrap();
+        assert!(
+            (both.speed_rpm[0] - s.quantities.speed_rpm).abs() < 0.05,
+            "{name}"
+        );
+        assert!(
+            wrap_pm180(both.phase_deg[0] - s.quantities.two_alpha_deg).abs() < 0.1,
+            "{name}"
+        );
+        if holds {
+            let s = alone.stable().expect("transmission state");
+            assert_eq!(off.synchronized, Some(true), "{name}");
+            assert!(
+                (off.speed_rpm[0] - s.quantities.speed_rpm).abs() < 0.05,
+                "{name}"
+            );
+            assert!(
+                wrap_pm180(off.phase_deg[0] - s.quantities.two_alpha_deg).abs() < 0.1,
+                "{name}"
+            );
+        } else {
+            assert!(alone.stable().is_none(), "{name}: {}", alone.verdict);
+            assert_eq!(off.synchronized, Some(false), "{name}");
+            assert!(
+                off.speed_rpm[1].abs() < 1.0,
+                "{name}: rotor 2 at {} r/min",
+                off.speed_rpm[1]
+            );
+        }
+    }
+}

@@ -76,6 +76,9 @@ pub struct Machine {
     pub rotor_inertia: [f64; 2],
     /// f_1, f_2, N m s/rad.
     pub shaft_damping: [f64; 2],
+    /// Coulomb friction torques T_f1, T_f2, N m (constant at speed: they add to the residual
+    /// torques of eq. (21) and leave the slopes of eq. (20) unchanged).
+    pub friction_torque: [f64; 2],
     /// The motors driving ER 1 and ER 2.
     pub motors: [MotorParams; 2],
 }
@@ -151,6 +154,7 @@ impl Machine {
             l0: z.abs(),
             rotor_inertia: [r1.inertia, r2.inertia],
             shaft_damping: [r1.shaft_damping, r2.shaft_damping],
+            friction_torque: [r1.friction(f64::INFINITY), r2.friction(f64::INFINITY)],
             motors: [model.motors[r1.motor].params, model.motors[r2.motor].params],
         })
     }
@@ -360,8 +364,8 @@ pub fn residual_torques(m: &Machine, on: [bool; 2], omega: f64, c: &Coefficients
     let te1 = motor_torque(m, 0, on[0], omega).0;
     let te2 = motor_torque(m, 1, on[1], omega).0;
     (
-        te1 - m.shaft_damping[0] * omega - 0.5 * t * c.w_s0,
-        te2 - m.shaft_damping[1] * omega - 0.5 * t * m.eta * m.eta * c.w_s0,
+        te1 - m.shaft_damping[0] * omega - m.friction_torque[0] - 0.5 * t * c.w_s0,
+        te2 - m.shaft_damping[1] * omega - m.friction_torque[1] - 0.5 * t * m.eta * m.eta * c.w_s0,
     )
 }
 
@@ -376,10 +380,12 @@ pub fn u(m: &Machine, on: [bool; 2], omega: f64, two_alpha: f64, c: &Coefficient
     [
         (te1 + te2) / (mr2 * omega)
             - (m.shaft_damping[0] + m.shaft_damping[1]) / mr2
+            - (m.friction_torque[0] + m.friction_torque[1]) / (mr2 * omega)
             - 0.5 * omega * c.w_s0 * (1.0 + eta2)
             - omega * c.w_s * two_alpha.cos(),
         (te1 - te2) / (mr2 * omega)
             - (m.shaft_damping[0] - m.shaft_damping[1]) / mr2
+            - (m.friction_torque[0] - m.friction_torque[1]) / (mr2 * omega)
             - 0.5 * omega * c.w_s0 * (1.0 - eta2)
             - omega * c.w_c * two_alpha.sin(),
     ]
