@@ -104,14 +104,7 @@ fn event_markers(model: &Model, labelled: bool) -> Vec<(f64, f64, String)> {
                     .schedule
                     .iter()
                     .filter(|e| e.t == te)
-                    .map(|e| {
-                        let name = model
-                            .motors
-                            .get(e.motor)
-                            .map(|m| m.name.as_str())
-                            .unwrap_or("motor");
-                        format!("{name} {}", if e.on { "on" } else { "off" })
-                    })
+                    .map(|e| switch_label(model, e))
                     .collect::<Vec<_>>()
                     .join(", ")
             } else {
@@ -268,14 +261,7 @@ pub fn simulation_panel(model: &Model, result: &SimulationResult, out: &Path) ->
     let schedule: Vec<String> = model
         .schedule
         .iter()
-        .map(|e| {
-            let name = model
-                .motors
-                .get(e.motor)
-                .map(|m| m.name.as_str())
-                .unwrap_or("motor");
-            format!("{name} {} at {} s", if e.on { "on" } else { "off" }, e.t)
-        })
+        .map(|e| format!("{} at {} s", switch_label(model, e), e.t))
         .collect();
     let title = if schedule.is_empty() {
         format!("{}: simulated run", model.name)
@@ -392,6 +378,16 @@ pub fn orbit_figure(
         panel_size: (460, 440),
     };
     draw_figure_with(&fig, &FigureOptions { equal_aspect: true }, stem)
+}
+
+/// "motor2 on" / "motor2 off" for a switching event.
+fn switch_label(model: &Model, e: &vibrosync::model::SwitchEvent) -> String {
+    let name = model
+        .motors
+        .get(e.motor)
+        .map(|m| m.name.as_str())
+        .unwrap_or("motor");
+    format!("{name} {}", if e.on { "on" } else { "off" })
 }
 
 #[cfg(test)]

@@ -506,22 +506,27 @@ mod tests {
         [(o.w * t).cos(), -o.w * (o.w * t).sin(), (-o.a * t).exp()]
     }
 
-    #[test]
-    fn dp54_meets_its_tolerance_on_a_closed_form_problem() {
+    /// An adaptive method meets its tolerance over 30 periods of a fast oscillator: the global
+    /// error stays within a few hundred times the local tolerance.
+    fn meets_tolerance(make: impl Fn(f64) -> Box<dyn Integrator>) {
         for rtol in [1e-6, 1e-9, 1e-11] {
             let mut o = Osc {
                 w: 2.0 * std::f64::consts::PI * 15.0,
                 a: 3.0,
             };
             let mut y = [1.0, 0.0, 1.0];
-            let mut dp = Dp54::new(rtol, 0.01, 10_000_000);
+            let mut dp = make(rtol);
             dp.integrate(&mut o, 0.0, 2.0, &mut y, &mut |_| {}).unwrap();
             let e = exact(&o, 2.0);
             let err = ((y[0] - e[0]).powi(2) + ((y[1] - e[1]) / o.w).powi(2)).sqrt();
-            // Global error over 30 periods stays within a few hundred times the local tolerance.
-            assert!(err < 3e3 * rtol, "rtol {rtol}: error {err}");
+            assert!(err < 3e3 * rtol, "{}, rtol {rtol}: error {err}", dp.name());
             assert!((y[2] - e[2]).abs() < 1e3 * rtol);
         }
+    }
+
+    #[test]
+    fn dp54_meets_its_tolerance_on_a_closed_form_problem() {
+        meets_tolerance(|rtol| Box::new(Dp54::new(rtol, 0.01, 10_000_000)));
     }
 
     #[test]
@@ -603,20 +608,7 @@ mod tests {
 
     #[test]
     fn dop853_meets_its_tolerance_on_a_closed_form_problem() {
-        for rtol in [1e-6, 1e-9, 1e-11] {
-            let mut o = Osc {
-                w: 2.0 * std::f64::consts::PI * 15.0,
-                a: 3.0,
-            };
-            let mut y = [1.0, 0.0, 1.0];
-            let mut dp = Dop853::new(rtol, 0.01, 10_000_000);
-            dp.integrate(&mut o, 0.0, 2.0, &mut y, &mut |_| {}).unwrap();
-            let e = exact(&o, 2.0);
-            let err = ((y[0] - e[0]).powi(2) + ((y[1] - e[1]) / o.w).powi(2)).sqrt();
-            // Global error over 30 periods stays within a few hundred times the local tolerance.
-            assert!(err < 3e3 * rtol, "rtol {rtol}: error {err}");
-            assert!((y[2] - e[2]).abs() < 1e3 * rtol);
-        }
+        meets_tolerance(|rtol| Box::new(Dop853::new(rtol, 0.01, 10_000_000)));
     }
 
     #[test]
