@@ -1,6 +1,7 @@
 //! The `vibrosync` command line.
 
 mod analyze_cmd;
+mod bench_cmd;
 mod check_cmd;
 mod figures_cmd;
 mod output;
@@ -94,6 +95,35 @@ enum Command {
         #[arg(long)]
         as_printed: bool,
     },
+    /// Wall time, solver work and measured accuracy of a run (all states at the sample rate
+    /// into memory, no files), or the work-precision diagram of every method.
+    Bench {
+        /// Built-in scenario name or path to a scenario TOML file.
+        #[arg(default_value = vibrosync::scenarios::DEFAULT)]
+        scenario: String,
+        /// Timed repetitions in this process.
+        #[arg(long, default_value_t = 20)]
+        repeat: usize,
+        /// Also write the results as JSON to this file.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Method: dp54, dop853 or rk4 (default: the fast setting, docs/performance.md).
+        #[arg(long)]
+        method: Option<String>,
+        /// Relative tolerance (default: the fast setting).
+        #[arg(long)]
+        rtol: Option<f64>,
+        /// Largest step, s (default: the fast setting).
+        #[arg(long)]
+        max_step: Option<f64>,
+        /// Accuracy against wall time for every method over a range of tolerances: table and
+        /// log-log picture in --out.
+        #[arg(long)]
+        work_precision: bool,
+        /// Output directory of the work-precision table and picture.
+        #[arg(long, default_value = "out/bench")]
+        out: PathBuf,
+    },
     /// List the built-in scenarios, or print one as TOML.
     Scenarios {
         /// Name of a built-in scenario to print.
@@ -167,6 +197,25 @@ fn run() -> Result<()> {
             scenario: &scenario,
             json: json.as_deref(),
             as_printed,
+        }),
+        Command::Bench {
+            scenario,
+            repeat,
+            json,
+            method,
+            rtol,
+            max_step,
+            work_precision,
+            out,
+        } => bench_cmd::run(&bench_cmd::BenchArgs {
+            scenario: &scenario,
+            repeat,
+            json: json.as_deref(),
+            method: method.as_deref(),
+            rtol,
+            max_step,
+            work_precision,
+            out: &out,
         }),
         Command::Figures { out, as_printed } => figures_cmd::run(&figures_cmd::FiguresArgs {
             out: &out,

@@ -26,8 +26,13 @@
 //!
 //! which for the paper's geometry (two co-rotating rotors at c = +-l0) is eq. (9) plus the
 //! (m1 - m2) l0 coupling terms that (9) omits (model-notes §1); a test checks this term by term.
-//! The coupled mass matrix [[M_b, B], [B^T, diag J_0]] is symmetric positive definite; it is
-//! assembled and Cholesky-factored in caller-owned scratch at every evaluation.
+//! The coupled mass matrix [[M_b, B], [B^T, diag J_0]] is symmetric positive definite. It is
+//! solved by block elimination: M_b is constant, so its inverse is computed once; each
+//! evaluation forms W = M_b^-1 B and the N x N Schur complement S = diag J_0 - B^T W (also
+//! symmetric positive definite), Cholesky-solves S phidd = f_phi - B^T M_b^-1 f_q and recovers
+//! qdd = M_b^-1 f_q - W phidd. That is O(n_b^2 N + n_b N^2 + N^3) with no assembly of the full
+//! matrix; a test checks it against the Cholesky solve of the assembled matrix
+//! ([`Dynamics::mass_matrix`], [`cholesky_solve`]).
 
 use crate::induction_motor::{MotorModel, MotorOutput};
 use crate::model::Model;
@@ -45,8 +50,10 @@ pub struct Layout {
     pub flux: Vec<Option<usize>>,
     /// Rotor driven by each motor.
     pub motor_rotor: Vec<usize>,
-    /// Offset of the energy accumulators.
+    /// Offset of the energy accumulators (equal to `len` when they are not integrated).
     pub energy: usize,
+    /// Whether the energy accumulators are part of the state.
+    pub with_energy: bool,
     /// Total state length.
     pub len: usize,
 }
@@ -62,8 +69,14 @@ pub mod acc {
 }
 
 impl Layout {
-    /// Layout of a model's state.
+    /// Layout of a model's state, with the energy accumulators.
     pub fn new(model: &Model) -> Layout {
+        Layout::with_energy(model, true)
+    }
+
+    /// Layout of a model's state; `with_energy = false` leaves the accumulators out (the
+    /// physical state only: 2 n_b + 2 N + 4 per dynamic motor).
+    pub fn with_energy(model: &Model, with_energy: bool) -> Layout {
         let nb = model.body.dofs.len();
         let nr = model.rotors.len();
         let mut off = 2 * nb + 2 * nr;
@@ -80,7 +93,11 @@ impl Layout {
             })
             .collect();
         let energy = off;
-        let len = energy + acc::PER_MOTOR + 3 * model.motors.len();
+        let len = if with_energy {
+            energy + acc::PER_MOTOR + 3 * model.motors.len()
+        } else {
+            energy
+        };
         let motor_rotor = (0..model.motors.len())
             .map(|k| model.rotors.iter().position(|r| r.motor == k).unwrap_or(0))
             .collect();
@@ -91,6 +108,7 @@ impl Layout {
             flux,
             motor_rotor,
             energy,
+            with_energy,
             len,
         }
     }
@@ -116,11 +134,69 @@ impl Layout {
 /// hot loop).
 #[derive(Debug, Clone)]
 pub struct Workspace {
-    a: Vec<f64>,
-    f: Vec<f64>,
+    /// b_i in full body coordinates, per rotor.
     b: Vec<[f64; 4]>,
-    /// Motor outputs of the last evaluation.
+    /// M_b^-1 b_i in full body coordinates, per rotor.
+    w: Vec<[f64; 4]>,
+    /// Rotor right-hand sides, then the rotor accelerations (N).
+    r: Vec<f64>,
+    /// Schur complement S = diag J_0 - B^T W, then its Cholesky factor (N x N).
+    s: Vec<f64>,
+    /// Electromagnetic torque per motor of the last evaluation, N m.
+    torque: Vec<f64>,
+    /// Motor outputs of the last evaluation (filled by [`Dynamics::rhs`] when the energy
+    /// accumulators are integrated, and by [`Dynamics::motor_outputs`]).
     pub motor_out: Vec<MotorOutput>,
+}
+
+/// Per-rotor constants of the right-hand side, computed once.
+#[derive(Debug, Clone, Copy)]
+struct RotorConst {
+    /// m_i r_i.
+    mr: f64,
+    /// s_i m_i r_i.
+    smr: f64,
+    /// s_i.
+    dir: f64,
+    /// c_i (axial position).
+    cz: f64,
+    /// J_0i.
+    j0: f64,
+    /// f_i.
+    damping: f64,
+    /// T_fi (0: no friction term evaluated).
+    friction: f64,
+    /// s_i m_i g r_i.
+    gravity: f64,
+    /// Driving motor.
+    motor: usize,
+}
+
+/// Per-motor constants of the flux equations, computed once (model-notes §5 conventions; the
+/// same equations as [`crate::induction_motor::MotorParams::flux_derivative`]).
+#[derive(Debug, Clone, Copy)]
+struct MotorConst {
+    /// Offset of the four flux states (`None`: quasi-static, eq. 18).
+    flux: Option<usize>,
+    /// Offset of the driving rotor's speed in the state.
+    omega: usize,
+    /// L_r / D, L_m / D, L_s / D.
+    a_s: f64,
+    a_m: f64,
+    a_r: f64,
+    rs: f64,
+    rr: f64,
+    /// sqrt(2) U.
+    usd: f64,
+    /// omega_s.
+    ws: f64,
+    /// n_p.
+    np: f64,
+    /// 1.5 n_p L_m / D: T_e = this * (psi_sq psi_rd - psi_sd psi_rq).
+    tk: f64,
+    /// L_m / L_r and 1 / L_r (open stator).
+    k_open: f64,
+    inv_lr: f64,
 }
 
 /// The equations of motion of a model, ready to evaluate.
@@ -131,13 +207,28 @@ pub struct Dynamics<'m> {
     /// State layout.
     pub layout: Layout,
     /// Constant body mass matrix on the active DOFs, row-major nb x nb.
-    pub body_mass: Vec<f64>,
+    body_mass: Vec<f64>,
+    /// Inverse of the active block, embedded in full coordinates (zero rows and columns for
+    /// inactive DOFs).
+    minv: [[f64; 4]; 4],
+    /// Support damping and stiffness in full coordinates (zero for inactive DOFs).
+    support: [(f64, f64); 4],
+    /// State offset of each full coordinate's position (`usize::MAX`: inactive).
+    dof_slot: [usize; 4],
+    rotors: Vec<RotorConst>,
+    motors: Vec<MotorConst>,
 }
 
 impl<'m> Dynamics<'m> {
-    /// Prepares the equations of a model.
+    /// Prepares the equations of a model, with the energy accumulators in the state.
     pub fn new(model: &'m Model) -> Self {
-        let layout = Layout::new(model);
+        Dynamics::with_energy(model, true)
+    }
+
+    /// Prepares the equations of a model; `with_energy = false` integrates the physical state
+    /// only (benchmarks, sweeps that do not report the energy balance).
+    pub fn with_energy(model: &'m Model, with_energy: bool) -> Self {
+        let layout = Layout::with_energy(model, with_energy);
         let full = full_body_mass(model);
         let nb = layout.nb;
         let mut body_mass = vec![0.0; nb * nb];
@@ -146,21 +237,88 @@ impl<'m> Dynamics<'m> {
                 body_mass[r * nb + c] = full[ir][ic];
             }
         }
+        let minv = embedded_inverse(&layout, &body_mass);
+        let mut support = [(0.0, 0.0); 4];
+        let mut dof_slot = [usize::MAX; 4];
+        for (r, &ir) in layout.dof_index.iter().enumerate() {
+            support[ir] = (model.body.damping[ir], model.body.stiffness[ir]);
+            dof_slot[ir] = layout.q(r);
+        }
+        let rotors = model
+            .rotors
+            .iter()
+            .map(|r| RotorConst {
+                mr: r.mass * r.radius,
+                smr: r.direction * r.mass * r.radius,
+                dir: r.direction,
+                cz: r.position[2],
+                j0: r.total_inertia(),
+                damping: r.shaft_damping,
+                friction: r.friction_torque,
+                gravity: r.direction * r.mass * model.gravity * r.radius,
+                motor: r.motor,
+            })
+            .collect();
+        let motors = model
+            .motors
+            .iter()
+            .enumerate()
+            .map(|(k, m)| {
+                let p = &m.params;
+                let d = p.ls * p.lr - p.lm * p.lm;
+                MotorConst {
+                    flux: layout.flux[k],
+                    omega: layout.omega(layout.motor_rotor[k]),
+                    a_s: p.lr / d,
+                    a_m: p.lm / d,
+                    a_r: p.ls / d,
+                    rs: p.rs,
+                    rr: p.rr,
+                    usd: std::f64::consts::SQRT_2 * p.voltage_rms,
+                    ws: p.omega_s,
+                    np: p.pole_pairs,
+                    tk: 1.5 * p.pole_pairs * p.lm / d,
+                    k_open: p.lm / p.lr,
+                    inv_lr: 1.0 / p.lr,
+                }
+            })
+            .collect();
         Dynamics {
             model,
             layout,
             body_mass,
+            minv,
+            support,
+            dof_slot,
+            rotors,
+            motors,
         }
+    }
+
+    /// The constant body mass matrix on the active DOFs, row-major n_b x n_b.
+    pub fn body_mass(&self) -> &[f64] {
+        &self.body_mass
+    }
+
+    /// Replaces the body mass matrix (row-major n_b x n_b, symmetric positive definite): for
+    /// studies that change a term of the equations, e.g. drop the (m1 - m2) l0 couplings.
+    pub fn set_body_mass(&mut self, m: Vec<f64>) {
+        assert_eq!(m.len(), self.layout.nb * self.layout.nb, "n_b x n_b entries");
+        self.minv = embedded_inverse(&self.layout, &m);
+        self.body_mass = m;
     }
 
     /// Scratch space sized for this model.
     pub fn workspace(&self) -> Workspace {
-        let n = self.layout.nb + self.layout.nr;
+        let nr = self.layout.nr;
+        let nm = self.model.motors.len();
         Workspace {
-            a: vec![0.0; n * n],
-            f: vec![0.0; n],
-            b: vec![[0.0; 4]; self.layout.nr],
-            motor_out: vec![MotorOutput::default(); self.model.motors.len()],
+            b: vec![[0.0; 4]; nr],
+            w: vec![[0.0; 4]; nr],
+            r: vec![0.0; nr],
+            s: vec![0.0; nr * nr],
+            torque: vec![0.0; nm],
+            motor_out: vec![MotorOutput::default(); nm],
         }
     }
 
@@ -191,108 +349,174 @@ impl<'m> Dynamics<'m> {
         s
     }
 
-    /// Motor torque, current and powers for the current state and supply switches.
-    fn motor_outputs(&self, on: &[bool], y: &[f64], dy: &mut [f64], out: &mut [MotorOutput]) {
+    /// Torque, current and powers of every motor at state `y` into `ws.motor_out` (the flux
+    /// derivatives are not needed here and not written).
+    pub fn motor_outputs(&self, on: &[bool], y: &[f64], ws: &mut Workspace) {
         for (k, m) in self.model.motors.iter().enumerate() {
-            // Rotor driven by this motor (validation guarantees exactly one).
-            let ri = self.layout.motor_rotor[k];
-            let w = y[self.layout.omega(ri)];
-            out[k] = match (m.model, self.layout.flux[k]) {
-                (MotorModel::Dynamic, Some(o)) => {
+            let w = y[self.motors[k].omega];
+            ws.motor_out[k] = match self.layout.flux[k] {
+                Some(o) => {
                     let psi = [y[o], y[o + 1], y[o + 2], y[o + 3]];
-                    let mut d = [0.0; 4];
-                    let r = m.params.flux_derivative(on[k], w, &psi, &mut d);
-                    dy[o..o + 4].copy_from_slice(&d);
-                    r
+                    m.params.flux_derivative(on[k], w, &psi, &mut [0.0; 4])
                 }
-                _ => {
-                    if on[k] {
-                        let ss = m.params.steady_state(w);
-                        MotorOutput {
-                            torque: m.params.torque_eq18(w),
-                            ..ss
-                        }
-                    } else {
-                        MotorOutput::default()
-                    }
-                }
+                None if on[k] => MotorOutput {
+                    torque: m.params.torque_eq18(w),
+                    ..m.params.steady_state(w)
+                },
+                None => MotorOutput::default(),
             };
         }
+    }
+
+    /// Flux derivatives into `dy` and torques into `ws.torque` (the hot path of
+    /// [`MotorParams::flux_derivative`](crate::induction_motor::MotorParams::flux_derivative),
+    /// with the constants folded; a test checks that both agree).
+    #[inline]
+    fn motor_torques(&self, on: &[bool], y: &[f64], dy: &mut [f64], ws: &mut Workspace) {
+        for (k, mc) in self.motors.iter().enumerate() {
+            let w = y[mc.omega];
+            ws.torque[k] = match mc.flux {
+                Some(o) => {
+                    let (psd, psq, prd, prq) = (y[o], y[o + 1], y[o + 2], y[o + 3]);
+                    let slip = mc.ws - mc.np * w;
+                    let d = &mut dy[o..o + 4];
+                    if on[k] {
+                        let isd = mc.a_s * psd - mc.a_m * prd;
+                        let isq = mc.a_s * psq - mc.a_m * prq;
+                        let ird = mc.a_r * prd - mc.a_m * psd;
+                        let irq = mc.a_r * prq - mc.a_m * psq;
+                        d[0] = mc.usd - mc.rs * isd + mc.ws * psq;
+                        d[1] = -mc.rs * isq - mc.ws * psd;
+                        d[2] = -mc.rr * ird + slip * prq;
+                        d[3] = -mc.rr * irq - slip * prd;
+                        mc.tk * (psq * prd - psd * prq)
+                    } else {
+                        let drd = -mc.rr * mc.inv_lr * prd + slip * prq;
+                        let drq = -mc.rr * mc.inv_lr * prq - slip * prd;
+                        d[0] = mc.k_open * drd;
+                        d[1] = mc.k_open * drq;
+                        d[2] = drd;
+                        d[3] = drq;
+                        0.0
+                    }
+                }
+                None if on[k] => self.model.motors[k].params.torque_eq18(w),
+                None => 0.0,
+            };
+        }
+    }
+
+    /// The coupled mass matrix [[M_b, B], [B^T, diag J_0]] at state `y`, row-major
+    /// (n_b + N)^2 (for tests and diagnostics; [`Dynamics::rhs`] never assembles it).
+    pub fn mass_matrix(&self, y: &[f64]) -> Vec<f64> {
+        let l = &self.layout;
+        let (nb, nr) = (l.nb, l.nr);
+        let n = nb + nr;
+        let mut a = vec![0.0; n * n];
+        for r in 0..nb {
+            for c in 0..nb {
+                a[r * n + c] = self.body_mass[r * nb + c];
+            }
+        }
+        for (i, rc) in self.rotors.iter().enumerate() {
+            let b = coupling(rc, y[l.phi(i)]).0;
+            for j in 0..nb {
+                let v = b[l.dof_index[j]];
+                a[j * n + nb + i] = v;
+                a[(nb + i) * n + j] = v;
+            }
+            a[(nb + i) * n + nb + i] = rc.j0;
+        }
+        a
     }
 
     /// The right-hand side dy/dt = f(y) with the supply switches `on` (one per motor).
     pub fn rhs(&self, on: &[bool], y: &[f64], dy: &mut [f64], ws: &mut Workspace) {
         let l = &self.layout;
-        let (nb, nr) = (l.nb, l.nr);
-        let n = nb + nr;
-        let body = &self.model.body;
-        let g = self.model.gravity;
-        self.motor_outputs(on, y, dy, &mut ws.motor_out);
-
-        // Assemble the coupled mass matrix and the force vector.
-        for r in 0..nb {
-            for c in 0..nb {
-                ws.a[r * n + c] = self.body_mass[r * nb + c];
+        let nr = l.nr;
+        self.motor_torques(on, y, dy, ws);
+        // Body coordinates and velocities in full coordinates (zero when inactive).
+        let mut q = [0.0; 4];
+        let mut qd = [0.0; 4];
+        for d in 0..4 {
+            let o = self.dof_slot[d];
+            if o != usize::MAX {
+                q[d] = y[o];
+                qd[d] = y[o + l.nb];
             }
         }
+        // Generalized forces (support, centrifugal) and rotor right-hand sides.
+        let mut f = [0.0; 4];
         let mut support_power = 0.0;
-        for j in 0..nb {
-            let d = l.dof_index[j];
-            let (q, qd) = (y[l.q(j)], y[l.qd(j)]);
-            ws.f[j] = -body.damping[d] * qd - body.stiffness[d] * q;
-            support_power += body.damping[d] * qd * qd;
+        for d in 0..4 {
+            let (c, k) = self.support[d];
+            f[d] = -c * qd[d] - k * q[d];
+            support_power += c * qd[d] * qd[d];
         }
         let mut shaft_power = 0.0;
-        for (i, rot) in self.model.rotors.iter().enumerate() {
-            let beta = rot.direction * y[l.phi(i)];
+        for (i, rc) in self.rotors.iter().enumerate() {
             let w = y[l.omega(i)];
-            let (s, co) = beta.sin_cos();
-            let mr = rot.mass * rot.radius;
-            let cz = rot.position[2];
-            let smr = rot.direction * mr;
-            let bfull = [-smr * s, smr * co, -smr * cz * co, -smr * cz * s];
-            let cent = [
-                mr * w * w * co,
-                mr * w * w * s,
-                -mr * w * w * cz * s,
-                mr * w * w * cz * co,
-            ];
-            ws.b[i] = bfull;
-            for j in 0..nb {
-                let d = l.dof_index[j];
-                ws.a[j * n + nb + i] = bfull[d];
-                ws.a[(nb + i) * n + j] = bfull[d];
-                ws.f[j] += cent[d];
-            }
-            for k in 0..nr {
-                ws.a[(nb + i) * n + nb + k] = if k == i { rot.total_inertia() } else { 0.0 };
-            }
-            let torque = ws.motor_out[rot.motor].torque;
-            ws.f[nb + i] = torque
-                - rot.shaft_damping * w
-                - rot.friction(w)
-                - rot.direction * rot.mass * g * rot.radius * co;
-            shaft_power += rot.shaft_damping * w * w + rot.friction(w) * w;
+            let (b, s, co) = coupling(rc, y[l.phi(i)]);
+            let mw2 = rc.mr * w * w;
+            f[0] += mw2 * co;
+            f[1] += mw2 * s;
+            f[2] -= mw2 * rc.cz * s;
+            f[3] += mw2 * rc.cz * co;
+            ws.b[i] = b;
+            ws.w[i] = matvec4(&self.minv, &b);
+            let friction = if rc.friction != 0.0 {
+                rc.friction * (w / crate::model::FRICTION_SPEED).tanh()
+            } else {
+                0.0
+            };
+            ws.r[i] = ws.torque[rc.motor] - rc.damping * w - friction - rc.gravity * co;
+            shaft_power += rc.damping * w * w + friction * w;
         }
-        cholesky_solve(&mut ws.a, &mut ws.f, n);
-
-        for j in 0..nb {
-            dy[l.q(j)] = y[l.qd(j)];
-            dy[l.qd(j)] = ws.f[j];
+        // Block elimination (module docs): u = M_b^-1 f, S x = r - B^T u, qdd = u - W x.
+        let u = matvec4(&self.minv, &f);
+        for i in 0..nr {
+            ws.r[i] -= dot4(&ws.b[i], &u);
+            for k in 0..=i {
+                let diag = if i == k { self.rotors[i].j0 } else { 0.0 };
+                let v = diag - dot4(&ws.b[i], &ws.w[k]);
+                ws.s[i * nr + k] = v;
+                ws.s[k * nr + i] = v;
+            }
+        }
+        if nr == 2 {
+            // Closed form of the 2 x 2 SPD solve.
+            let (s00, s01, s11) = (ws.s[0], ws.s[1], ws.s[3]);
+            let inv_det = 1.0 / (s00 * s11 - s01 * s01);
+            let (r0, r1) = (ws.r[0], ws.r[1]);
+            ws.r[0] = (s11 * r0 - s01 * r1) * inv_det;
+            ws.r[1] = (s00 * r1 - s01 * r0) * inv_det;
+        } else {
+            cholesky_solve(&mut ws.s, &mut ws.r, nr);
+        }
+        let mut qdd = u;
+        for i in 0..nr {
+            for (a, wv) in qdd.iter_mut().zip(&ws.w[i]) {
+                *a -= wv * ws.r[i];
+            }
+        }
+        for (j, &d) in l.dof_index.iter().enumerate() {
+            dy[l.q(j)] = qd[d];
+            dy[l.qd(j)] = qdd[d];
         }
         for i in 0..nr {
             dy[l.phi(i)] = y[l.omega(i)];
-            dy[l.omega(i)] = ws.f[nb + i];
+            dy[l.omega(i)] = ws.r[i];
         }
-        let e = l.energy;
-        dy[e + acc::SUPPORT] = support_power;
-        dy[e + acc::SHAFT] = shaft_power;
-        for (k, _) in self.model.motors.iter().enumerate() {
-            let ri = l.motor_rotor[k];
-            let o = &ws.motor_out[k];
-            dy[e + acc::PER_MOTOR + 3 * k] = o.power_in;
-            dy[e + acc::PER_MOTOR + 3 * k + 1] = o.copper_loss;
-            dy[e + acc::PER_MOTOR + 3 * k + 2] = o.torque * y[l.omega(ri)];
+        if l.with_energy {
+            self.motor_outputs(on, y, ws);
+            let e = l.energy;
+            dy[e + acc::SUPPORT] = support_power;
+            dy[e + acc::SHAFT] = shaft_power;
+            for (k, o) in ws.motor_out.iter().enumerate() {
+                dy[e + acc::PER_MOTOR + 3 * k] = o.power_in;
+                dy[e + acc::PER_MOTOR + 3 * k + 1] = o.copper_loss;
+                dy[e + acc::PER_MOTOR + 3 * k + 2] = o.torque * y[self.motors[k].omega];
+            }
         }
     }
 
@@ -382,6 +606,33 @@ impl<'m> Dynamics<'m> {
     }
 }
 
+/// b_i in full coordinates and (sin beta_i, cos beta_i) at rotor angle `phi`.
+#[inline]
+fn coupling(rc: &RotorConst, phi: f64) -> ([f64; 4], f64, f64) {
+    let (s, co) = (rc.dir * phi).sin_cos();
+    let smr = rc.smr;
+    (
+        [-smr * s, smr * co, -smr * rc.cz * co, -smr * rc.cz * s],
+        s,
+        co,
+    )
+}
+
+#[inline]
+fn matvec4(m: &[[f64; 4]; 4], v: &[f64; 4]) -> [f64; 4] {
+    [
+        dot4(&m[0], v),
+        dot4(&m[1], v),
+        dot4(&m[2], v),
+        dot4(&m[3], v),
+    ]
+}
+
+#[inline]
+fn dot4(a: &[f64; 4], b: &[f64; 4]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
+}
+
 /// Displacement (x_p, y_p, z_p) of a body point at body coordinates `p` (model-notes §5).
 pub fn point_displacement(q: &[f64; 4], p: &[f64; 3]) -> [f64; 3] {
     [
@@ -443,4 +694,33 @@ pub fn cholesky_solve(a: &mut [f64], f: &mut [f64], n: usize) {
         }
         f[i] = s / a[i * n + i];
     }
+}
+
+/// Inverse of the active-DOF body mass matrix, embedded in full coordinates.
+fn embedded_inverse(layout: &Layout, body_mass: &[f64]) -> [[f64; 4]; 4] {
+    let nb = layout.nb;
+    let inv = spd_inverse(body_mass, nb);
+    let mut minv = [[0.0; 4]; 4];
+    for (r, &ir) in layout.dof_index.iter().enumerate() {
+        for (c, &ic) in layout.dof_index.iter().enumerate() {
+            minv[ir][ic] = inv[r * nb + c];
+        }
+    }
+    minv
+}
+
+/// Inverse of a symmetric positive definite matrix (row-major n x n), by Cholesky solves of
+/// the unit vectors (called once per model).
+pub fn spd_inverse(a: &[f64], n: usize) -> Vec<f64> {
+    let mut inv = vec![0.0; n * n];
+    for c in 0..n {
+        let mut f = vec![0.0; n];
+        f[c] = 1.0;
+        let mut m = a.to_vec();
+        cholesky_solve(&mut m, &mut f, n);
+        for r in 0..n {
+            inv[r * n + c] = f[r];
+        }
+    }
+    inv
 }

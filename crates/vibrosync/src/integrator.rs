@@ -86,6 +86,11 @@ pub trait Integrator {
 }
 
 /// Dormand–Prince 5(4) with step-size control and dense output.
+///
+/// Step control is Hairer's `dopri5` controller with its default stabilization (beta = 0.04):
+/// near the stability boundary of the stiff motor-flux modes it rejects far fewer steps than
+/// the plain controller. The loops run over flat stage storage with the error weights computed
+/// once per call (`docs/performance.md`).
 #[derive(Debug, Clone)]
 pub struct Dp54 {
     /// Relative tolerance.
@@ -96,10 +101,18 @@ pub struct Dp54 {
     pub max_steps: u64,
     stats: Stats,
     h: f64,
-    k: [Vec<f64>; 7],
+    /// Stages k_1..k_7, each of length n, one after the other.
+    k: Vec<f64>,
     ytmp: Vec<f64>,
     ynew: Vec<f64>,
-    cont: [Vec<f64>; 5],
+    /// Dense-output coefficients, 5 blocks of length n.
+    cont: Vec<f64>,
+    /// rtol for states measured relative to their magnitude, else 0.
+    w_rel: Vec<f64>,
+    /// rtol times the absolute floor of each state.
+    w_abs: Vec<f64>,
+    /// Error of the last accepted step (stabilized controller).
+    err_old: f64,
 }
 
 // Dormand & Prince (1980) coefficients.
@@ -150,28 +163,34 @@ impl Dp54 {
             max_steps,
             stats: Stats::default(),
             h: 0.0,
-            k: Default::default(),
+            k: Vec::new(),
             ytmp: Vec::new(),
             ynew: Vec::new(),
-            cont: Default::default(),
+            cont: Vec::new(),
+            w_rel: Vec::new(),
+            w_abs: Vec::new(),
+            err_old: 1e-4,
         }
     }
 
-    fn resize(&mut self, n: usize) {
+    fn prepare(&mut self, sys: &dyn OdeSystem, n: usize) {
         if self.ytmp.len() != n {
-            for v in self.k.iter_mut().chain(self.cont.iter_mut()) {
-                *v = vec![0.0; n];
-            }
+            self.k = vec![0.0; 7 * n];
+            self.cont = vec![0.0; 5 * n];
             self.ytmp = vec![0.0; n];
             self.ynew = vec![0.0; n];
         }
+        self.w_rel = (0..n)
+            .map(|i| if sys.relative(i) { self.rtol } else { 0.0 })
+            .collect();
+        self.w_abs = (0..n).map(|i| self.rtol * sys.scale(i)).collect();
     }
 }
 
 struct Dp54Dense<'a> {
     t0: f64,
     h: f64,
-    cont: &'a [Vec<f64>; 5],
+    cont: &'a [f64],
 }
 
 impl DenseStep for Dp54Dense<'_> {
@@ -182,11 +201,65 @@ impl DenseStep for Dp54Dense<'_> {
         self.t0 + self.h
     }
     fn eval(&self, t: f64, out: &mut [f64]) {
+        let n = out.len();
         let s = (t - self.t0) / self.h;
         let s1 = 1.0 - s;
-        let [c0, c1, c2, c3, c4] = self.cont;
-        for i in 0..out.len() {
-            out[i] = c0[i] + s * (c1[i] + s1 * (c2[i] + s * (c3[i] + s1 * c4[i])));
+        let (c0, r) = self.cont.split_at(n);
+        let (c1, r) = r.split_at(n);
+        let (c2, r) = r.split_at(n);
+        let (c3, c4) = r.split_at(n);
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = c0[i] + s * (c1[i] + s1 * (c2[i] + s * (c3[i] + s1 * c4[i])));
+        }
+    }
+}
+
+/// `out = y + h * sum_j a_j k_j` over the first stages, without bounds checks in the loop.
+#[inline]
+fn stage(out: &mut [f64], y: &[f64], h: f64, ks: &[&[f64]], a: &[f64]) {
+    let n = out.len();
+    let (out, y) = (&mut out[..n], &y[..n]);
+    match ks.len() {
+        1 => {
+            let k0 = &ks[0][..n];
+            for i in 0..n {
+                out[i] = y[i] + h * (a[0] * k0[i]);
+            }
+        }
+        2 => {
+            let (k0, k1) = (&ks[0][..n], &ks[1][..n]);
+            for i in 0..n {
+                out[i] = y[i] + h * (a[0] * k0[i] + a[1] * k1[i]);
+            }
+        }
+        3 => {
+            let (k0, k1, k2) = (&ks[0][..n], &ks[1][..n], &ks[2][..n]);
+            for i in 0..n {
+                out[i] = y[i] + h * (a[0] * k0[i] + a[1] * k1[i] + a[2] * k2[i]);
+            }
+        }
+        4 => {
+            let (k0, k1, k2, k3) = (&ks[0][..n], &ks[1][..n], &ks[2][..n], &ks[3][..n]);
+            for i in 0..n {
+                out[i] = y[i] + h * (a[0] * k0[i] + a[1] * k1[i] + a[2] * k2[i] + a[3] * k3[i]);
+            }
+        }
+        _ => {
+            let (k0, k1, k2, k3, k4) = (
+                &ks[0][..n],
+                &ks[1][..n],
+                &ks[2][..n],
+                &ks[3][..n],
+                &ks[4][..n],
+            );
+            for i in 0..n {
+                out[i] = y[i]
+                    + h * (a[0] * k0[i]
+                        + a[1] * k1[i]
+                        + a[2] * k2[i]
+                        + a[3] * k3[i]
+                        + a[4] * k4[i]);
+            }
         }
     }
 }
@@ -208,16 +281,24 @@ impl Integrator for Dp54 {
         y: &mut [f64],
         observer: &mut dyn FnMut(&dyn DenseStep),
     ) -> Result<()> {
+        // dopri5's controller constants.
+        const SAFE: f64 = 0.9;
+        const BETA: f64 = 0.04;
+        const EXPO1: f64 = 0.2 - BETA * 0.75;
+        const FACC1: f64 = 1.0 / 0.2;
+        const FACC2: f64 = 1.0 / 10.0;
         let n = sys.dim();
-        self.resize(n);
+        self.prepare(sys, n);
         if t1 <= t0 {
             return Ok(());
         }
+        let y = &mut y[..n];
         let mut t = t0;
-        sys.rhs(t, y, &mut self.k[0]);
+        sys.rhs(t, y, &mut self.k[..n]);
         self.stats.rhs_evaluations += 1;
         let mut h = if self.h > 0.0 { self.h } else { 1e-5 };
         h = h.min(self.max_step);
+        let mut rejected = false;
         loop {
             let last = t + h >= t1 - 1e-12 * t1.abs().max(1.0);
             if last {
@@ -232,46 +313,43 @@ impl Integrator for Dp54 {
                     ),
                 });
             }
-            let [k1, k2, k3, k4, k5, k6, k7] = &mut self.k;
-            let yt = &mut self.ytmp;
-            for i in 0..n {
-                yt[i] = y[i] + h * A21 * k1[i];
-            }
+            let mut ks = self.k.chunks_exact_mut(n);
+            let (k1, k2, k3, k4, k5, k6, k7) = (
+                ks.next().unwrap(),
+                ks.next().unwrap(),
+                ks.next().unwrap(),
+                ks.next().unwrap(),
+                ks.next().unwrap(),
+                ks.next().unwrap(),
+                ks.next().unwrap(),
+            );
+            let yt = &mut self.ytmp[..n];
+            stage(yt, y, h, &[k1], &[A21]);
             sys.rhs(t + C2 * h, yt, k2);
-            for i in 0..n {
-                yt[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i]);
-            }
+            stage(yt, y, h, &[k1, k2], &[A31, A32]);
             sys.rhs(t + C3 * h, yt, k3);
-            for i in 0..n {
-                yt[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]);
-            }
+            stage(yt, y, h, &[k1, k2, k3], &[A41, A42, A43]);
             sys.rhs(t + C4 * h, yt, k4);
-            for i in 0..n {
-                yt[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]);
-            }
+            stage(yt, y, h, &[k1, k2, k3, k4], &[A51, A52, A53, A54]);
             sys.rhs(t + C5 * h, yt, k5);
-            for i in 0..n {
-                yt[i] = y[i]
-                    + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
-            }
+            stage(yt, y, h, &[k1, k2, k3, k4, k5], &[A61, A62, A63, A64, A65]);
             sys.rhs(t + h, yt, k6);
-            let yn = &mut self.ynew;
-            for i in 0..n {
-                yn[i] = y[i]
-                    + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
-            }
+            let yn = &mut self.ynew[..n];
+            stage(yn, y, h, &[k1, k3, k4, k5, k6], &[A71, A73, A74, A75, A76]);
             sys.rhs(t + h, yn, k7);
             self.stats.rhs_evaluations += 6;
+            let (w_rel, w_abs) = (&self.w_rel[..n], &self.w_abs[..n]);
             let mut err = 0.0;
             for i in 0..n {
                 let e = h
                     * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
-                let sc = error_scale(sys, self.rtol, i, y[i], yn[i]);
+                let sc = w_rel[i] * y[i].abs().max(yn[i].abs()) + w_abs[i];
                 err += (e / sc) * (e / sc);
             }
             let err = (err / n as f64).sqrt();
             if !err.is_finite() {
                 self.stats.rejected_steps += 1;
+                rejected = true;
                 h *= 0.1;
                 if h < 1e-14 * t.abs().max(1.0) {
                     return Err(Error::Integration {
@@ -281,27 +359,35 @@ impl Integrator for Dp54 {
                 }
                 continue;
             }
-            let fac = (0.9 * err.powf(-0.2)).clamp(0.2, 5.0);
+            let fac11 = err.powf(EXPO1);
             if err <= 1.0 {
+                // Stabilized step-size factor (dopri5): h_new = h / fac.
+                let fac = (fac11 / self.err_old.powf(BETA) / SAFE).clamp(FACC2, FACC1);
+                self.err_old = err.max(1e-4);
                 // Dense output coefficients.
-                let [c0, c1, c2, c3, c4] = &mut self.cont;
-                for i in 0..n {
-                    let ydiff = yn[i] - y[i];
-                    let bspl = h * k1[i] - ydiff;
-                    c0[i] = y[i];
-                    c1[i] = ydiff;
-                    c2[i] = bspl;
-                    c3[i] = ydiff - h * k7[i] - bspl;
-                    c4[i] = h
-                        * (D1 * k1[i]
-                            + D3 * k3[i]
-                            + D4 * k4[i]
-                            + D5 * k5[i]
-                            + D6 * k6[i]
-                            + D7 * k7[i]);
+                {
+                    let (c0, r) = self.cont.split_at_mut(n);
+                    let (c1, r) = r.split_at_mut(n);
+                    let (c2, r) = r.split_at_mut(n);
+                    let (c3, c4) = r.split_at_mut(n);
+                    for i in 0..n {
+                        let ydiff = yn[i] - y[i];
+                        let bspl = h * k1[i] - ydiff;
+                        c0[i] = y[i];
+                        c1[i] = ydiff;
+                        c2[i] = bspl;
+                        c3[i] = ydiff - h * k7[i] - bspl;
+                        c4[i] = h
+                            * (D1 * k1[i]
+                                + D3 * k3[i]
+                                + D4 * k4[i]
+                                + D5 * k5[i]
+                                + D6 * k6[i]
+                                + D7 * k7[i]);
+                    }
                 }
                 y.copy_from_slice(yn);
-                std::mem::swap(k1, k7);
+                k1.copy_from_slice(k7);
                 self.stats.steps += 1;
                 observer(&Dp54Dense {
                     t0: t,
@@ -314,12 +400,17 @@ impl Integrator for Dp54 {
                     return Ok(());
                 }
                 t += h;
-                let hn = (h * fac).min(self.max_step);
+                let mut hn = (h / fac).min(self.max_step);
+                if rejected {
+                    hn = hn.min(h);
+                }
+                rejected = false;
                 self.h = hn;
                 h = hn;
             } else {
                 self.stats.rejected_steps += 1;
-                h *= fac.min(1.0);
+                rejected = true;
+                h /= FACC1.min(fac11 / SAFE);
                 if h < 1e-14 * t.abs().max(1.0) {
                     return Err(Error::Integration {
                         t,

@@ -10,6 +10,7 @@
 //! [`analysis::Summary`].
 
 pub mod analysis;
+pub mod bench;
 pub mod check;
 pub mod design;
 pub mod dynamics;

@@ -4,7 +4,7 @@
 use crate::dynamics::{acc, Dynamics, Workspace};
 use crate::error::Result;
 use crate::integrator::{DenseStep, Dop853, Dp54, Integrator, OdeSystem, Rk4, Stats};
-use crate::model::{Method, Model};
+use crate::model::{Method, Model, SolverOptions};
 
 /// Sampled time response of a run.
 #[derive(Debug, Clone, Default)]
@@ -133,42 +133,36 @@ pub fn simulate_with(model: &Model, rtol: f64) -> Result<SimulationResult> {
     simulate_dynamics(&Dynamics::new(model), rtol)
 }
 
-/// Runs prepared equations of motion: for studies that change a term of the assembled
-/// equations (e.g. switch off the inertial couplings to measure their effect), otherwise use
-/// [`simulate`].
-pub fn simulate_dynamics(dynamics: &Dynamics<'_>, rtol: f64) -> Result<SimulationResult> {
+/// Receives every sample of [`run_schedule`]: time, state, supply switches.
+pub type Sampler<'a> = dyn FnMut(f64, &[f64], &[bool]) + 'a;
+
+/// The integrator of a solver setting, with relative tolerance `rtol`.
+pub fn integrator_for(solver: &SolverOptions, rtol: f64) -> Box<dyn Integrator> {
+    match solver.method {
+        Method::Dp54 => Box::new(Dp54::new(rtol, solver.max_step, solver.max_steps)),
+        Method::Dop853 => Box::new(Dop853::new(rtol, solver.max_step, solver.max_steps)),
+        Method::Rk4 => Box::new(Rk4::new(solver.step)),
+    }
+}
+
+/// Integrates prepared equations over the model's schedule, interval by interval, applying the
+/// switching events, and calls `sample(t, y, on)` at every sample time (uniform grid of the
+/// model's sample interval; a sample at a switching time belongs to the interval after it).
+/// Returns the final state and the magnetic energy released by switch-offs, J.
+pub fn run_schedule(
+    dynamics: &Dynamics<'_>,
+    integrator: &mut dyn Integrator,
+    sample: &mut Sampler<'_>,
+) -> Result<(Vec<f64>, f64)> {
     let model = dynamics.model;
-    let mut integrator: Box<dyn Integrator> = match model.solver.method {
-        Method::Dp54 => Box::new(Dp54::new(
-            rtol,
-            model.solver.max_step,
-            model.solver.max_steps,
-        )),
-        Method::Dop853 => Box::new(Dop853::new(
-            rtol,
-            model.solver.max_step,
-            model.solver.max_steps,
-        )),
-        Method::Rk4 => Box::new(Rk4::new(model.solver.step)),
-    };
     let mut y = dynamics.initial_state();
-    let y_start = y.clone();
     let mut sys = System {
         dynamics,
         on: vec![false; model.motors.len()],
         ws: dynamics.workspace(),
         scales: dynamics.nominal_scales(),
     };
-    let nr = model.rotors.len();
-    let nm = model.motors.len();
     let n_samples = (model.duration / model.sample_interval + 1e-9).floor() as usize + 1;
-    let mut traj = Trajectory {
-        nr,
-        nm,
-        ..Default::default()
-    };
-    traj.t.reserve(n_samples);
-    traj.q.reserve(n_samples);
     let dt = model.sample_interval;
     let mut next_sample = 0usize;
     let mut switching_loss = 0.0;
@@ -176,8 +170,6 @@ pub fn simulate_dynamics(dynamics: &Dynamics<'_>, rtol: f64) -> Result<Simulatio
     boundaries.extend(model.event_times());
     boundaries.push(model.duration);
     let mut ybuf = vec![0.0; y.len()];
-    let mut dybuf = vec![0.0; y.len()];
-    let mut ws2 = dynamics.workspace();
 
     for w in boundaries.windows(2) {
         let (ta, tb) = (w[0], w[1]);
@@ -187,24 +179,11 @@ pub fn simulate_dynamics(dynamics: &Dynamics<'_>, rtol: f64) -> Result<Simulatio
             sys.on[e.motor] = e.on;
         }
         let on_now = sys.on.clone();
-        let mut record = |t: f64, state: &[f64], traj: &mut Trajectory| {
-            dynamics.rhs(&on_now, state, &mut dybuf, &mut ws2);
-            traj.t.push(t);
-            traj.q.push(dynamics.body_coordinates(state));
-            for i in 0..nr {
-                traj.phi.push(state[dynamics.layout.phi(i)]);
-                traj.omega.push(state[dynamics.layout.omega(i)]);
-            }
-            for k in 0..nm {
-                traj.torque.push(ws2.motor_out[k].torque);
-                traj.current.push(ws2.motor_out[k].current_rms);
-            }
-        };
         // A sample exactly at ta belongs to this interval (after the events).
         while next_sample < n_samples && (next_sample as f64) * dt <= ta + 1e-12 {
             let ts = next_sample as f64 * dt;
             if (ts - ta).abs() <= 1e-12 {
-                record(ta, &y, &mut traj);
+                sample(ta, &y, &on_now);
             }
             next_sample += 1;
         }
@@ -215,15 +194,98 @@ pub fn simulate_dynamics(dynamics: &Dynamics<'_>, rtol: f64) -> Result<Simulatio
                     break;
                 }
                 d.eval(ts.clamp(d.t_start(), d.t_end()), &mut ybuf);
-                record(ts, &ybuf, &mut traj);
+                sample(ts, &ybuf, &on_now);
                 next_sample += 1;
             }
         })?;
     }
+    Ok((y, switching_loss))
+}
+
+/// All states sampled on the model's output grid (the benchmark's output: no derived
+/// quantities, no files).
+#[derive(Debug, Clone, Default)]
+pub struct StateRecord {
+    /// Number of states per sample.
+    pub dim: usize,
+    /// Sample times, s.
+    pub t: Vec<f64>,
+    /// States, row-major (sample * dim + state).
+    pub y: Vec<f64>,
+}
+
+impl StateRecord {
+    /// State `i` at sample `s`.
+    pub fn get(&self, s: usize, i: usize) -> f64 {
+        self.y[s * self.dim + i]
+    }
+}
+
+/// Runs prepared equations with a given integrator and records every state at every sample
+/// time into `record` (cleared first; its buffers are reused). Returns the final state.
+pub fn simulate_states(
+    dynamics: &Dynamics<'_>,
+    integrator: &mut dyn Integrator,
+    record: &mut StateRecord,
+) -> Result<Vec<f64>> {
+    let dim = dynamics.layout.len;
+    record.dim = dim;
+    record.t.clear();
+    record.y.clear();
+    let n = (dynamics.model.duration / dynamics.model.sample_interval + 1e-9).floor() as usize + 1;
+    record.t.reserve(n);
+    record.y.reserve(n * dim);
+    let (y, _) = run_schedule(dynamics, integrator, &mut |t, y, _| {
+        record.t.push(t);
+        record.y.extend_from_slice(y);
+    })?;
+    Ok(y)
+}
+
+/// Runs prepared equations of motion: for studies that change a term of the assembled
+/// equations (e.g. switch off the inertial couplings to measure their effect), otherwise use
+/// [`simulate`].
+pub fn simulate_dynamics(dynamics: &Dynamics<'_>, rtol: f64) -> Result<SimulationResult> {
+    let model = dynamics.model;
+    let mut integrator = integrator_for(&model.solver, rtol);
+    let y_start = dynamics.initial_state();
+    let nr = model.rotors.len();
+    let nm = model.motors.len();
+    let n_samples = (model.duration / model.sample_interval + 1e-9).floor() as usize + 1;
+    let mut traj = Trajectory {
+        nr,
+        nm,
+        ..Default::default()
+    };
+    traj.t.reserve(n_samples);
+    traj.q.reserve(n_samples);
+    let mut ws2 = dynamics.workspace();
+    let (y, switching_loss) = run_schedule(dynamics, integrator.as_mut(), &mut |t, state, on| {
+        dynamics.motor_outputs(on, state, &mut ws2);
+        traj.t.push(t);
+        traj.q.push(dynamics.body_coordinates(state));
+        for i in 0..nr {
+            traj.phi.push(state[dynamics.layout.phi(i)]);
+            traj.omega.push(state[dynamics.layout.omega(i)]);
+        }
+        for k in 0..nm {
+            traj.torque.push(ws2.motor_out[k].torque);
+            traj.current.push(ws2.motor_out[k].current_rms);
+        }
+    })?;
+    // Without the accumulators in the state (Dynamics::with_energy(_, false)) the integrated
+    // terms are not known: NaN, never a silent zero.
     let e = dynamics.layout.energy;
+    let accumulated = |i: usize| {
+        if dynamics.layout.with_energy {
+            y[e + i]
+        } else {
+            f64::NAN
+        }
+    };
     let mut energy = EnergyBalance {
-        support_damping_j: y[e + acc::SUPPORT],
-        shaft_damping_j: y[e + acc::SHAFT],
+        support_damping_j: accumulated(acc::SUPPORT),
+        shaft_damping_j: accumulated(acc::SHAFT),
         switching_loss_j: switching_loss,
         delta_kinetic_j: dynamics.kinetic_energy(&y) - dynamics.kinetic_energy(&y_start),
         delta_potential_j: dynamics.potential_energy(&y) - dynamics.potential_energy(&y_start),
@@ -231,9 +293,9 @@ pub fn simulate_dynamics(dynamics: &Dynamics<'_>, rtol: f64) -> Result<Simulatio
         ..Default::default()
     };
     for k in 0..nm {
-        energy.electrical_input_j += y[e + acc::PER_MOTOR + 3 * k];
-        energy.copper_loss_j += y[e + acc::PER_MOTOR + 3 * k + 1];
-        energy.motor_shaft_work_j += y[e + acc::PER_MOTOR + 3 * k + 2];
+        energy.electrical_input_j += accumulated(acc::PER_MOTOR + 3 * k);
+        energy.copper_loss_j += accumulated(acc::PER_MOTOR + 3 * k + 1);
+        energy.motor_shaft_work_j += accumulated(acc::PER_MOTOR + 3 * k + 2);
     }
     let stored = energy.delta_kinetic_j + energy.delta_potential_j;
     let dissipated = energy.shaft_damping_j + energy.support_damping_j;

@@ -155,14 +155,13 @@ fn the_eta_08_gap_is_the_inertial_coupling_that_eq9_omits() {
             .unwrap()
     };
     let (x, y, psi, theta) = (idx(0), idx(1), idx(2), idx(3));
+    let mut m = printed.body_mass().to_vec();
     for (a, b) in [(x, theta), (y, psi)] {
-        assert!(
-            printed.body_mass[a * nb + b].abs() > 0.1,
-            "coupling term present"
-        );
-        printed.body_mass[a * nb + b] = 0.0;
-        printed.body_mass[b * nb + a] = 0.0;
+        assert!(m[a * nb + b].abs() > 0.1, "coupling term present");
+        m[a * nb + b] = 0.0;
+        m[b * nb + a] = 0.0;
     }
+    printed.set_body_mass(m);
     let (g_full, g_printed) = (gap(&full), gap(&printed));
     println!("phase gap to the theory: full model {g_full:.4} deg, eq. (9) as printed {g_printed:.4} deg");
     assert!(g_full > 0.1, "full model: gap {g_full} deg");

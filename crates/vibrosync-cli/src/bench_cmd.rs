@@ -1,0 +1,306 @@
+//! `vibrosync bench`: wall time, solver work and measured accuracy of a scenario's run, and
+//! the work-precision diagram of every method (docs/performance.md).
+
+use crate::plot::{self, Figure, Panel, Series, Style};
+use anyhow::{ensure, Result};
+use std::fmt::Write as _;
+use std::path::Path;
+use vibrosync::bench::{self, BenchReport, BenchSettings};
+use vibrosync::model::Method;
+
+/// Arguments of `bench`.
+pub struct BenchArgs<'a> {
+    /// Built-in scenario name or TOML path.
+    pub scenario: &'a str,
+    /// Repetitions.
+    pub repeat: usize,
+    /// JSON output file.
+    pub json: Option<&'a Path>,
+    /// Method (default: the fast setting's).
+    pub method: Option<&'a str>,
+    /// Relative tolerance (default: the fast setting's).
+    pub rtol: Option<f64>,
+    /// Largest step (default: the fast setting's).
+    pub max_step: Option<f64>,
+    /// Work-precision diagram instead of one setting.
+    pub work_precision: bool,
+    /// Output directory of the work-precision table and picture.
+    pub out: &'a Path,
+}
+
+fn parse_method(name: &str) -> Result<Method> {
+    Ok(match name {
+        "dp54" => Method::Dp54,
+        "dop853" => Method::Dop853,
+        "rk4" => Method::Rk4,
+        o => anyhow::bail!("--method: must be \"dp54\", \"dop853\" or \"rk4\", got \"{o}\""),
+    })
+}
+
+/// Runs the command.
+pub fn run(args: &BenchArgs) -> Result<()> {
+    ensure!(
+        args.repeat >= 1,
+        "--repeat: must be >= 1, got {}",
+        args.repeat
+    );
+    if let Some(r) = args.rtol {
+        ensure!(
+            r.is_finite() && (1e-14..=1e-2).contains(&r),
+            "--rtol: must lie within [1e-14, 1e-2], got {r}"
+        );
+    }
+    if let Some(h) = args.max_step {
+        ensure!(h.is_finite() && h > 0.0, "--max-step: must be > 0, got {h}");
+    }
+    let (spec, model) = crate::scenario_arg::load(args.scenario)?;
+    let name = spec
+        .name
+        .clone()
+        .unwrap_or_else(|| args.scenario.to_string());
+    if args.work_precision {
+        return work_precision(&name, &model, args);
+    }
+    let mut settings = BenchSettings {
+        repeat: args.repeat,
+        ..BenchSettings::default()
+    };
+    if let Some(m) = args.method {
+        settings.method = parse_method(m)?;
+    }
+    if let Some(r) = args.rtol {
+        settings.rtol = r;
+    }
+    if let Some(h) = args.max_step {
+        settings.max_step = h;
+    }
+    let report = bench::bench(&name, &model, &settings)?;
+    print!("{}", text_report(&report));
+    if let Some(path) = args.json {
+        crate::output::write_atomic(path, serde_json::to_string_pretty(&report)?.as_bytes())?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+fn text_report(r: &BenchReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "bench {}: {} at rtol {:e}, max step {} s, {} runs of {} s, {} states x {} samples in memory",
+        r.scenario, r.method, r.rtol, r.max_step, r.repeat, r.duration_s, r.states, r.samples
+    );
+    let _ = writeln!(
+        s,
+        "  wall time: median {:.3} ms, min {:.3} ms",
+        r.wall_ms_median, r.wall_ms_min
+    );
+    let _ = writeln!(
+        s,
+        "  solver: {} RHS evaluations, {} steps, {} rejected",
+        r.rhs_evaluations, r.steps, r.rejected
+    );
+    let _ = writeln!(
+        s,
+        "  accuracy vs {} at rtol {:e}: speeds {:.2e} r/min, phases {:.2e} deg",
+        r.accuracy.reference_method,
+        r.accuracy.reference_rtol,
+        r.accuracy.speed_rpm,
+        r.accuracy.phase_deg
+    );
+    for (w, rw) in r.windows.iter().zip(&r.reference_windows) {
+        let _ = writeln!(
+            s,
+            "  window [{}, {}] s: speeds {:?} r/min (ref {:?}), 2alpha {:?} deg (ref {:?})",
+            w.window[0],
+            w.window[1],
+            w.speed_rpm
+                .iter()
+                .map(|v| format!("{v:.4}"))
+                .collect::<Vec<_>>(),
+            rw.speed_rpm
+                .iter()
+                .map(|v| format!("{v:.4}"))
+                .collect::<Vec<_>>(),
+            w.phase_deg
+                .iter()
+                .map(|v| format!("{v:.4}"))
+                .collect::<Vec<_>>(),
+            rw.phase_deg
+                .iter()
+                .map(|v| format!("{v:.4}"))
+                .collect::<Vec<_>>(),
+        );
+    }
+    s
+}
+
+/// One point of the work-precision diagram.
+#[derive(serde::Serialize)]
+struct WpPoint {
+    method: &'static str,
+    /// Relative tolerance (adaptive methods) or fixed step in s (rk4).
+    setting: f64,
+    wall_ms_median: f64,
+    wall_ms_min: f64,
+    rhs_evaluations: u64,
+    steps: u64,
+    rejected: u64,
+    speed_error_rpm: f64,
+    phase_error_deg: f64,
+    max_error: f64,
+    /// Why the point has no result (e.g. the fixed step is unstable).
+    error: Option<String>,
+}
+
+/// The settings of the work-precision diagram: every method over a range of tolerances
+/// (rk4: fixed steps).
+fn wp_settings() -> Vec<(&'static str, Method, f64)> {
+    let mut v = Vec::new();
+    for r in [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9] {
+        v.push(("dp54", Method::Dp54, r));
+    }
+    for r in [1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11] {
+        v.push(("dop853", Method::Dop853, r));
+    }
+    for h in [6e-3, 4e-3, 2e-3, 1e-3] {
+        v.push(("rk4", Method::Rk4, h));
+    }
+    v
+}
+
+/// Reference tolerance of the work-precision diagram (dop853), tighter than every setting.
+const WP_REFERENCE_RTOL: f64 = 1e-13;
+
+fn work_precision(name: &str, model: &vibrosync::Model, args: &BenchArgs) -> Result<()> {
+    let reference = bench::reference_windows(model, WP_REFERENCE_RTOL)?;
+    let settings = wp_settings();
+    let mut points = Vec::new();
+    for (label, method, setting) in settings {
+        let mut m = model.clone();
+        let mut b = BenchSettings {
+            method,
+            repeat: args.repeat,
+            ..BenchSettings::default()
+        };
+        if method == Method::Rk4 {
+            m.solver.step = setting;
+        } else {
+            b.rtol = setting;
+        }
+        let p = match bench::measure(name, &m, &b, &reference, WP_REFERENCE_RTOL) {
+            Ok(r) => WpPoint {
+                method: label,
+                setting,
+                wall_ms_median: r.wall_ms_median,
+                wall_ms_min: r.wall_ms_min,
+                rhs_evaluations: r.rhs_evaluations,
+                steps: r.steps,
+                rejected: r.rejected,
+                speed_error_rpm: r.accuracy.speed_rpm,
+                phase_error_deg: r.accuracy.phase_deg,
+                max_error: r.accuracy.max,
+                error: None,
+            },
+            Err(e) => WpPoint {
+                method: label,
+                setting,
+                wall_ms_median: f64::NAN,
+                wall_ms_min: f64::NAN,
+                rhs_evaluations: 0,
+                steps: 0,
+                rejected: 0,
+                speed_error_rpm: f64::NAN,
+                phase_error_deg: f64::NAN,
+                max_error: f64::NAN,
+                error: Some(e.to_string()),
+            },
+        };
+        eprintln!(
+            "  {:<7} {:>8.0e}  {:>9.3} ms  {:>7} RHS  error {:.2e}{}",
+            p.method,
+            p.setting,
+            p.wall_ms_median,
+            p.rhs_evaluations,
+            p.max_error,
+            p.error
+                .as_deref()
+                .map(|e| format!("  ({e})"))
+                .unwrap_or_default()
+        );
+        points.push(p);
+    }
+    let mut table = String::new();
+    let _ = writeln!(
+        table,
+        "method,setting,wall_ms_median,wall_ms_min,rhs_evaluations,steps,rejected,speed_error_rpm,phase_error_deg,max_error,error"
+    );
+    for p in &points {
+        let _ = writeln!(
+            table,
+            "{},{:e},{},{},{},{},{},{:e},{:e},{:e},{}",
+            p.method,
+            p.setting,
+            p.wall_ms_median,
+            p.wall_ms_min,
+            p.rhs_evaluations,
+            p.steps,
+            p.rejected,
+            p.speed_error_rpm,
+            p.phase_error_deg,
+            p.max_error,
+            p.error.as_deref().unwrap_or("").replace(',', ";")
+        );
+    }
+    let out = args.out;
+    crate::output::write_atomic(&out.join("work-precision.csv"), table.as_bytes())?;
+    let json = serde_json::json!({
+        "scenario": name,
+        "repeat": args.repeat,
+        "reference": {"method": "dop853", "rtol": WP_REFERENCE_RTOL},
+        "setting_meaning": "relative tolerance (dp54, dop853) or fixed step in s (rk4)",
+        "error_meaning": "largest deviation from the reference of the steady-window speeds (r/min) and, in synchronized windows, phase differences (deg)",
+        "points": points,
+    });
+    crate::output::write_atomic(
+        &out.join("work-precision.json"),
+        serde_json::to_string_pretty(&json)?.as_bytes(),
+    )?;
+    let mut series = Vec::new();
+    for label in ["dp54", "dop853", "rk4"] {
+        let pts: Vec<&WpPoint> = points
+            .iter()
+            .filter(|p| p.method == label && p.error.is_none() && p.max_error > 0.0)
+            .collect();
+        let x: Vec<f64> = pts.iter().map(|p| p.max_error.log10()).collect();
+        let y: Vec<f64> = pts.iter().map(|p| p.wall_ms_median.log10()).collect();
+        series.push(Series {
+            label: label.to_string(),
+            x,
+            y,
+            style: Style::Line,
+        });
+    }
+    let fig = Figure {
+        title: format!("Work-precision diagram: {name}, all states at the sample rate into memory"),
+        panels: vec![Panel {
+            title: format!(
+                "median wall time of {} runs vs error against dop853 at rtol {:e}",
+                args.repeat, WP_REFERENCE_RTOL
+            ),
+            x_label: "log10 error (r/min and deg)".into(),
+            y_label: "log10 wall time (ms)".into(),
+            series,
+            ..Panel::default()
+        }],
+        columns: 1,
+        panel_size: (900, 600),
+    };
+    plot::ensure_font()?;
+    plot::draw_figure(&fig, &out.join("work-precision"))?;
+    println!(
+        "wrote {} (csv, json, png, svg)",
+        out.join("work-precision").display()
+    );
+    Ok(())
+}

@@ -1,0 +1,296 @@
+//! Measured cost and accuracy of a simulation run: the engine of `vibrosync bench`.
+//!
+//! One benchmark run integrates the scenario's whole schedule with the physical state only (no
+//! energy accumulators), records every state at every sample time into memory (no files, no
+//! derived quantities), and is repeated in one process; the wall time of each repetition is
+//! measured around the integration and the recording. Accuracy is measured, not assumed: the
+//! steady-window speeds and phase differences of the run are compared with those of the same
+//! scenario integrated with a tolerance 1000 times tighter (dop853), computed in the same call.
+//! See `docs/performance.md`.
+
+use crate::analysis::{analyze_windows, wrap_pm180};
+use crate::dynamics::Dynamics;
+use crate::error::{Error, FieldError, Result};
+use crate::integrator::Stats;
+use crate::model::{Method, Model, SolverOptions};
+use crate::simulate::{integrator_for, simulate_states, StateRecord, Trajectory};
+use serde::Serialize;
+use std::time::Instant;
+
+/// The fast setting that `vibrosync bench` measures by default (docs/performance.md): method,
+/// relative tolerance and largest step. `simulate` keeps the scenario's (tight) defaults.
+pub const FAST_METHOD: Method = Method::Dp54;
+/// Relative tolerance of the fast setting.
+pub const FAST_RTOL: f64 = 1e-4;
+/// Largest step of the fast setting, s.
+pub const FAST_MAX_STEP: f64 = 0.05;
+
+/// How to run a benchmark.
+#[derive(Debug, Clone, Copy)]
+pub struct BenchSettings {
+    /// Integration method.
+    pub method: Method,
+    /// Relative tolerance.
+    pub rtol: f64,
+    /// Largest step, s.
+    pub max_step: f64,
+    /// Repetitions of the timed run (>= 1).
+    pub repeat: usize,
+    /// Tolerance of the reference run = rtol / reference_factor (dop853).
+    pub reference_factor: f64,
+}
+
+impl Default for BenchSettings {
+    fn default() -> Self {
+        BenchSettings {
+            method: FAST_METHOD,
+            rtol: FAST_RTOL,
+            max_step: FAST_MAX_STEP,
+            repeat: 20,
+            reference_factor: 1000.0,
+        }
+    }
+}
+
+/// Steady-window results of one run.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct BenchWindow {
+    /// Schedule interval, s.
+    pub interval: [f64; 2],
+    /// Steady window, s.
+    pub window: [f64; 2],
+    /// Mean speed per rotor, r/min.
+    pub speed_rpm: Vec<f64>,
+    /// Mean phase difference phi_1 - phi_k in [0, 360), deg.
+    pub phase_deg: Vec<f64>,
+    /// Whether the rotors are phase-locked in the window (the `simulate` verdict); the phase
+    /// of a window that is not locked is not a steady quantity and is left out of the accuracy.
+    pub synchronized: Option<bool>,
+}
+
+/// Largest deviations from the reference over all steady windows.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Accuracy {
+    /// Largest |speed - reference speed|, r/min.
+    pub speed_rpm: f64,
+    /// Largest |phase - reference phase| (wrapped), deg.
+    pub phase_deg: f64,
+    /// Largest of the two (r/min and deg taken as commensurate, as the goal states them).
+    pub max: f64,
+    /// Method of the reference run.
+    pub reference_method: &'static str,
+    /// Relative tolerance of the reference run.
+    pub reference_rtol: f64,
+}
+
+/// What `vibrosync bench` reports.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchReport {
+    /// Scenario name.
+    pub scenario: String,
+    /// Method name.
+    pub method: String,
+    /// Relative tolerance.
+    pub rtol: f64,
+    /// Largest step, s.
+    pub max_step: f64,
+    /// Repetitions.
+    pub repeat: usize,
+    /// Median wall time of one run (integration and recording), ms.
+    pub wall_ms_median: f64,
+    /// Shortest wall time, ms.
+    pub wall_ms_min: f64,
+    /// Every repetition's wall time, ms.
+    pub wall_ms: Vec<f64>,
+    /// Right-hand-side evaluations of one run.
+    pub rhs_evaluations: u64,
+    /// Accepted steps of one run.
+    pub steps: u64,
+    /// Rejected steps of one run.
+    pub rejected: u64,
+    /// States recorded per sample.
+    pub states: usize,
+    /// Samples recorded per run.
+    pub samples: usize,
+    /// Simulated time, s.
+    pub duration_s: f64,
+    /// Deviation of the steady windows from the reference run.
+    pub accuracy: Accuracy,
+    /// Steady windows of the timed run.
+    pub windows: Vec<BenchWindow>,
+    /// Steady windows of the reference run.
+    pub reference_windows: Vec<BenchWindow>,
+}
+
+/// Median of a non-empty list.
+pub fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    }
+}
+
+/// The solver options of a setting (step budget and rk4 step from the model).
+fn options(model: &Model, method: Method, max_step: f64) -> SolverOptions {
+    SolverOptions {
+        method,
+        max_step,
+        ..model.solver
+    }
+}
+
+/// One run of the physical state with a setting: the record and the solver counters.
+pub fn run_once(
+    dynamics: &Dynamics<'_>,
+    solver: &SolverOptions,
+    rtol: f64,
+    record: &mut StateRecord,
+) -> Result<Stats> {
+    let mut integ = integrator_for(solver, rtol);
+    simulate_states(dynamics, integ.as_mut(), record)?;
+    Ok(integ.stats())
+}
+
+/// Steady-window speeds and phases of a recorded run (the same rule as `simulate`).
+pub fn windows_of(dynamics: &Dynamics<'_>, record: &StateRecord) -> Vec<BenchWindow> {
+    let model = dynamics.model;
+    let l = &dynamics.layout;
+    let (nr, nm) = (l.nr, model.motors.len());
+    let mut traj = Trajectory {
+        nr,
+        nm,
+        ..Default::default()
+    };
+    for (s, &t) in record.t.iter().enumerate() {
+        let y = &record.y[s * record.dim..(s + 1) * record.dim];
+        traj.t.push(t);
+        traj.q.push(dynamics.body_coordinates(y));
+        for i in 0..nr {
+            traj.phi.push(y[l.phi(i)]);
+            traj.omega.push(y[l.omega(i)]);
+        }
+        traj.torque.extend(std::iter::repeat_n(0.0, nm));
+        traj.current.extend(std::iter::repeat_n(0.0, nm));
+    }
+    analyze_windows(model, &traj)
+        .into_iter()
+        .map(|w| BenchWindow {
+            interval: w.interval,
+            window: w.window,
+            speed_rpm: w.speed_rpm,
+            phase_deg: w.phase_deg,
+            synchronized: w.synchronized,
+        })
+        .collect()
+}
+
+/// Largest deviation of `run` from `reference`: (speed r/min, phase deg). Speeds count in
+/// every window; phases only in windows where the reference is synchronized (the mean phase
+/// of slipping rotors depends on where the window cuts the slip, not on the solver's accuracy).
+pub fn deviation(run: &[BenchWindow], reference: &[BenchWindow]) -> (f64, f64) {
+    let (mut ds, mut dp) = (0.0f64, 0.0f64);
+    for (a, b) in run.iter().zip(reference) {
+        for (x, y) in a.speed_rpm.iter().zip(&b.speed_rpm) {
+            ds = ds.max((x - y).abs());
+        }
+        if b.synchronized == Some(true) {
+            for (x, y) in a.phase_deg.iter().zip(&b.phase_deg) {
+                dp = dp.max(wrap_pm180(x - y).abs());
+            }
+        }
+    }
+    (ds, dp)
+}
+
+/// Reference windows of a model: dop853 at `rtol` (computed once, reused by work-precision).
+pub fn reference_windows(model: &Model, rtol: f64) -> Result<Vec<BenchWindow>> {
+    let dynamics = Dynamics::with_energy(model, false);
+    let mut rec = StateRecord::default();
+    let solver = options(model, Method::Dop853, model.solver.max_step);
+    run_once(&dynamics, &solver, rtol, &mut rec)?;
+    Ok(windows_of(&dynamics, &rec))
+}
+
+/// Timed repetitions of one setting against given reference windows.
+pub fn measure(
+    name: &str,
+    model: &Model,
+    settings: &BenchSettings,
+    reference: &[BenchWindow],
+    reference_rtol: f64,
+) -> Result<BenchReport> {
+    let mut bad = Vec::new();
+    if settings.repeat == 0 {
+        bad.push(FieldError {
+            path: "repeat".into(),
+            value: "0".into(),
+            rule: "must be >= 1".into(),
+        });
+    }
+    if !(settings.rtol.is_finite() && (1e-14..=1e-2).contains(&settings.rtol)) {
+        bad.push(FieldError {
+            path: "rtol".into(),
+            value: settings.rtol.to_string(),
+            rule: "must lie within [1e-14, 1e-2]".into(),
+        });
+    }
+    if !(settings.max_step.is_finite() && settings.max_step > 0.0) {
+        bad.push(FieldError {
+            path: "max_step".into(),
+            value: settings.max_step.to_string(),
+            rule: "must be > 0".into(),
+        });
+    }
+    if !bad.is_empty() {
+        return Err(Error::Invalid(bad));
+    }
+    let dynamics = Dynamics::with_energy(model, false);
+    let solver = options(model, settings.method, settings.max_step);
+    let mut rec = StateRecord::default();
+    let mut walls = Vec::with_capacity(settings.repeat);
+    let mut stats = Stats::default();
+    for _ in 0..settings.repeat {
+        let t0 = Instant::now();
+        stats = run_once(&dynamics, &solver, settings.rtol, &mut rec)?;
+        walls.push(t0.elapsed().as_secs_f64() * 1e3);
+    }
+    let windows = windows_of(&dynamics, &rec);
+    let (ds, dp) = deviation(&windows, reference);
+    Ok(BenchReport {
+        scenario: name.to_string(),
+        method: integrator_for(&solver, settings.rtol).name().to_string(),
+        rtol: settings.rtol,
+        max_step: settings.max_step,
+        repeat: settings.repeat,
+        wall_ms_median: median(&walls),
+        wall_ms_min: walls.iter().copied().fold(f64::INFINITY, f64::min),
+        wall_ms: walls,
+        rhs_evaluations: stats.rhs_evaluations,
+        steps: stats.steps,
+        rejected: stats.rejected_steps,
+        states: rec.dim,
+        samples: rec.t.len(),
+        duration_s: model.duration,
+        accuracy: Accuracy {
+            speed_rpm: ds,
+            phase_deg: dp,
+            max: ds.max(dp),
+            reference_method: "dop853",
+            reference_rtol,
+        },
+        windows,
+        reference_windows: reference.to_vec(),
+    })
+}
+
+/// `vibrosync bench`: the setting's timed runs and its accuracy against a reference run at a
+/// tolerance `reference_factor` times tighter.
+pub fn bench(name: &str, model: &Model, settings: &BenchSettings) -> Result<BenchReport> {
+    let ref_rtol = (settings.rtol / settings.reference_factor).max(1e-14);
+    let reference = reference_windows(model, ref_rtol)?;
+    measure(name, model, settings, &reference, ref_rtol)
+}
