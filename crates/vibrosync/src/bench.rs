@@ -215,14 +215,8 @@ pub fn reference_windows(model: &Model, rtol: f64) -> Result<Vec<BenchWindow>> {
     Ok(windows_of(&dynamics, &rec))
 }
 
-/// Timed repetitions of one setting against given reference windows.
-pub fn measure(
-    name: &str,
-    model: &Model,
-    settings: &BenchSettings,
-    reference: &[BenchWindow],
-    reference_rtol: f64,
-) -> Result<BenchReport> {
+/// Checks the settings: every violated rule with its setting and value.
+pub fn validate(settings: &BenchSettings) -> Result<()> {
     let mut bad = Vec::new();
     if settings.repeat == 0 {
         bad.push(FieldError {
@@ -246,8 +240,20 @@ pub fn measure(
         });
     }
     if !bad.is_empty() {
-        return Err(Error::Invalid(bad));
+        return Err(Error::InvalidSettings(bad));
     }
+    Ok(())
+}
+
+/// Timed repetitions of one setting against given reference windows.
+pub fn measure(
+    name: &str,
+    model: &Model,
+    settings: &BenchSettings,
+    reference: &[BenchWindow],
+    reference_rtol: f64,
+) -> Result<BenchReport> {
+    validate(settings)?;
     let dynamics = Dynamics::with_energy(model, false);
     let solver = options(model, settings.method, settings.max_step);
     let mut rec = StateRecord::default();
@@ -290,6 +296,7 @@ pub fn measure(
 /// `vibrosync bench`: the setting's timed runs and its accuracy against a reference run at a
 /// tolerance `reference_factor` times tighter.
 pub fn bench(name: &str, model: &Model, settings: &BenchSettings) -> Result<BenchReport> {
+    validate(settings)?;
     let ref_rtol = (settings.rtol / settings.reference_factor).max(1e-14);
     let reference = reference_windows(model, ref_rtol)?;
     measure(name, model, settings, &reference, ref_rtol)

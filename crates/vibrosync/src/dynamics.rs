@@ -303,7 +303,11 @@ impl<'m> Dynamics<'m> {
     /// Replaces the body mass matrix (row-major n_b x n_b, symmetric positive definite): for
     /// studies that change a term of the equations, e.g. drop the (m1 - m2) l0 couplings.
     pub fn set_body_mass(&mut self, m: Vec<f64>) {
-        assert_eq!(m.len(), self.layout.nb * self.layout.nb, "n_b x n_b entries");
+        assert_eq!(
+            m.len(),
+            self.layout.nb * self.layout.nb,
+            "n_b x n_b entries"
+        );
         self.minv = embedded_inverse(&self.layout, &m);
         self.body_mass = m;
     }
@@ -432,9 +436,73 @@ impl<'m> Dynamics<'m> {
 
     /// The right-hand side dy/dt = f(y) with the supply switches `on` (one per motor).
     pub fn rhs(&self, on: &[bool], y: &[f64], dy: &mut [f64], ws: &mut Workspace) {
-        let l = &self.layout;
-        let nr = l.nr;
         self.motor_torques(on, y, dy, ws);
+        // Machines with up to 8 rotors get scratch arrays of a size known at compile time (the
+        // loops unroll, no bounds checks); larger ones use the workspace. One body of code.
+        let (support_power, shaft_power) = match self.layout.nr {
+            1 => self.mechanics_fixed::<1>(y, dy, &ws.torque),
+            2 => self.mechanics_fixed::<2>(y, dy, &ws.torque),
+            3 => self.mechanics_fixed::<3>(y, dy, &ws.torque),
+            4 => self.mechanics_fixed::<4>(y, dy, &ws.torque),
+            5 => self.mechanics_fixed::<5>(y, dy, &ws.torque),
+            6 => self.mechanics_fixed::<6>(y, dy, &ws.torque),
+            7 => self.mechanics_fixed::<7>(y, dy, &ws.torque),
+            8 => self.mechanics_fixed::<8>(y, dy, &ws.torque),
+            _ => self.mechanics(
+                y, dy, &ws.torque, &mut ws.b, &mut ws.w, &mut ws.r, &mut ws.s,
+            ),
+        };
+        let l = &self.layout;
+        if l.with_energy {
+            self.motor_outputs(on, y, ws);
+            let e = l.energy;
+            dy[e + acc::SUPPORT] = support_power;
+            dy[e + acc::SHAFT] = shaft_power;
+            for (k, o) in ws.motor_out.iter().enumerate() {
+                dy[e + acc::PER_MOTOR + 3 * k] = o.power_in;
+                dy[e + acc::PER_MOTOR + 3 * k + 1] = o.copper_loss;
+                dy[e + acc::PER_MOTOR + 3 * k + 2] = o.torque * y[self.motors[k].omega];
+            }
+        }
+    }
+
+    /// [`Dynamics::mechanics`] with stack scratch of compile-time size N.
+    #[inline(never)]
+    fn mechanics_fixed<const N: usize>(
+        &self,
+        y: &[f64],
+        dy: &mut [f64],
+        torque: &[f64],
+    ) -> (f64, f64) {
+        let mut b = [[0.0; 4]; N];
+        let mut w = [[0.0; 4]; N];
+        let mut r = [0.0; N];
+        let mut s = [[0.0; N]; N];
+        self.mechanics(y, dy, torque, &mut b, &mut w, &mut r, s.as_flattened_mut())
+    }
+
+    /// Body and rotor accelerations into `dy` from the motor torques; returns the support and
+    /// shaft dissipation powers. `b`, `w`, `r`, `s` are scratch of N, N, N and N x N entries.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn mechanics(
+        &self,
+        y: &[f64],
+        dy: &mut [f64],
+        torque: &[f64],
+        b: &mut [[f64; 4]],
+        w: &mut [[f64; 4]],
+        r: &mut [f64],
+        s: &mut [f64],
+    ) -> (f64, f64) {
+        let l = &self.layout;
+        let nr = r.len();
+        let (rotors, b, w, s) = (
+            &self.rotors[..nr],
+            &mut b[..nr],
+            &mut w[..nr],
+            &mut s[..nr * nr],
+        );
         // Body coordinates and velocities in full coordinates (zero when inactive).
         let mut q = [0.0; 4];
         let mut qd = [0.0; 4];
@@ -453,71 +521,61 @@ impl<'m> Dynamics<'m> {
             f[d] = -c * qd[d] - k * q[d];
             support_power += c * qd[d] * qd[d];
         }
+        let (phis, omegas) = (&y[l.phi(0)..l.phi(0) + nr], &y[l.omega(0)..l.omega(0) + nr]);
         let mut shaft_power = 0.0;
-        for (i, rc) in self.rotors.iter().enumerate() {
-            let w = y[l.omega(i)];
-            let (b, s, co) = coupling(rc, y[l.phi(i)]);
-            let mw2 = rc.mr * w * w;
+        for i in 0..nr {
+            let rc = &rotors[i];
+            let om = omegas[i];
+            let (bi, sn, co) = coupling(rc, phis[i]);
+            let mw2 = rc.mr * om * om;
             f[0] += mw2 * co;
-            f[1] += mw2 * s;
-            f[2] -= mw2 * rc.cz * s;
+            f[1] += mw2 * sn;
+            f[2] -= mw2 * rc.cz * sn;
             f[3] += mw2 * rc.cz * co;
-            ws.b[i] = b;
-            ws.w[i] = matvec4(&self.minv, &b);
+            b[i] = bi;
+            w[i] = matvec4(&self.minv, &bi);
             let friction = if rc.friction != 0.0 {
-                rc.friction * (w / crate::model::FRICTION_SPEED).tanh()
+                rc.friction * (om / crate::model::FRICTION_SPEED).tanh()
             } else {
                 0.0
             };
-            ws.r[i] = ws.torque[rc.motor] - rc.damping * w - friction - rc.gravity * co;
-            shaft_power += rc.damping * w * w + friction * w;
+            r[i] = torque[rc.motor] - rc.damping * om - friction - rc.gravity * co;
+            shaft_power += rc.damping * om * om + friction * om;
         }
         // Block elimination (module docs): u = M_b^-1 f, S x = r - B^T u, qdd = u - W x.
         let u = matvec4(&self.minv, &f);
         for i in 0..nr {
-            ws.r[i] -= dot4(&ws.b[i], &u);
+            r[i] -= dot4(&b[i], &u);
             for k in 0..=i {
-                let diag = if i == k { self.rotors[i].j0 } else { 0.0 };
-                let v = diag - dot4(&ws.b[i], &ws.w[k]);
-                ws.s[i * nr + k] = v;
-                ws.s[k * nr + i] = v;
+                let diag = if i == k { rotors[i].j0 } else { 0.0 };
+                let v = diag - dot4(&b[i], &w[k]);
+                s[i * nr + k] = v;
+                s[k * nr + i] = v;
             }
         }
         if nr == 2 {
             // Closed form of the 2 x 2 SPD solve.
-            let (s00, s01, s11) = (ws.s[0], ws.s[1], ws.s[3]);
+            let (s00, s01, s11) = (s[0], s[1], s[3]);
             let inv_det = 1.0 / (s00 * s11 - s01 * s01);
-            let (r0, r1) = (ws.r[0], ws.r[1]);
-            ws.r[0] = (s11 * r0 - s01 * r1) * inv_det;
-            ws.r[1] = (s00 * r1 - s01 * r0) * inv_det;
+            let (r0, r1) = (r[0], r[1]);
+            r[0] = (s11 * r0 - s01 * r1) * inv_det;
+            r[1] = (s00 * r1 - s01 * r0) * inv_det;
         } else {
-            cholesky_solve(&mut ws.s, &mut ws.r, nr);
+            cholesky_solve(s, r, nr);
         }
         let mut qdd = u;
         for i in 0..nr {
-            for (a, wv) in qdd.iter_mut().zip(&ws.w[i]) {
-                *a -= wv * ws.r[i];
+            for (a, wv) in qdd.iter_mut().zip(&w[i]) {
+                *a -= wv * r[i];
             }
         }
         for (j, &d) in l.dof_index.iter().enumerate() {
             dy[l.q(j)] = qd[d];
             dy[l.qd(j)] = qdd[d];
         }
-        for i in 0..nr {
-            dy[l.phi(i)] = y[l.omega(i)];
-            dy[l.omega(i)] = ws.r[i];
-        }
-        if l.with_energy {
-            self.motor_outputs(on, y, ws);
-            let e = l.energy;
-            dy[e + acc::SUPPORT] = support_power;
-            dy[e + acc::SHAFT] = shaft_power;
-            for (k, o) in ws.motor_out.iter().enumerate() {
-                dy[e + acc::PER_MOTOR + 3 * k] = o.power_in;
-                dy[e + acc::PER_MOTOR + 3 * k + 1] = o.copper_loss;
-                dy[e + acc::PER_MOTOR + 3 * k + 2] = o.torque * y[self.motors[k].omega];
-            }
-        }
+        dy[l.phi(0)..l.phi(0) + nr].copy_from_slice(omegas);
+        dy[l.omega(0)..l.omega(0) + nr].copy_from_slice(r);
+        (support_power, shaft_power)
     }
 
     /// Kinetic energy 1/2 v^T M(phi) v of body and rotors, J.
@@ -609,7 +667,7 @@ impl<'m> Dynamics<'m> {
 /// b_i in full coordinates and (sin beta_i, cos beta_i) at rotor angle `phi`.
 #[inline]
 fn coupling(rc: &RotorConst, phi: f64) -> ([f64; 4], f64, f64) {
-    let (s, co) = (rc.dir * phi).sin_cos();
+    let (s, co) = crate::fastmath::sin_cos(rc.dir * phi);
     let smr = rc.smr;
     (
         [-smr * s, smr * co, -smr * rc.cz * co, -smr * rc.cz * s],

@@ -28,6 +28,9 @@ pub enum Error {
     /// The scenario parses but breaks one or more physical or structural rules.
     #[error("scenario is invalid:\n{}", format_list(.0))]
     Invalid(Vec<FieldError>),
+    /// Settings of a command (not of the scenario) break a rule.
+    #[error("invalid settings:\n{}", format_list(.0))]
+    InvalidSettings(Vec<FieldError>),
     /// The integrator failed (step size underflow, non-finite state, too many steps).
     #[error("integration failed at t = {t:.6} s: {reason}")]
     Integration {

@@ -34,6 +34,13 @@ pub trait OdeSystem {
     fn relative(&self, _i: usize) -> bool {
         true
     }
+    /// Called after every accepted step with the new state; may replace components that are
+    /// physically zero but numerically tiny (values that would otherwise decay into subnormal
+    /// numbers, whose arithmetic is many times slower). Returns whether it changed `y`; the
+    /// integrator then re-evaluates f(t, y). Default: no change.
+    fn after_step(&mut self, _t: f64, _y: &mut [f64]) -> bool {
+        false
+    }
 }
 
 /// Error scale of state `i`: rtol (max(|y|, |y_new|) + floor), or rtol floor for a state whose
@@ -208,8 +215,9 @@ impl DenseStep for Dp54Dense<'_> {
         let (c1, r) = r.split_at(n);
         let (c2, r) = r.split_at(n);
         let (c3, c4) = r.split_at(n);
-        for (i, o) in out.iter_mut().enumerate() {
-            *o = c0[i] + s * (c1[i] + s1 * (c2[i] + s * (c3[i] + s1 * c4[i])));
+        let (c4, out) = (&c4[..n], &mut out[..n]);
+        for i in 0..n {
+            out[i] = c0[i] + s * (c1[i] + s1 * (c2[i] + s * (c3[i] + s1 * c4[i])));
         }
     }
 }
@@ -394,6 +402,10 @@ impl Integrator for Dp54 {
                     h,
                     cont: &self.cont,
                 });
+                if sys.after_step(t + h, y) {
+                    sys.rhs(t + h, y, &mut self.k[..n]);
+                    self.stats.rhs_evaluations += 1;
+                }
                 if last {
                     // Keep the step size that the controller wanted, not the clipped one.
                     self.h = self.h.max(h);
@@ -549,6 +561,10 @@ impl Integrator for Rk4 {
                 y1: y,
                 f1: &self.f1,
             });
+            if sys.after_step(t + h, y) {
+                sys.rhs(t + h, y, &mut self.f1);
+                self.stats.rhs_evaluations += 1;
+            }
             std::mem::swap(&mut self.f0, &mut self.f1);
         }
         Ok(())

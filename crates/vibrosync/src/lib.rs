@@ -15,6 +15,7 @@ pub mod check;
 pub mod design;
 pub mod dynamics;
 pub mod error;
+pub mod fastmath;
 pub mod induction_motor;
 pub mod integrator;
 pub mod model;

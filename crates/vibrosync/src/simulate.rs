@@ -98,6 +98,10 @@ pub struct SimulationResult {
     pub final_state: Vec<f64>,
 }
 
+/// Flux linkage below which the fluxes of a switched-off motor are set to zero, Wb (about 200
+/// rotor time constants after switch-off for O(1) Wb fluxes).
+pub const FLUX_FLOOR: f64 = 1e-100;
+
 /// The model as an [`OdeSystem`] with a fixed set of supply switches.
 struct System<'a, 'm> {
     dynamics: &'a Dynamics<'m>,
@@ -115,6 +119,28 @@ impl OdeSystem for System<'_, '_> {
     }
     fn scale(&self, i: usize) -> f64 {
         self.scales[i]
+    }
+    fn after_step(&mut self, _t: f64, y: &mut [f64]) -> bool {
+        // The rotor flux of an open-stator motor decays as exp(-t R_r / L_r) and would reach
+        // subnormal numbers ~50 s after switch-off (each evaluation then costs ~3x more):
+        // below FLUX_FLOOR the fluxes are physically zero and are set to exactly zero, where
+        // they stay (zero is a fixed point of the open-stator equations).
+        let mut changed = false;
+        for (k, &on) in self.on.iter().enumerate() {
+            if let (false, Some(o)) = (on, self.dynamics.layout.flux[k]) {
+                let psi = &mut y[o..o + 4];
+                // The open stator holds psi_s = (L_m / L_r) psi_r: the rotor flux decides
+                // (the stator flux keeps the rounding residue of that constraint, ~1e-16).
+                if psi.iter().any(|v| *v != 0.0)
+                    && psi[2].abs() < FLUX_FLOOR
+                    && psi[3].abs() < FLUX_FLOOR
+                {
+                    psi.fill(0.0);
+                    changed = true;
+                }
+            }
+        }
+        changed
     }
     fn relative(&self, i: usize) -> bool {
         // Rotor angles: absolute accuracy (the phase must not loosen as phi grows).

@@ -476,6 +476,10 @@ impl Integrator for Dop853 {
                     h,
                     cont: &self.cont,
                 });
+                if sys.after_step(t_new, y) {
+                    sys.rhs(t_new, y, &mut self.k[0]);
+                    self.stats.rhs_evaluations += 1;
+                }
                 if last {
                     // Keep the step size that the controller wanted, not the clipped one.
                     self.h = self.h.max(h);

@@ -1,0 +1,281 @@
+//! The fast path of the right-hand side and of `bench`: the block-eliminated mass-matrix solve
+//! against a Cholesky solve of the assembled matrix, the folded motor kernel against the
+//! reference dq equations, machines of 1..10 rotors (compile-time and run-time scratch), the
+//! fast setting's accuracy against a tight reference, and the benchmark's determinism.
+
+use vibrosync::bench::{self, BenchSettings, FAST_MAX_STEP, FAST_METHOD, FAST_RTOL};
+use vibrosync::dynamics::{cholesky_solve, Dynamics};
+use vibrosync::model::SolverOptions;
+use vibrosync::scenarios::builtin;
+use vibrosync::simulate::StateRecord;
+use vibrosync::Model;
+
+/// Deterministic pseudo-random numbers in [-1, 1).
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+}
+
+/// paper-fig9 with `n` rotors, each with its own motor, spread along the axis (and off the
+/// axis, so that every coupling term of the body mass matrix is present), unequal masses.
+fn machine(n: usize, dofs: &str) -> Model {
+    let mut text = String::from(
+        "name = \"n-rotors\"\nduration = 2.0\nsample_rate = 1000.0\n[body]\nmass = 230.0\n",
+    );
+    text += &format!("dofs = {dofs}\n");
+    text += "[body.inertia]\npsi = 67.0\ntheta = 60.0\n[body.stiffness]\nx = 160e3\ny = 150e3\npsi = 47e3\ntheta = 45e3\n";
+    text += "[body.damping]\nx = 270.0\ny = 260.0\npsi = 79.0\ntheta = 75.0\n";
+    for i in 0..n {
+        let z = if n == 1 {
+            0.3
+        } else {
+            -0.6 + 1.2 * i as f64 / (n - 1) as f64
+        };
+        let dir = if i % 3 == 2 { -1 } else { 1 };
+        text += &format!(
+            "[[rotor]]\nmass = {}\nradius = 0.042\nposition = [{}, {}, {z}]\ndirection = {dir}\ninertia = 0.005\nshaft_damping = 0.003473\nfriction_torque = {}\nmotor = \"m{i}\"\n",
+            7.6 * (1.0 + 0.05 * i as f64),
+            0.01 * i as f64,
+            -0.02 * i as f64,
+            if i == 1 { 0.3 } else { 0.0 },
+        );
+    }
+    for i in 0..n {
+        text += &format!(
+            "[[motor]]\nname = \"m{i}\"\nmodel = \"{}\"\nrs = 22.89\nrr = 13.34\nls = 0.873\nlr = 0.875\nlm = 0.830\npole_pairs = 3\nvoltage_rms = 198.0\nfrequency = 45.0\n",
+            if i == 2 { "quasi-static" } else { "dynamic" }
+        );
+        text += &format!("[[schedule]]\nt = 0.0\nmotor = \"m{i}\"\naction = \"on\"\n");
+    }
+    vibrosync::Spec::from_toml(&text)
+        .unwrap()
+        .validate()
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn block_elimination_equals_the_cholesky_solve_of_the_assembled_matrix() {
+    let mut rng = Lcg(7);
+    for n in [1, 2, 3, 5, 8, 9, 10] {
+        for dofs in [
+            "[\"x\", \"y\", \"psi\", \"theta\"]",
+            "[\"y\", \"theta\"]",
+            "[\"psi\"]",
+        ] {
+            let model = machine(n, dofs);
+            let d = Dynamics::with_energy(&model, false);
+            let l = &d.layout;
+            let mut ws = d.workspace();
+            let on: Vec<bool> = (0..n).map(|k| k % 4 != 3).collect();
+            for _ in 0..20 {
+                let mut y: Vec<f64> = (0..l.len).map(|_| rng.next()).collect();
+                for i in 0..n {
+                    y[l.phi(i)] = 50.0 * rng.next();
+                    y[l.omega(i)] = 90.0 + 10.0 * rng.next();
+                }
+                let mut dy = vec![0.0; l.len];
+                d.rhs(&on, &y, &mut dy, &mut ws);
+                // Reference: M a = F with M assembled, the same forces (read back from the
+                // accelerations: F = M a_fast), then solved by Cholesky; compare a.
+                let m = d.mass_matrix(&y);
+                let nn = l.nb + n;
+                let a_fast: Vec<f64> = (0..l.nb)
+                    .map(|j| dy[l.qd(j)])
+                    .chain((0..n).map(|i| dy[l.omega(i)]))
+                    .collect();
+                let mut f: Vec<f64> = (0..nn)
+                    .map(|r| (0..nn).map(|c| m[r * nn + c] * a_fast[c]).sum())
+                    .collect();
+                // The forces themselves, independently: F_q = -C qd - K q + centrifugal,
+                // F_phi = T - f w - friction (gravity is off).
+                for (j, &dof) in l.dof_index.iter().enumerate() {
+                    let mut fq = -model.body.damping[dof] * y[l.qd(j)]
+                        - model.body.stiffness[dof] * y[l.q(j)];
+                    for (i, r) in model.rotors.iter().enumerate() {
+                        let beta = r.direction * y[l.phi(i)];
+                        let w = y[l.omega(i)];
+                        let c = r.mass * r.radius * w * w;
+                        let cz = r.position[2];
+                        fq += [
+                            c * beta.cos(),
+                            c * beta.sin(),
+                            -c * cz * beta.sin(),
+                            c * cz * beta.cos(),
+                        ][dof];
+                    }
+                    assert!(
+                        (fq - f[j]).abs() <= 1e-9 * fq.abs().max(1.0),
+                        "{n} rotors {dofs}: body force {j}: {fq} vs {}",
+                        f[j]
+                    );
+                    f[j] = fq;
+                }
+                let mut mm = m.clone();
+                cholesky_solve(&mut mm, &mut f, nn);
+                for k in 0..nn {
+                    assert!(
+                        (f[k] - a_fast[k]).abs() <= 1e-10 * a_fast[k].abs().max(1.0),
+                        "{n} rotors {dofs}: acceleration {k}: {} vs {}",
+                        f[k],
+                        a_fast[k]
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn folded_motor_kernel_equals_the_reference_dq_equations() {
+    let model = machine(2, "[\"x\", \"y\", \"psi\", \"theta\"]");
+    let d = Dynamics::with_energy(&model, false);
+    let l = &d.layout;
+    let mut ws = d.workspace();
+    let mut rng = Lcg(11);
+    for on in [[true, true], [false, true], [true, false], [false, false]] {
+        for _ in 0..50 {
+            let mut y: Vec<f64> = (0..l.len).map(|_| rng.next()).collect();
+            for i in 0..2 {
+                y[l.omega(i)] = 100.0 * rng.next();
+            }
+            let mut dy = vec![0.0; l.len];
+            d.rhs(&on, &y, &mut dy, &mut ws);
+            d.motor_outputs(&on, &y, &mut ws);
+            for k in 0..2 {
+                let o = l.flux[k].unwrap();
+                let psi = [y[o], y[o + 1], y[o + 2], y[o + 3]];
+                let mut dpsi = [0.0; 4];
+                let w = y[l.omega(l.motor_rotor[k])];
+                let out = model.motors[k]
+                    .params
+                    .flux_derivative(on[k], w, &psi, &mut dpsi);
+                for c in 0..4 {
+                    assert!(
+                        (dy[o + c] - dpsi[c]).abs() <= 1e-12 * dpsi[c].abs().max(1.0),
+                        "motor {k} on={} flux {c}: {} vs {}",
+                        on[k],
+                        dy[o + c],
+                        dpsi[c]
+                    );
+                }
+                assert!((ws.motor_out[k].torque - out.torque).abs() <= 1e-12);
+            }
+        }
+    }
+}
+
+#[test]
+fn the_physical_state_runs_exactly_like_the_state_with_energy_accumulators() {
+    // The accumulators do not feed back; without them the error norm changes slightly (fewer
+    // components), so the comparison is at the tolerance, not bitwise.
+    let model = builtin("paper-fig9").unwrap().validate().unwrap();
+    let lean = Dynamics::with_energy(&model, false);
+    let full = Dynamics::new(&model);
+    let solver = SolverOptions {
+        method: FAST_METHOD,
+        max_step: FAST_MAX_STEP,
+        ..model.solver
+    };
+    let (mut a, mut b) = (StateRecord::default(), StateRecord::default());
+    bench::run_once(&lean, &solver, 1e-8, &mut a).unwrap();
+    bench::run_once(&full, &solver, 1e-8, &mut b).unwrap();
+    assert_eq!(a.t, b.t);
+    let (wa, wb) = (bench::windows_of(&lean, &a), bench::windows_of(&full, &b));
+    let (ds, dp) = bench::deviation(&wa, &wb);
+    assert!(ds < 1e-5 && dp < 1e-5, "speed {ds} r/min, phase {dp} deg");
+}
+
+#[test]
+fn the_fast_setting_meets_the_accuracy_goal_on_both_paper_scenarios() {
+    for name in ["paper-fig9", "paper-fig10"] {
+        let model = builtin(name).unwrap().validate().unwrap();
+        let r = bench::bench(
+            name,
+            &model,
+            &BenchSettings {
+                repeat: 1,
+                ..BenchSettings::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(r.rtol, FAST_RTOL);
+        assert_eq!(r.states, 20);
+        assert_eq!(r.samples, 40_001);
+        assert_eq!(r.accuracy.reference_rtol, FAST_RTOL / 1000.0);
+        println!(
+            "{name}: {} RHS, {} steps, {} rejected; speeds {:.2e} r/min, phases {:.2e} deg",
+            r.rhs_evaluations, r.steps, r.rejected, r.accuracy.speed_rpm, r.accuracy.phase_deg
+        );
+        assert!(
+            r.accuracy.speed_rpm <= 1e-3 && r.accuracy.phase_deg <= 1e-3,
+            "{name}: {:?}",
+            r.accuracy
+        );
+        // The phases that count are those of synchronized windows, and there are some.
+        assert!(r
+            .reference_windows
+            .iter()
+            .any(|w| w.synchronized == Some(true)));
+        // The accuracy is measured, not assumed: a loose setting is caught.
+        let loose = bench::measure(
+            name,
+            &model,
+            &BenchSettings {
+                rtol: 1e-2,
+                repeat: 1,
+                ..BenchSettings::default()
+            },
+            &r.reference_windows,
+            r.accuracy.reference_rtol,
+        )
+        .unwrap();
+        assert!(
+            loose.accuracy.max > 1e-3,
+            "{name}: rtol 1e-2 is not within 1e-3 ({:?})",
+            loose.accuracy
+        );
+    }
+}
+
+#[test]
+fn benchmark_runs_are_deterministic() {
+    let model = builtin("paper-fig10").unwrap().validate().unwrap();
+    let s = BenchSettings {
+        repeat: 2,
+        ..BenchSettings::default()
+    };
+    let a = bench::bench("paper-fig10", &model, &s).unwrap();
+    let b = bench::bench("paper-fig10", &model, &s).unwrap();
+    assert_eq!(a.windows, b.windows);
+    assert_eq!(
+        (a.rhs_evaluations, a.steps, a.rejected),
+        (b.rhs_evaluations, b.steps, b.rejected)
+    );
+}
+
+#[test]
+fn bad_benchmark_settings_are_errors_that_name_the_setting() {
+    let model = builtin("paper-fig9").unwrap().validate().unwrap();
+    let bad = BenchSettings {
+        repeat: 0,
+        rtol: -1.0,
+        max_step: f64::NAN,
+        ..BenchSettings::default()
+    };
+    let e = bench::bench("paper-fig9", &model, &bad)
+        .unwrap_err()
+        .to_string();
+    for needle in [
+        "repeat: must be >= 1, got 0",
+        "rtol: must lie within [1e-14, 1e-2], got -1",
+        "max_step: must be > 0, got NaN",
+    ] {
+        assert!(e.contains(needle), "{needle:?} not in {e:?}");
+    }
+}
