@@ -211,6 +211,10 @@ pub struct Dynamics<'m> {
     /// Inverse of the active block, embedded in full coordinates (zero rows and columns for
     /// inactive DOFs).
     minv: [[f64; 4]; 4],
+    /// Whether M_b^-1 splits into the (x, theta) and (y, psi) blocks (no psi-theta coupling,
+    /// sum m_i a_i b_i = 0, as for rotors on the body's axis): matrix-vector products then
+    /// touch 8 entries instead of 16.
+    minv_blocks: bool,
     /// Support damping and stiffness in full coordinates (zero for inactive DOFs).
     support: [(f64, f64); 4],
     /// State offset of each full coordinate's position (`usize::MAX`: inactive).
@@ -283,11 +287,13 @@ impl<'m> Dynamics<'m> {
                 }
             })
             .collect();
+        let minv_blocks = is_two_block(&minv);
         Dynamics {
             model,
             layout,
             body_mass,
             minv,
+            minv_blocks,
             support,
             dof_slot,
             rotors,
@@ -309,6 +315,7 @@ impl<'m> Dynamics<'m> {
             "n_b x n_b entries"
         );
         self.minv = embedded_inverse(&self.layout, &m);
+        self.minv_blocks = is_two_block(&self.minv);
         self.body_mass = m;
     }
 
@@ -466,6 +473,22 @@ impl<'m> Dynamics<'m> {
         }
     }
 
+    /// M_b^-1 v in full coordinates.
+    #[inline(always)]
+    fn minv_times(&self, v: &[f64; 4]) -> [f64; 4] {
+        let m = &self.minv;
+        if self.minv_blocks {
+            [
+                m[0][0] * v[0] + m[0][3] * v[3],
+                m[1][1] * v[1] + m[1][2] * v[2],
+                m[2][1] * v[1] + m[2][2] * v[2],
+                m[3][0] * v[0] + m[3][3] * v[3],
+            ]
+        } else {
+            matvec4(m, v)
+        }
+    }
+
     /// [`Dynamics::mechanics`] with stack scratch of compile-time size N.
     #[inline(never)]
     fn mechanics_fixed<const N: usize>(
@@ -533,7 +556,7 @@ impl<'m> Dynamics<'m> {
             f[2] -= mw2 * rc.cz * sn;
             f[3] += mw2 * rc.cz * co;
             b[i] = bi;
-            w[i] = matvec4(&self.minv, &bi);
+            w[i] = self.minv_times(&bi);
             let friction = if rc.friction != 0.0 {
                 rc.friction * (om / crate::model::FRICTION_SPEED).tanh()
             } else {
@@ -543,7 +566,7 @@ impl<'m> Dynamics<'m> {
             shaft_power += rc.damping * om * om + friction * om;
         }
         // Block elimination (module docs): u = M_b^-1 f, S x = r - B^T u, qdd = u - W x.
-        let u = matvec4(&self.minv, &f);
+        let u = self.minv_times(&f);
         for i in 0..nr {
             r[i] -= dot4(&b[i], &u);
             for k in 0..=i {
@@ -674,6 +697,14 @@ fn coupling(rc: &RotorConst, phi: f64) -> ([f64; 4], f64, f64) {
         s,
         co,
     )
+}
+
+/// Whether a full-coordinate matrix has zeros outside the (x, theta) and (y, psi) blocks.
+fn is_two_block(m: &[[f64; 4]; 4]) -> bool {
+    let outside = [(0, 1), (0, 2), (1, 3), (2, 3)];
+    outside
+        .iter()
+        .all(|&(r, c)| m[r][c] == 0.0 && m[c][r] == 0.0)
 }
 
 #[inline]

@@ -16,6 +16,8 @@ const TWO_OVER_PI: f64 = std::f64::consts::FRAC_2_PI;
 const PIO2_1: f64 = 1.570_796_326_734_125_6;
 /// pi/2 - PIO2_1 (fdlibm `pio2_1t`).
 const PIO2_1T: f64 = 6.077_100_506_506_192e-11;
+/// 1.5 * 2^52: adding and subtracting it rounds to an integer (ties to even).
+const SHIFT: f64 = 6_755_399_441_055_744.0;
 /// Largest |x| handled by the two-part reduction.
 const LIMIT: f64 = 1e6;
 
@@ -40,7 +42,9 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     if x.is_nan() || x.abs() >= LIMIT {
         return x.sin_cos();
     }
-    let k = (x * TWO_OVER_PI).round();
+    // Round to the nearest integer by the 1.5 * 2^52 shift (exact for |x 2/pi| < 2^51; no
+    // call to the software `round` of targets without SSE4.1).
+    let k = (x * TWO_OVER_PI + SHIFT) - SHIFT;
     let r = (x - k * PIO2_1) - k * PIO2_1T;
     let z = r * r;
     let sin = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
