@@ -1,5 +1,5 @@
 //! Kernel costs on the paper's rig: one right-hand-side evaluation, one whole paper-fig9 run at
-//! the fast setting of `vibrosync bench` (dp54, rtol 1e-6, max step 0.05 s), one theory point,
+//! the fast setting of `vibrosync bench` (`bench::FAST_*`), one theory point,
 //! and how a run scales with the simulated duration and with the number of rotors.
 //!
 //! Run with `cargo bench -p vibrosync --bench kernel`. Sample counts and measurement times are
