@@ -5,11 +5,20 @@
                PEER.json ...
 
 Deviation columns: the largest |speed - reference| over every rotor of every schedule window
-(r/min) and the largest |phase - reference| over every window (deg, difference taken modulo
-360 into [-180, 180]), where the reference is the JSON given as --reference (run.sh: the SciPy
-peer at rtol 1e-12). Ratio: the row's median wall time over the median of --vibrosync
-(vibrosync bench with its default, fast setting); "same settings": over the median of the
---vibrosync-same row (vibrosync bench --method dop853 --max-step 0.01) at the row's rtol.
+(r/min) and the largest |phase - reference| (deg, difference taken modulo 360 into
+[-180, 180]) over the windows where the reference's rotors are synchronized, where the
+reference is the JSON given as --reference (run.sh: the SciPy peer at rtol 1e-12). The phase
+rule is vibrosync's (bench.rs `deviation`): the mean phase of slipping rotors depends on where
+the window cuts the slip, not on the solver. "Synchronized" is the reference window's own
+`synchronized` flag (model.py `analyze`: analysis.rs `analyze_window`, |drift| <= 5 deg and
+spread <= 90 deg over the window); for a reference without flags, vibrosync's flags of the
+same interval (its bench JSON's `reference_windows`) are used.
+
+Ratios: the row's median wall time over the median of --vibrosync (vibrosync bench with its
+default, fast setting), and over the median of the vibrosync row (--vibrosync or
+--vibrosync-same) with the same method family (dp54 = solve_ivp RK45 = numba dp54; dop853 =
+solve_ivp DOP853 = numba dop853), rtol and max step. Peer rows with vibrosync's default
+method family and setting are marked and listed right after vibrosync's default row.
 A vibrosync file that is missing or unreadable is reported and left out.
 """
 
@@ -25,21 +34,62 @@ def load(path):
         return json.load(f)
 
 
-def deviations(res, ref):
-    """(max |d speed|, max |d phase|) against the reference, matching windows by interval."""
-    by_iv = {tuple(round(v, 9) for v in w["interval"]): w for w in ref.get("windows", [])}
+def iv_key(w):
+    return tuple(round(v, 9) for v in w["interval"])
+
+
+def locked_intervals(ref, fallback):
+    """The intervals whose reference window is synchronized: the reference's own flags, else
+    those of `fallback` (vibrosync's bench JSON), else every interval (None: unknown)."""
+    wins = ref.get("windows", [])
+    if wins and all("synchronized" in w for w in wins):
+        return {iv_key(w) for w in wins if w["synchronized"] is True}, "reference"
+    for f in fallback:
+        fw = (f or {}).get("reference_windows") or (f or {}).get("windows") or []
+        if fw and all("synchronized" in w for w in fw):
+            return {iv_key(w) for w in fw if w["synchronized"] is True}, "vibrosync"
+    return None, None
+
+
+def deviations(res, ref, locked):
+    """(max |d speed|, max |d phase|) against the reference, matching windows by interval;
+    phases only in the intervals of `locked` (all when it is None)."""
+    by_iv = {iv_key(w): w for w in ref.get("windows", [])}
     ds, dp = None, None
     for w in res.get("windows", []):
-        r = by_iv.get(tuple(round(v, 9) for v in w["interval"]))
+        r = by_iv.get(iv_key(w))
         if r is None:
             continue
         for a, b in zip(w.get("speed_rpm", []), r.get("speed_rpm", [])):
             d = abs(a - b)
             ds = d if ds is None else max(ds, d)
+        if locked is not None and iv_key(w) not in locked:
+            continue
         for a, b in zip(w.get("phase_deg", []), r.get("phase_deg", [])):
             d = abs((a - b + 180.0) % 360.0 - 180.0)
             dp = d if dp is None else max(dp, d)
     return ds, dp
+
+
+def family(r):
+    """The method family of a row: "dp54" (vibrosync dp54, solve_ivp RK45, numba dp54) or
+    "dop853"."""
+    m = str(r.get("method", "")).lower()
+    if "dop853" in m:
+        return "dop853"
+    if "dp54" in m or "rk45" in m:
+        return "dp54"
+    return None
+
+
+def same_setting(a, b):
+    """Same method family, rtol and max step."""
+    def close(x, y, tol):
+        return isinstance(x, (int, float)) and isinstance(y, (int, float)) \
+            and abs(x - y) <= tol * max(abs(x), abs(y))
+    return family(a) is not None and family(a) == family(b) \
+        and close(a.get("rtol"), b.get("rtol"), 1e-9) \
+        and close(a.get("max_step"), b.get("max_step"), 1e-9)
 
 
 def fmt_e(v):
@@ -69,46 +119,60 @@ def main():
     vs = read(a.vibrosync)
     if vs is not None:
         vs["peer"] = "vibrosync (Rust), default"
-        rows.append(vs)
     same = []
     for p in a.vibrosync_same:
         r = read(p)
         if r is not None:
             r["peer"] = "vibrosync (Rust), peers' settings"
-            rows.append(r)
             same.append(r)
+    peers = []
     for p in a.peers:
         r = read(p)
         if r is None:
             print(f"note: {p} missing, left out", file=sys.stderr)
         else:
-            rows.append(r)
+            peers.append(r)
 
-    # Group by tolerance (in order of first appearance), vibrosync's row first in each group.
-    head, rest = rows[:1] if vs is not None else [], rows[1:] if vs is not None else rows
+    # vibrosync's default row first, then the peers with its method and setting, then the
+    # rest grouped by tolerance (in order of first appearance).
+    at_default = [r for r in peers if vs is not None and same_setting(r, vs)]
+    for r in at_default:
+        r["peer"] += " — same method and setting as vibrosync's default"
+    rest = same + [r for r in peers if r not in at_default]
     order = []
     for r in rest:
         if r.get("rtol") not in order:
             order.append(r.get("rtol"))
-    rows = head + sorted(rest, key=lambda r: order.index(r.get("rtol")))
+    rows = ([vs] if vs is not None else []) + at_default \
+        + sorted(rest, key=lambda r: order.index(r.get("rtol")))
+    vs_rows = ([vs] if vs is not None else []) + same
 
     def same_for(r):
-        for v in same:
-            if isinstance(v.get("rtol"), (int, float)) and isinstance(r.get("rtol"), (int, float)) \
-                    and abs(v["rtol"] - r["rtol"]) <= 1e-9 * abs(r["rtol"]):
+        for v in vs_rows:
+            if same_setting(v, r):
                 return v.get("wall_ms_median")
         return None
 
+    locked, src = locked_intervals(ref, [vs] + same)
     base = vs.get("wall_ms_median") if vs else None
     ref_name = f"{ref.get('peer', 'reference')} at rtol {ref.get('rtol', '?'):g}"
-    print(f"Reference for the deviation columns: {ref_name} "
-          "(all three schedule windows, both rotors).\n")
+    if locked is None:
+        rule = "phase over all windows (no synchronized flags available)"
+    else:
+        iv = ", ".join(f"[{k[0]:g}, {k[1]:g}]" for k in sorted(locked)) or "none"
+        whose = "reference" if src == "reference" else "vibrosync reference"
+        rule = (f"phases only over the windows where the {whose}'s rotors are synchronized "
+                f"(|drift| <= 5 deg and spread <= 90 deg over the window: {iv}), as "
+                "vibrosync's own accuracy counts them")
+    print(f"Reference for the deviation columns: {ref_name}; speeds over all three schedule "
+          f"windows, both rotors; {rule}.\n")
     print("| program | method / tolerance | wall median ms | wall min ms | RHS evaluations "
-          "| max \\|speed - ref\\| r/min | max \\|phase - ref\\| deg | median / vibrosync "
-          "| median / vibrosync same settings |")
+          "| max \\|speed - ref\\| r/min | max \\|phase - ref\\| deg "
+          f"({'all' if locked is None else 'synchronized'} windows) "
+          "| median / vibrosync | median / vibrosync same method and setting |")
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
-        ds, dp = deviations(r, ref)
+        ds, dp = deviations(r, ref, locked)
         med = r.get("wall_ms_median")
         ratio = f"{med / base:.2f}" if (base and med is not None) else "n/a"
         sm = same_for(r)

@@ -359,11 +359,20 @@ def _wrap_360(a):
     return 0.0 if w >= 360.0 else w
 
 
+# model.rs DEFAULT_MAX_DRIFT_DEG and DEFAULT_MAX_SPREAD_DEG (paper-fig9 sets no [analysis]):
+# a window is synchronized when the phase difference drifts by at most 5 deg over it (least-
+# squares slope times its length) and spans at most 90 deg peak to peak.
+MAX_DRIFT_DEG = 5.0
+MAX_SPREAD_DEG = 90.0
+
+
 def analyze(t, phi1, phi2):
-    """analysis.rs `analyze_window` (speeds and phase only) for every schedule interval.
+    """analysis.rs `analyze_window` (speeds, phase, drift, spread, synchronized) for every
+    schedule interval.
 
     `t`, `phi1`, `phi2`: sequences over the whole run (one sample per 1 ms grid point).
-    Returns a list of {"interval", "window", "speed_rpm", "phase_deg"}.
+    Returns a list of {"interval", "window", "speed_rpm", "phase_deg", "phase_drift_deg",
+    "phase_spread_deg", "synchronized"}.
     """
     eps = 1e-9
     out = []
@@ -377,7 +386,12 @@ def analyze(t, phi1, phi2):
         speed = [_slope(ts, p1) * rpm, _slope(ts, p2) * rpm]
         d = [math.degrees(x - y) for x, y in zip(p1, p2)]
         phase = [_wrap_360(sum(d) / len(d))]
-        out.append(dict(interval=[t0, t1], window=[a, b], speed_rpm=speed, phase_deg=phase))
+        drift = _slope(ts, d) * (b - a)
+        spread = max(d) - min(d)
+        locked = abs(drift) <= MAX_DRIFT_DEG and spread <= MAX_SPREAD_DEG
+        out.append(dict(interval=[t0, t1], window=[a, b], speed_rpm=speed, phase_deg=phase,
+                        phase_drift_deg=[drift], phase_spread_deg=[spread],
+                        synchronized=locked))
     return out
 
 

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Side-by-side timing of vibrosync and its Python peers on paper-fig9 (see README.md here).
 # Environment: REPEAT (peer repeats, default 5), VS_REPEAT (vibrosync repeats, default 20),
-# PEER_RTOL (default 1e-8; everything also runs at vibrosync's default rtol when it differs),
+# PEER_RTOL (default 1e-8; everything also runs at vibrosync's default rtol when it differs;
+# the peers also run with vibrosync's default method, rtol and max step),
 # KEEP=DIR to keep the JSON files there, VIBROSYNC=PATH for another binary.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -67,6 +68,41 @@ for r in "${rtols[@]}"; do
         peers+=("$tmp/numba-$r.json")
     fi
 done
+# The peers with vibrosync's default method and setting (read from its bench JSON): dp54 is
+# solve_ivp's RK45 and the numba dp54 port, dop853 solve_ivp's DOP853 and the numba dop853 port.
+if [ -f "$tmp/vibrosync.json" ]; then
+    read -r vs_m vs_r vs_h < <("$py" -c 'import json,sys
+d = json.load(open(sys.argv[1]))
+m = str(d.get("method", "")).split()[0] if d.get("method") else ""
+print(m or "?", d.get("rtol", "?"), d.get("max_step", "?"))' "$tmp/vibrosync.json")
+    case "$vs_m" in
+        dp54*) sp_m=RK45; nb_m=dp54 ;;
+        dop853*) sp_m=DOP853; nb_m=dop853 ;;
+        *) sp_m=""; nb_m="" ;;
+    esac
+    dup=0  # dop853 at max step 0.01 and a tolerance of the loop above: rows exist already
+    if [ "$nb_m" = dop853 ] && "$py" -c 'import sys; sys.exit(float(sys.argv[1]) != float(sys.argv[2]))' "$vs_h" "$PEER_MAX_STEP"; then
+        for r in "${rtols[@]}"; do
+            if "$py" -c 'import sys; sys.exit(float(sys.argv[1]) != float(sys.argv[2]))' "$r" "$vs_r"; then
+                dup=1
+            fi
+        done
+    fi
+    if [ -z "$sp_m" ]; then
+        echo "note: vibrosync's default method '$vs_m' has no peer; no same-method rows" >&2
+    elif [ "$dup" = 0 ]; then
+        echo "scipy peer, $sp_m rtol $vs_r max step $vs_h (vibrosync's default), $REPEAT runs..." >&2
+        "$py" benches/peers/scipy_peer.py --method "$sp_m" --repeat "$REPEAT" --rtol "$vs_r" \
+            --max-step "$vs_h" --json "$tmp/scipy-default.json" >&2
+        peers+=("$tmp/scipy-default.json")
+        if [ "$have_numba" = 1 ]; then
+            echo "numba peer, $nb_m rtol $vs_r max step $vs_h (vibrosync's default), $REPEAT runs..." >&2
+            "$py" benches/peers/numba_peer.py --method "$nb_m" --repeat "$REPEAT" --rtol "$vs_r" \
+                --max-step "$vs_h" --json "$tmp/numba-default.json" >&2
+            peers+=("$tmp/numba-default.json")
+        fi
+    fi
+fi
 echo "reference: scipy peer at rtol 1e-12..." >&2
 "$py" benches/peers/scipy_peer.py --repeat 1 --rtol 1e-12 --json "$tmp/reference.json" --quiet
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Peer 1: paper-fig9 with SciPy's solve_ivp (DOP853) on the plain-Python right-hand side.
+"""Peer 1: paper-fig9 with SciPy's solve_ivp (DOP853, or RK45) on the plain-Python right-hand side.
 
 Integrates interval by interval ([0, 3], [3, 30], [30, 40] s), applying the switching events
 at each interval start as vibrosync does (switch-off: open-stator flux jump), and samples all
@@ -14,6 +14,10 @@ state but the rotor angles, which vibrosync measures against the absolute scale 
 times 1 rad) while solve_ivp's scalar rtol also lets them err by rtol |phi|.
 `--phi-absolute` passes an rtol vector with 100 eps (solve_ivp's floor) for the two angles
 instead, the closest solve_ivp gets to vibrosync's rule. max_step = 0.01 s, vibrosync's default.
+
+`--method RK45` runs solve_ivp's Dormand-Prince 5(4) instead, the SciPy analogue of vibrosync's
+dp54 (same pair; SciPy's own controller without dopri5's stabilization, its own initial step
+selection and its own 4th-order interpolant), with the same tolerances.
 """
 
 import argparse
@@ -44,7 +48,7 @@ def tolerances(rtol, phi_absolute):
     return rtol, atol
 
 
-def simulate(params, packed, rtol, atol, max_step=MAX_STEP):
+def simulate(params, packed, rtol, atol, max_step=MAX_STEP, method="DOP853"):
     """One run of the whole schedule. Returns (samples (n, 20), nfev)."""
     grid, _ = model.sample_grid()
     out = np.empty((len(grid), model.N_STATES))
@@ -70,7 +74,7 @@ def simulate(params, packed, rtol, atol, max_step=MAX_STEP):
             rhs(yy.tolist(), dy, on1, on2, P)
             return dy
 
-        sol = solve_ivp(fun, (t0, t1), y, method="DOP853", rtol=rtol, atol=atol,
+        sol = solve_ivp(fun, (t0, t1), y, method=method, rtol=rtol, atol=atol,
                         t_eval=t_eval, max_step=max_step)
         if sol.status != 0:
             raise RuntimeError(f"solve_ivp failed on [{t0}, {t1}]: {sol.message}")
@@ -88,6 +92,8 @@ def main():
                     help="largest step, s (default 0.01, vibrosync's simulate default)")
     ap.add_argument("--phi-absolute", action="store_true",
                     help="rotor angles: absolute error only (rtol 100 eps), like vibrosync")
+    ap.add_argument("--method", choices=("DOP853", "RK45"), default="DOP853",
+                    help="solve_ivp method (default DOP853; RK45 = Dormand-Prince 5(4))")
     ap.add_argument("--json", help="write the results to this file")
     ap.add_argument("--quiet", action="store_true")
     a = ap.parse_args()
@@ -98,13 +104,13 @@ def main():
     walls = []
     for _ in range(max(1, a.repeat)):
         t_start = time.perf_counter()
-        samples, nfev = simulate(params, packed, rtol, atol, a.max_step)
+        samples, nfev = simulate(params, packed, rtol, atol, a.max_step, a.method)
         walls.append(time.perf_counter() - t_start)
     grid, _ = model.sample_grid()
     windows = model.analyze(grid, samples[:, model.PHI[0]], samples[:, model.PHI[1]])
     res = {
-        "peer": "scipy solve_ivp DOP853",
-        "method": "solve_ivp DOP853, plain-Python RHS",
+        "peer": f"scipy solve_ivp {a.method}",
+        "method": f"solve_ivp {a.method}, plain-Python RHS",
         "rtol": a.rtol,
         "atol": "rtol * nominal scale (1e-3 q, 1e-1 qd, 1 phi, 100 omega, 1 flux)"
         + ("; phi rtol 100 eps" if a.phi_absolute else ""),
@@ -131,7 +137,8 @@ def main():
             sp = " / ".join(f"{v:.6f}" for v in w["speed_rpm"])
             print(f"  [{w['interval'][0]:g}, {w['interval'][1]:g}] window "
                   f"[{w['window'][0]:g}, {w['window'][1]:g}]: {sp} r/min, "
-                  f"phase {w['phase_deg'][0]:.6f} deg")
+                  f"phase {w['phase_deg'][0]:.6f} deg"
+                  f"{'' if w.get('synchronized') else ' (not synchronized)'}")
 
 
 if __name__ == "__main__":
