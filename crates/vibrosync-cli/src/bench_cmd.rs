@@ -87,7 +87,7 @@ fn text_report(r: &BenchReport) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "bench {}: {} at rtol {:e}, max step {} s, {} runs of {} s, {} states x {} samples in memory",
+        "bench {}: {} at rtol {:.0e}, max step {} s, {} runs of {} s, {} states x {} samples in memory",
         r.scenario, r.method, r.rtol, r.max_step, r.repeat, r.duration_s, r.states, r.samples
     );
     let _ = writeln!(
@@ -102,34 +102,37 @@ fn text_report(r: &BenchReport) -> String {
     );
     let _ = writeln!(
         s,
-        "  accuracy vs {} at rtol {:e}: speeds {:.2e} r/min, phases {:.2e} deg",
+        "  accuracy vs {} at rtol {:.0e}: speeds {:.2e} r/min, phases {:.2e} deg (synchronized windows)",
         r.accuracy.reference_method,
         r.accuracy.reference_rtol,
         r.accuracy.speed_rpm,
         r.accuracy.phase_deg
     );
+    let list = |v: &[f64]| {
+        v.iter()
+            .map(|x| format!("{x:.4}"))
+            .collect::<Vec<_>>()
+            .join(" / ")
+    };
     for (w, rw) in r.windows.iter().zip(&r.reference_windows) {
+        let phase = if rw.synchronized == Some(true) {
+            format!(
+                ", 2alpha {} deg (reference {})",
+                list(&w.phase_deg),
+                list(&rw.phase_deg)
+            )
+        } else if rw.synchronized == Some(false) {
+            ", not synchronized (phase not a steady quantity, not counted)".to_string()
+        } else {
+            String::new()
+        };
         let _ = writeln!(
             s,
-            "  window [{}, {}] s: speeds {:?} r/min (ref {:?}), 2alpha {:?} deg (ref {:?})",
+            "  window [{}, {}] s: {} r/min (reference {}){phase}",
             w.window[0],
             w.window[1],
-            w.speed_rpm
-                .iter()
-                .map(|v| format!("{v:.4}"))
-                .collect::<Vec<_>>(),
-            rw.speed_rpm
-                .iter()
-                .map(|v| format!("{v:.4}"))
-                .collect::<Vec<_>>(),
-            w.phase_deg
-                .iter()
-                .map(|v| format!("{v:.4}"))
-                .collect::<Vec<_>>(),
-            rw.phase_deg
-                .iter()
-                .map(|v| format!("{v:.4}"))
-                .collect::<Vec<_>>(),
+            list(&w.speed_rpm),
+            list(&rw.speed_rpm),
         );
     }
     s
