@@ -2,8 +2,11 @@
 //!
 //! [`Dp54`] is the Dormand–Prince 5(4) pair with FSAL, standard step control and Hairer's
 //! 4th-order dense output (the method of `dopri5`). [`Dop853`] is the Dormand–Prince 8(5,3)
-//! pair with Hairer's 7th-order dense output (the method of `dop853`). [`Rk4`] is the classical fixed-step
-//! Runge–Kutta method with cubic Hermite interpolation, kept as a simple test oracle.
+//! pair with Hairer's 7th-order dense output (the method of `dop853`). [`Ark436`] is Kennedy &
+//! Carpenter's implicit-explicit additive pair `ARK4(3)6L[2]SA` for systems split into a stiff
+//! part that is linear in its own states and the rest ([`SplitSystem`]). [`Rk4`] is the
+//! classical fixed-step Runge–Kutta method with cubic Hermite interpolation, kept as a simple
+//! test oracle.
 //!
 //! Every call of [`Integrator::integrate`] ends exactly at `t1`: the caller integrates interval
 //! by interval and so steps exactly onto every switching time.
@@ -15,7 +18,9 @@
 
 use crate::error::{Error, Result};
 
+mod ark;
 mod dop853;
+pub use ark::{Ark436, SplitSystem};
 pub use dop853::Dop853;
 
 /// A first-order system dy/dt = f(t, y).
@@ -40,6 +45,11 @@ pub trait OdeSystem {
     /// integrator then re-evaluates f(t, y). Default: no change.
     fn after_step(&mut self, _t: f64, _y: &mut [f64]) -> bool {
         false
+    }
+    /// The system split into explicit and implicit parts, for IMEX methods ([`Ark436`]);
+    /// default: not split.
+    fn as_split(&mut self) -> Option<&mut dyn SplitSystem> {
+        None
     }
 }
 
