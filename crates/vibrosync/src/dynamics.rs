@@ -489,6 +489,73 @@ impl<'m> Dynamics<'m> {
         }
     }
 
+    /// The right-hand side split for an IMEX method ([`crate::integrator::Ark436`]): `fi`
+    /// gets the flux equations of the dynamic motors (zero elsewhere), which for the rotor
+    /// speed in `y` are linear in the four fluxes; `fe` gets everything else, with zero flux
+    /// rows (body, rotors and energy accumulators are explicit). fe + fi = [`Dynamics::rhs`].
+    pub fn rhs_split(
+        &self,
+        on: &[bool],
+        y: &[f64],
+        fe: &mut [f64],
+        fi: &mut [f64],
+        ws: &mut Workspace,
+    ) {
+        self.rhs(on, y, fe, ws);
+        fi.fill(0.0);
+        for o in self.layout.flux.iter().flatten() {
+            fi[*o..*o + 4].copy_from_slice(&fe[*o..*o + 4]);
+            fe[*o..*o + 4].fill(0.0);
+        }
+    }
+
+    /// Solves the implicit stage equation psi - a f_I(psi) = r of every dynamic motor in
+    /// place: `z` holds r on entry and the fluxes on return; its other components (the rotor
+    /// speed among them) are read, not changed. Quasi-static motors have no flux states.
+    ///
+    /// In complex form (psi_s = psi_sd + j psi_sq, psi_r likewise; model-notes §5, the
+    /// equations of [`Dynamics::rhs`]) the supplied motor is d psi / dt = L(omega) psi + u with
+    ///
+    /// ```text
+    /// L = [ -R_s L_r/D - j omega_s      R_s L_m/D                     ]    u = (sqrt(2) U, 0)
+    ///     [  R_r L_m/D                 -R_r L_s/D - j (omega_s - n_p omega) ]
+    /// ```
+    ///
+    /// so (I - a L) psi = r + a u is one 2 x 2 complex solve (Cramer's rule). With the stator
+    /// open, d psi_r / dt = lambda psi_r with lambda = -R_r / L_r - j (omega_s - n_p omega) and
+    /// d psi_s / dt = (L_m / L_r) d psi_r / dt: psi_r = r_r / (1 - a lambda), psi_s = r_s +
+    /// a (L_m / L_r) lambda psi_r.
+    pub fn solve_flux(&self, on: &[bool], a: f64, z: &mut [f64]) {
+        for (k, mc) in self.motors.iter().enumerate() {
+            let Some(o) = mc.flux else { continue };
+            let slip = mc.ws - mc.np * z[mc.omega];
+            let (rs, rr) = ((z[o], z[o + 1]), (z[o + 2], z[o + 3]));
+            let (ps, pr) = if on[k] {
+                // M = I - a L; right-hand side b = r + a u.
+                let m11 = (1.0 + a * mc.rs * mc.a_s, a * mc.ws);
+                let m12 = -a * mc.rs * mc.a_m;
+                let m21 = -a * mc.rr * mc.a_m;
+                let m22 = (1.0 + a * mc.rr * mc.a_r, a * slip);
+                let b1 = (rs.0 + a * mc.usd, rs.1);
+                let b2 = rr;
+                let det = cmul(m11, m22);
+                let inv = cinv((det.0 - m12 * m21, det.1));
+                let ps = cmul(csub(cmul(b1, m22), cscale(b2, m12)), inv);
+                let pr = cmul(csub(cmul(m11, b2), cscale(b1, m21)), inv);
+                (ps, pr)
+            } else {
+                let lambda = (-mc.rr * mc.inv_lr, -slip);
+                let pr = cmul(rr, cinv((1.0 - a * lambda.0, -a * lambda.1)));
+                let d = cscale(cmul(lambda, pr), a * mc.k_open);
+                ((rs.0 + d.0, rs.1 + d.1), pr)
+            };
+            z[o] = ps.0;
+            z[o + 1] = ps.1;
+            z[o + 2] = pr.0;
+            z[o + 3] = pr.1;
+        }
+    }
+
     /// [`Dynamics::mechanics`] with stack scratch of compile-time size N.
     #[inline(never)]
     fn mechanics_fixed<const N: usize>(
@@ -705,6 +772,25 @@ fn is_two_block(m: &[[f64; 4]; 4]) -> bool {
     outside
         .iter()
         .all(|&(r, c)| m[r][c] == 0.0 && m[c][r] == 0.0)
+}
+
+/// Complex product, difference, real scaling and reciprocal on (re, im) pairs.
+#[inline]
+fn cmul(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
+    (a.0 * b.0 - a.1 * b.1, a.0 * b.1 + a.1 * b.0)
+}
+#[inline]
+fn csub(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
+    (a.0 - b.0, a.1 - b.1)
+}
+#[inline]
+fn cscale(a: (f64, f64), s: f64) -> (f64, f64) {
+    (a.0 * s, a.1 * s)
+}
+#[inline]
+fn cinv(b: (f64, f64)) -> (f64, f64) {
+    let d = 1.0 / (b.0 * b.0 + b.1 * b.1);
+    (b.0 * d, -b.1 * d)
 }
 
 #[inline]

@@ -169,6 +169,9 @@ pub enum Method {
     Dop853,
     /// Classical fixed-step Runge–Kutta 4 (test oracle).
     Rk4,
+    /// Kennedy & Carpenter's IMEX pair `ARK4(3)6L[2]SA` with the motor fluxes implicit, step
+    /// control and order-3 dense output.
+    Ark436,
 }
 
 /// Integrator settings.
@@ -359,6 +362,11 @@ const DEFAULT_RTOL_DP54: f64 = 1e-9;
 /// accurate over a whole paper-fig9 run as dp54 at 1e-9, with 1.8x fewer evaluations
 /// (docs/model.md §3).
 const DEFAULT_RTOL_DOP853: f64 = 1e-10;
+/// Default relative tolerance of `ark436`, chosen by measurement: it keeps the steady-window
+/// speeds and phases of both built-in scenarios within 1e-3 r/min and deg of a tight dop853
+/// reference with a margin of 2 (at most 7e-5 on `paper-fig9`, 5e-4 on `paper-fig10`; the
+/// `paper-fig10` phase after the switch-off is the harder one).
+const DEFAULT_RTOL_ARK436: f64 = 2e-5;
 const DEFAULT_RK4_STEP: f64 = 1e-4;
 const DEFAULT_MAX_STEP: f64 = 0.01;
 const DEFAULT_MAX_STEPS: u64 = 50_000_000;
@@ -998,11 +1006,12 @@ impl Spec {
             Some("dp54") => Method::Dp54,
             None | Some("dop853") => Method::Dop853,
             Some("rk4") => Method::Rk4,
+            Some("ark436") => Method::Ark436,
             Some(o) => {
                 c.err(
                     "solver.method",
                     format!("\"{o}\""),
-                    "must be \"dp54\", \"dop853\" or \"rk4\"",
+                    "must be \"dp54\", \"dop853\", \"rk4\" or \"ark436\"",
                 );
                 Method::Dop853
             }
@@ -1016,10 +1025,12 @@ impl Spec {
                 Method::Dp54 => "dp54",
                 Method::Dop853 => "dop853",
                 Method::Rk4 => "rk4",
+                Method::Ark436 => "ark436",
             },
         );
         let rtol = s.rtol.unwrap_or(match method {
             Method::Dp54 => DEFAULT_RTOL_DP54,
+            Method::Ark436 => DEFAULT_RTOL_ARK436,
             _ => DEFAULT_RTOL_DOP853,
         });
         if c.finite("solver.rtol", rtol) && !(1e-14..=1e-2).contains(&rtol) {

@@ -3,7 +3,9 @@
 
 use crate::dynamics::{acc, Dynamics, Workspace};
 use crate::error::Result;
-use crate::integrator::{DenseStep, Dop853, Dp54, Integrator, OdeSystem, Rk4, Stats};
+use crate::integrator::{
+    Ark436, DenseStep, Dop853, Dp54, Integrator, OdeSystem, Rk4, SplitSystem, Stats,
+};
 use crate::model::{Method, Model, SolverOptions};
 
 /// Sampled time response of a run.
@@ -147,6 +149,20 @@ impl OdeSystem for System<'_, '_> {
         let l = &self.dynamics.layout;
         !(l.phi(0)..l.phi(0) + l.nr).contains(&i)
     }
+    fn as_split(&mut self) -> Option<&mut dyn SplitSystem> {
+        Some(self)
+    }
+}
+
+/// The flux equations of the dynamic motors are the implicit part (linear in the fluxes for a
+/// given rotor speed), everything else is explicit.
+impl SplitSystem for System<'_, '_> {
+    fn rhs_split(&mut self, _t: f64, y: &[f64], fe: &mut [f64], fi: &mut [f64]) {
+        self.dynamics.rhs_split(&self.on, y, fe, fi, &mut self.ws);
+    }
+    fn solve_implicit(&mut self, _t: f64, a: f64, z: &mut [f64]) {
+        self.dynamics.solve_flux(&self.on, a, z);
+    }
 }
 
 /// Runs the model with its schedule from t = 0 to its duration.
@@ -168,6 +184,7 @@ pub fn integrator_for(solver: &SolverOptions, rtol: f64) -> Box<dyn Integrator> 
         Method::Dp54 => Box::new(Dp54::new(rtol, solver.max_step, solver.max_steps)),
         Method::Dop853 => Box::new(Dop853::new(rtol, solver.max_step, solver.max_steps)),
         Method::Rk4 => Box::new(Rk4::new(solver.step)),
+        Method::Ark436 => Box::new(Ark436::new(rtol, solver.max_step, solver.max_steps)),
     }
 }
 
