@@ -33,7 +33,10 @@ fn parse_method(name: &str) -> Result<Method> {
         "dp54" => Method::Dp54,
         "dop853" => Method::Dop853,
         "rk4" => Method::Rk4,
-        o => anyhow::bail!("--method: must be \"dp54\", \"dop853\" or \"rk4\", got \"{o}\""),
+        "ark436" => Method::Ark436,
+        o => anyhow::bail!(
+            "--method: must be \"dp54\", \"dop853\", \"rk4\" or \"ark436\", got \"{o}\""
+        ),
     })
 }
 
@@ -169,6 +172,9 @@ fn wp_settings() -> Vec<(&'static str, Method, f64)> {
     for h in [6e-3, 4e-3, 2e-3, 1e-3] {
         v.push(("rk4", Method::Rk4, h));
     }
+    for r in [1e-3, 3e-4, 1e-4, 1e-5, 1e-6, 1e-7] {
+        v.push(("ark436", Method::Ark436, r));
+    }
     v
 }
 
@@ -261,7 +267,7 @@ fn work_precision(name: &str, model: &vibrosync::Model, args: &BenchArgs) -> Res
         "scenario": name,
         "repeat": args.repeat,
         "reference": {"method": "dop853", "rtol": WP_REFERENCE_RTOL},
-        "setting_meaning": "relative tolerance (dp54, dop853) or fixed step in s (rk4)",
+        "setting_meaning": "relative tolerance (dp54, dop853, ark436) or fixed step in s (rk4)",
         "error_meaning": "largest deviation from the reference of the steady-window speeds (r/min) and, in synchronized windows, phase differences (deg)",
         "points": points,
     });
@@ -270,7 +276,7 @@ fn work_precision(name: &str, model: &vibrosync::Model, args: &BenchArgs) -> Res
         serde_json::to_string_pretty(&json)?.as_bytes(),
     )?;
     let mut series = Vec::new();
-    for label in ["dp54", "dop853", "rk4"] {
+    for label in ["dp54", "dop853", "rk4", "ark436"] {
         let pts: Vec<&WpPoint> = points
             .iter()
             .filter(|p| p.method == label && p.error.is_none() && p.max_error > 0.0)

@@ -107,7 +107,7 @@ enum Command {
         /// Also write the results as JSON to this file.
         #[arg(long)]
         json: Option<PathBuf>,
-        /// Method: dp54, dop853 or rk4 (default: the fast setting, docs/performance.md).
+        /// Method: dp54, dop853, rk4 or ark436 (default: the fast setting, docs/performance.md).
         #[arg(long)]
         method: Option<String>,
         /// Relative tolerance (default: the fast setting).
