@@ -146,7 +146,10 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
 
     let mut windows: Option<Vec<WindowSummary>> = None;
     if plan.compute.simulation() {
-        match crate::simulate::simulate(model) {
+        // The physical state only: the sweep reports no energy balance, and the accumulators
+        // would cost a quarter of every evaluation.
+        let dynamics = crate::dynamics::Dynamics::with_energy(model, false);
+        match crate::simulate::simulate_dynamics(&dynamics, model.solver.rtol) {
             Ok(r) => {
                 let ws = analyze_windows(model, &r.trajectory);
                 match first_non_finite(&ws) {
