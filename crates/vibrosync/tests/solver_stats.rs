@@ -45,6 +45,10 @@ fn measured() -> BTreeMap<String, Stats> {
             physical(name, Method::Dop853, 1e-8, 0.01),
         );
         m.insert(
+            format!("bench {name} (ark436 rtol 3e-4 max_step 0.05)"),
+            physical(name, Method::Ark436, 3e-4, 0.05),
+        );
+        m.insert(
             format!("bench {name} (the fast setting)"),
             physical(name, FAST_METHOD, FAST_RTOL, FAST_MAX_STEP),
         );
