@@ -300,6 +300,7 @@ fn work_precision(name: &str, model: &vibrosync::Model, args: &BenchArgs) -> Res
             x_label: "log10 error (r/min and deg)".into(),
             y_label: "log10 wall time (ms)".into(),
             series,
+            shade_x: vec![(-3.0, -3.0, "goal: 1e-3".to_string())],
             ..Panel::default()
         }],
         columns: 1,
