@@ -90,8 +90,16 @@ fn text_report(r: &BenchReport) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "bench {}: {} at rtol {:.0e}, max step {} s, {} runs of {} s, {} states x {} samples in memory",
-        r.scenario, r.method, r.rtol, r.max_step, r.repeat, r.duration_s, r.states, r.samples
+        "bench {}: {} at rtol {:.0e}, max step {} s, {} runs of {} s, {} states x {} samples ({} Hz) in memory",
+        r.scenario,
+        r.method,
+        r.rtol,
+        r.max_step,
+        r.repeat,
+        r.duration_s,
+        r.states,
+        r.samples,
+        r.sample_rate_hz
     );
     let _ = writeln!(
         s,

@@ -112,6 +112,8 @@ pub struct BenchReport {
     pub states: usize,
     /// Samples recorded per run.
     pub samples: usize,
+    /// Sample rate of the recording (the scenario's `sample_rate`), Hz.
+    pub sample_rate_hz: f64,
     /// Simulated time, s.
     pub duration_s: f64,
     /// Deviation of the steady windows from the reference run.
@@ -280,6 +282,7 @@ pub fn measure(
         rejected: stats.rejected_steps,
         states: rec.dim,
         samples: rec.t.len(),
+        sample_rate_hz: 1.0 / model.sample_interval,
         duration_s: model.duration,
         accuracy: Accuracy {
             speed_rpm: ds,
