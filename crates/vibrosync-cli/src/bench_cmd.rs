@@ -43,8 +43,9 @@ fn parse_method(name: &str) -> Result<Method> {
 /// Runs the command.
 pub fn run(args: &BenchArgs) -> Result<()> {
     ensure!(
-        args.repeat >= 1,
-        "--repeat: must be >= 1, got {}",
+        (1..=bench::MAX_REPEAT).contains(&args.repeat),
+        "--repeat: must lie within [1, {}], got {}",
+        bench::MAX_REPEAT,
         args.repeat
     );
     if let Some(r) = args.rtol {
@@ -54,7 +55,33 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         );
     }
     if let Some(h) = args.max_step {
-        ensure!(h.is_finite() && h > 0.0, "--max-step: must be > 0, got {h}");
+        ensure!(
+            h.is_finite() && h >= bench::MIN_MAX_STEP,
+            "--max-step: must be >= {:e} s, got {h}",
+            bench::MIN_MAX_STEP
+        );
+    }
+    if args.work_precision {
+        for (given, opt) in [
+            (args.method.is_some(), "--method"),
+            (args.rtol.is_some(), "--rtol"),
+            (args.max_step.is_some(), "--max-step"),
+            (args.json.is_some(), "--json"),
+        ] {
+            ensure!(
+                !given,
+                "{opt}: cannot be combined with --work-precision, which runs every method over \
+                 its own range of tolerances and writes its JSON into --out"
+            );
+        }
+    }
+    if let Some(path) = args.json {
+        // Refuse an impossible target before the timed runs, not after them.
+        ensure!(
+            !path.is_dir(),
+            "--json: cannot write {}: it is a directory (give a file name)",
+            path.display()
+        );
     }
     let (spec, model) = crate::scenario_arg::load(args.scenario)?;
     let name = spec
@@ -111,13 +138,18 @@ fn text_report(r: &BenchReport) -> String {
         "  solver: {} RHS evaluations, {} steps, {} rejected",
         r.rhs_evaluations, r.steps, r.rejected
     );
+    let phases = if r.accuracy.phase_deg.is_nan() {
+        "phases not measured (no synchronized window)".to_string()
+    } else {
+        format!(
+            "phases {:.2e} deg (synchronized windows)",
+            r.accuracy.phase_deg
+        )
+    };
     let _ = writeln!(
         s,
-        "  accuracy vs {} at rtol {:.0e}: speeds {:.2e} r/min, phases {:.2e} deg (synchronized windows)",
-        r.accuracy.reference_method,
-        r.accuracy.reference_rtol,
-        r.accuracy.speed_rpm,
-        r.accuracy.phase_deg
+        "  accuracy vs {} at rtol {:.0e}: speeds {:.2e} r/min, {phases}",
+        r.accuracy.reference_method, r.accuracy.reference_rtol, r.accuracy.speed_rpm,
     );
     let list = |v: &[f64]| {
         v.iter()

@@ -82,7 +82,7 @@ fn work_precision_writes_table_json_and_picture_for_every_method() {
     );
     let csv = std::fs::read_to_string(dir.join("work-precision.csv")).unwrap();
     let rows: Vec<&str> = csv.lines().skip(1).collect();
-    for m in ["dp54", "dop853", "rk4"] {
+    for m in ["dp54", "dop853", "rk4", "ark436"] {
         assert!(
             rows.iter()
                 .filter(|r| r.starts_with(&format!("{m},")))
@@ -116,12 +116,34 @@ fn work_precision_writes_table_json_and_picture_for_every_method() {
 #[test]
 fn bad_arguments_name_the_option_the_value_and_the_rule() {
     for (args, needle) in [
-        (vec!["--repeat", "0"], "--repeat: must be >= 1, got 0"),
+        (
+            vec!["--repeat", "0"],
+            "--repeat: must lie within [1, 100000], got 0",
+        ),
+        (
+            vec!["--repeat", "1000000000000"],
+            "--repeat: must lie within [1, 100000], got 1000000000000",
+        ),
         (
             vec!["--rtol", "0.5"],
             "--rtol: must lie within [1e-14, 1e-2], got 0.5",
         ),
-        (vec!["--max-step=-1"], "--max-step: must be > 0, got -1"),
+        (
+            vec!["--max-step=-1"],
+            "--max-step: must be >= 1e-5 s, got -1",
+        ),
+        (
+            vec!["--method", "rk4"],
+            "method: must be an adaptive method",
+        ),
+        (
+            vec!["--work-precision", "--rtol", "1e-5"],
+            "--rtol: cannot be combined with --work-precision",
+        ),
+        (
+            vec!["--json", "."],
+            "--json: cannot write .: it is a directory",
+        ),
         (vec!["--method", "euler"], "--method: must be"),
         (vec!["no-such-scenario"], "no-such-scenario"),
     ] {

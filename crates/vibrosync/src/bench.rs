@@ -25,6 +25,11 @@ pub const FAST_RTOL: f64 = 1e-4;
 /// Largest step of the fast setting, s.
 pub const FAST_MAX_STEP: f64 = 0.05;
 
+/// Largest number of repetitions of one benchmark.
+pub const MAX_REPEAT: usize = 100_000;
+/// Smallest largest-step of a benchmark, s (a smaller one only exhausts the step budget).
+pub const MIN_MAX_STEP: f64 = 1e-5;
+
 /// How to run a benchmark.
 #[derive(Debug, Clone, Copy)]
 pub struct BenchSettings {
@@ -73,9 +78,11 @@ pub struct BenchWindow {
 pub struct Accuracy {
     /// Largest |speed - reference speed|, r/min.
     pub speed_rpm: f64,
-    /// Largest |phase - reference phase| (wrapped), deg.
+    /// Largest |phase - reference phase| (wrapped) over the synchronized windows, deg; NaN
+    /// (`null` in JSON) when no window is synchronized.
     pub phase_deg: f64,
-    /// Largest of the two (r/min and deg taken as commensurate, as the goal states them).
+    /// Largest of the two (r/min and deg taken as commensurate, as the goal states them; the
+    /// speed alone when no phase was measured).
     pub max: f64,
     /// Method of the reference run.
     pub reference_method: &'static str,
@@ -193,14 +200,24 @@ pub fn windows_of(dynamics: &Dynamics<'_>, record: &StateRecord) -> Vec<BenchWin
 /// Largest deviation of `run` from `reference`: (speed r/min, phase deg). Speeds count in
 /// every window; phases only in windows where the reference is synchronized (the mean phase
 /// of slipping rotors depends on where the window cuts the slip, not on the solver's accuracy).
+/// The phase is NaN when no window is synchronized (nothing was measured), and both are NaN
+/// when the two runs do not have the same windows.
 pub fn deviation(run: &[BenchWindow], reference: &[BenchWindow]) -> (f64, f64) {
-    let (mut ds, mut dp) = (0.0f64, 0.0f64);
+    if run.len() != reference.len()
+        || run.iter().zip(reference).any(|(a, b)| {
+            a.speed_rpm.len() != b.speed_rpm.len() || a.phase_deg.len() != b.phase_deg.len()
+        })
+    {
+        return (f64::NAN, f64::NAN);
+    }
+    let (mut ds, mut dp) = (0.0f64, f64::NAN);
     for (a, b) in run.iter().zip(reference) {
         for (x, y) in a.speed_rpm.iter().zip(&b.speed_rpm) {
             ds = ds.max((x - y).abs());
         }
         if b.synchronized == Some(true) {
             for (x, y) in a.phase_deg.iter().zip(&b.phase_deg) {
+                // f64::max ignores the NaN start value.
                 dp = dp.max(wrap_pm180(x - y).abs());
             }
         }
@@ -220,11 +237,11 @@ pub fn reference_windows(model: &Model, rtol: f64) -> Result<Vec<BenchWindow>> {
 /// Checks the settings: every violated rule with its setting and value.
 pub fn validate(settings: &BenchSettings) -> Result<()> {
     let mut bad = Vec::new();
-    if settings.repeat == 0 {
+    if !(1..=MAX_REPEAT).contains(&settings.repeat) {
         bad.push(FieldError {
             path: "repeat".into(),
-            value: "0".into(),
-            rule: "must be >= 1".into(),
+            value: settings.repeat.to_string(),
+            rule: format!("must lie within [1, {MAX_REPEAT}]"),
         });
     }
     if !(settings.rtol.is_finite() && (1e-14..=1e-2).contains(&settings.rtol)) {
@@ -234,11 +251,11 @@ pub fn validate(settings: &BenchSettings) -> Result<()> {
             rule: "must lie within [1e-14, 1e-2]".into(),
         });
     }
-    if !(settings.max_step.is_finite() && settings.max_step > 0.0) {
+    if !(settings.max_step.is_finite() && settings.max_step >= MIN_MAX_STEP) {
         bad.push(FieldError {
             path: "max_step".into(),
             value: settings.max_step.to_string(),
-            rule: "must be > 0".into(),
+            rule: format!("must be >= {MIN_MAX_STEP:e} s"),
         });
     }
     if !bad.is_empty() {
@@ -300,6 +317,19 @@ pub fn measure(
 /// tolerance `reference_factor` times tighter.
 pub fn bench(name: &str, model: &Model, settings: &BenchSettings) -> Result<BenchReport> {
     validate(settings)?;
+    let mut bad = Vec::new();
+    if settings.method == Method::Rk4 {
+        bad.push(FieldError {
+            path: "method".into(),
+            value: "\"rk4\"".into(),
+            rule: "must be an adaptive method (dp54, dop853, ark436): rk4 has a fixed step and no \
+                   tolerance to tighten for the reference; --work-precision runs it at fixed steps"
+                .into(),
+        });
+    }
+    if !bad.is_empty() {
+        return Err(Error::InvalidSettings(bad));
+    }
     let ref_rtol = (settings.rtol / settings.reference_factor).max(1e-14);
     let reference = reference_windows(model, ref_rtol)?;
     measure(name, model, settings, &reference, ref_rtol)

@@ -81,8 +81,9 @@ fn block_elimination_equals_the_cholesky_solve_of_the_assembled_matrix() {
                 }
                 let mut dy = vec![0.0; l.len];
                 d.rhs(&on, &y, &mut dy, &mut ws);
-                // Reference: M a = F with M assembled, the same forces (read back from the
-                // accelerations: F = M a_fast), then solved by Cholesky; compare a.
+                // Reference: the generalized forces F computed here independently of the fast
+                // path (checked against M a_fast, which must reproduce them), then M a = F
+                // solved by Cholesky with M assembled; compare a.
                 let m = d.mass_matrix(&y);
                 let nn = l.nb + n;
                 let a_fast: Vec<f64> = (0..l.nb)
@@ -115,6 +116,18 @@ fn block_elimination_equals_the_cholesky_solve_of_the_assembled_matrix() {
                         f[j]
                     );
                     f[j] = fq;
+                }
+                // Rotor rows, independently: T_e (reference motor equations) - f w - friction.
+                d.motor_outputs(&on, &y, &mut ws);
+                for (i, r) in model.rotors.iter().enumerate() {
+                    let w = y[l.omega(i)];
+                    let fr = ws.motor_out[r.motor].torque - r.shaft_damping * w - r.friction(w);
+                    assert!(
+                        (fr - f[l.nb + i]).abs() <= 1e-9 * fr.abs().max(1.0),
+                        "{n} rotors {dofs}: rotor force {i}: {fr} vs {}",
+                        f[l.nb + i]
+                    );
+                    f[l.nb + i] = fr;
                 }
                 let mut mm = m.clone();
                 cholesky_solve(&mut mm, &mut f, nn);
@@ -272,9 +285,9 @@ fn bad_benchmark_settings_are_errors_that_name_the_setting() {
         .unwrap_err()
         .to_string();
     for needle in [
-        "repeat: must be >= 1, got 0",
+        "repeat: must lie within [1, 100000], got 0",
         "rtol: must lie within [1e-14, 1e-2], got -1",
-        "max_step: must be > 0, got NaN",
+        "max_step: must be >= 1e-5 s, got NaN",
     ] {
         assert!(e.contains(needle), "{needle:?} not in {e:?}");
     }

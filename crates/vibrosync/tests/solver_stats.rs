@@ -7,6 +7,7 @@
 use std::collections::BTreeMap;
 use vibrosync::bench::{self, FAST_MAX_STEP, FAST_METHOD, FAST_RTOL};
 use vibrosync::dynamics::Dynamics;
+use vibrosync::induction_motor::MotorModel;
 use vibrosync::integrator::Stats;
 use vibrosync::model::{Method, SolverOptions};
 use vibrosync::scenarios::builtin;
@@ -18,8 +19,16 @@ const SNAPSHOT: &str = concat!(
 );
 
 fn physical(name: &str, method: Method, rtol: f64, max_step: f64) -> Stats {
-    let model = builtin(name).unwrap().validate().unwrap();
-    let d = Dynamics::with_energy(&model, false);
+    stats_of(
+        &builtin(name).unwrap().validate().unwrap(),
+        method,
+        rtol,
+        max_step,
+    )
+}
+
+fn stats_of(model: &vibrosync::Model, method: Method, rtol: f64, max_step: f64) -> Stats {
+    let d = Dynamics::with_energy(model, false);
     let solver = SolverOptions {
         method,
         max_step,
@@ -37,10 +46,6 @@ fn measured() -> BTreeMap<String, Stats> {
             simulate(&model).unwrap().stats,
         );
         m.insert(
-            format!("bench {name} (dp54 rtol 1e-4 max_step 0.05)"),
-            physical(name, Method::Dp54, 1e-4, 0.05),
-        );
-        m.insert(
             format!("bench {name} (dop853 rtol 1e-8 max_step 0.01)"),
             physical(name, Method::Dop853, 1e-8, 0.01),
         );
@@ -53,6 +58,27 @@ fn measured() -> BTreeMap<String, Stats> {
             physical(name, FAST_METHOD, FAST_RTOL, FAST_MAX_STEP),
         );
     }
+    // The kernel benchmark's other runs: quasi-static motors, and 80 s (which crosses the
+    // flux floor of the switched-off motor).
+    let mut qs = builtin("paper-fig9").unwrap().validate().unwrap();
+    for mt in &mut qs.motors {
+        mt.model = MotorModel::QuasiStatic;
+    }
+    m.insert(
+        "bench paper-fig9 quasi-static motors (the fast setting)".into(),
+        stats_of(&qs, FAST_METHOD, FAST_RTOL, FAST_MAX_STEP),
+    );
+    let mut long = builtin("paper-fig9").unwrap();
+    long.duration = 80.0;
+    m.insert(
+        "bench paper-fig9 for 80 s (the fast setting)".into(),
+        stats_of(
+            &long.validate().unwrap(),
+            FAST_METHOD,
+            FAST_RTOL,
+            FAST_MAX_STEP,
+        ),
+    );
     m
 }
 
