@@ -19,6 +19,7 @@
 use crate::error::{Error, Result};
 
 mod ark;
+mod control;
 mod dop853;
 pub use ark::{Ark436, SplitSystem};
 pub use dop853::Dop853;
@@ -51,17 +52,6 @@ pub trait OdeSystem {
     fn as_split(&mut self) -> Option<&mut dyn SplitSystem> {
         None
     }
-}
-
-/// Error scale of state `i`: rtol (max(|y|, |y_new|) + floor), or rtol floor for a state whose
-/// error is absolute.
-pub fn error_scale(sys: &dyn OdeSystem, rtol: f64, i: usize, y: f64, y_new: f64) -> f64 {
-    let mag = if sys.relative(i) {
-        y.abs().max(y_new.abs())
-    } else {
-        0.0
-    };
-    rtol * (mag + sys.scale(i))
 }
 
 /// Counters of an integration.
@@ -124,12 +114,10 @@ pub struct Dp54 {
     ynew: Vec<f64>,
     /// Dense-output coefficients, 5 blocks of length n.
     cont: Vec<f64>,
-    /// rtol for states measured relative to their magnitude, else 0.
-    w_rel: Vec<f64>,
-    /// rtol times the absolute floor of each state.
-    w_abs: Vec<f64>,
-    /// Error of the last accepted step (stabilized controller).
-    err_old: f64,
+    /// Error weights of the current call.
+    weights: control::Weights,
+    /// dopri5's stabilized controller (order-4 estimate).
+    control: control::Stabilized,
 }
 
 // Dormand & Prince (1980) coefficients.
@@ -184,9 +172,8 @@ impl Dp54 {
             ytmp: Vec::new(),
             ynew: Vec::new(),
             cont: Vec::new(),
-            w_rel: Vec::new(),
-            w_abs: Vec::new(),
-            err_old: 1e-4,
+            weights: control::Weights::default(),
+            control: control::Stabilized::for_order(4),
         }
     }
 
@@ -197,10 +184,7 @@ impl Dp54 {
             self.ytmp = vec![0.0; n];
             self.ynew = vec![0.0; n];
         }
-        self.w_rel = (0..n)
-            .map(|i| if sys.relative(i) { self.rtol } else { 0.0 })
-            .collect();
-        self.w_abs = (0..n).map(|i| self.rtol * sys.scale(i)).collect();
+        self.weights.prepare(sys, self.rtol, n);
     }
 }
 
@@ -299,12 +283,6 @@ impl Integrator for Dp54 {
         y: &mut [f64],
         observer: &mut dyn FnMut(&dyn DenseStep),
     ) -> Result<()> {
-        // dopri5's controller constants.
-        const SAFE: f64 = 0.9;
-        const BETA: f64 = 0.04;
-        const EXPO1: f64 = 0.2 - BETA * 0.75;
-        const FACC1: f64 = 1.0 / 0.2;
-        const FACC2: f64 = 1.0 / 10.0;
         let n = sys.dim();
         self.prepare(sys, n);
         if t1 <= t0 {
@@ -322,15 +300,7 @@ impl Integrator for Dp54 {
             if last {
                 h = t1 - t;
             }
-            if self.stats.steps + self.stats.rejected_steps >= self.max_steps {
-                return Err(Error::Integration {
-                    t,
-                    reason: format!(
-                        "step budget solver.max_steps = {} exhausted",
-                        self.max_steps
-                    ),
-                });
-            }
+            control::check_budget(&self.stats, self.max_steps, t)?;
             let mut ks = self.k.chunks_exact_mut(n);
             let (k1, k2, k3, k4, k5, k6, k7) = (
                 ks.next().unwrap(),
@@ -356,32 +326,17 @@ impl Integrator for Dp54 {
             stage(yn, y, h, &[k1, k3, k4, k5, k6], &[A71, A73, A74, A75, A76]);
             sys.rhs(t + h, yn, k7);
             self.stats.rhs_evaluations += 6;
-            let (w_rel, w_abs) = (&self.w_rel[..n], &self.w_abs[..n]);
-            let mut err = 0.0;
-            for i in 0..n {
-                let e = h
-                    * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
-                let sc = w_rel[i] * y[i].abs().max(yn[i].abs()) + w_abs[i];
-                err += (e / sc) * (e / sc);
-            }
-            let err = (err / n as f64).sqrt();
+            let err = self.weights.norm(y, yn, |i| {
+                h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i])
+            });
             if !err.is_finite() {
-                self.stats.rejected_steps += 1;
                 rejected = true;
-                h *= 0.1;
-                if h < 1e-14 * t.abs().max(1.0) {
-                    return Err(Error::Integration {
-                        t,
-                        reason: "non-finite state (NaN or infinity in the right-hand side)".into(),
-                    });
-                }
+                control::after_non_finite(&mut self.stats, &mut h, t)?;
                 continue;
             }
-            let fac11 = err.powf(EXPO1);
+            let fac11 = self.control.fac11(err);
             if err <= 1.0 {
-                // Stabilized step-size factor (dopri5): h_new = h / fac.
-                let fac = (fac11 / self.err_old.powf(BETA) / SAFE).clamp(FACC2, FACC1);
-                self.err_old = err.max(1e-4);
+                let h_next = self.control.accept(err, fac11, h);
                 // Dense output coefficients.
                 {
                     let (c0, r) = self.cont.split_at_mut(n);
@@ -422,7 +377,7 @@ impl Integrator for Dp54 {
                     return Ok(());
                 }
                 t += h;
-                let mut hn = (h / fac).min(self.max_step);
+                let mut hn = h_next.min(self.max_step);
                 if rejected {
                     hn = hn.min(h);
                 }
@@ -432,13 +387,8 @@ impl Integrator for Dp54 {
             } else {
                 self.stats.rejected_steps += 1;
                 rejected = true;
-                h /= FACC1.min(fac11 / SAFE);
-                if h < 1e-14 * t.abs().max(1.0) {
-                    return Err(Error::Integration {
-                        t,
-                        reason: "step size underflow".into(),
-                    });
-                }
+                h = self.control.reject(fac11, h);
+                control::check_underflow(h, t)?;
             }
         }
     }
@@ -600,8 +550,15 @@ mod tests {
             }
         }
         // A relative state's allowance grows with it, an absolute one's does not.
-        assert_eq!(error_scale(&Angles, 1e-9, 0, 3000.0, 3001.0), 1e-9 * 3002.0);
-        assert_eq!(error_scale(&Angles, 1e-9, 1, 3000.0, 3001.0), 1e-9);
+        let mut w = control::Weights::default();
+        w.prepare(&Angles, 1e-9, 2);
+        assert_eq!(w.scale(0, 3000.0, 3001.0), 1e-9 * 3001.0 + 1e-9);
+        assert_eq!(w.scale(1, 3000.0, 3001.0), 1e-9);
+        // The norm is the RMS of error / scale: errors of 1 and 2 scales give sqrt(2.5).
+        let e = w.norm(&[3000.0, 3000.0], &[3001.0, 3001.0], |i| {
+            [3.002e-6, 2e-9][i]
+        });
+        assert!((e - 2.5f64.sqrt()).abs() < 1e-9, "{e}");
     }
 
     /// Harmonic oscillator y'' = -w^2 y with a decaying third component z' = -a z.

@@ -36,6 +36,7 @@
 //! continuous (not C1) across steps. Step control: as [`super::Dp54`] (same error scale, dopri5's
 //! stabilized controller), with the exponent of the order-3 embedded solution.
 
+use super::control;
 use super::{DenseStep, Integrator, OdeSystem, Stats};
 use crate::error::{Error, Result};
 
@@ -201,12 +202,10 @@ pub struct Ark436 {
     ynew: Vec<f64>,
     /// Dense output: y_n and the coefficients of theta, theta^2, theta^3 (4 blocks of n).
     cont: Vec<f64>,
-    /// rtol for states measured relative to their magnitude, else 0.
-    w_rel: Vec<f64>,
-    /// rtol times the absolute floor of each state.
-    w_abs: Vec<f64>,
-    /// Error of the last accepted step (stabilized controller).
-    err_old: f64,
+    /// Error weights of the current call.
+    weights: control::Weights,
+    /// dopri5's stabilized controller (order-3 estimate).
+    control: control::Stabilized,
 }
 
 impl Ark436 {
@@ -226,9 +225,8 @@ impl Ark436 {
             z: Vec::new(),
             ynew: Vec::new(),
             cont: Vec::new(),
-            w_rel: Vec::new(),
-            w_abs: Vec::new(),
-            err_old: 1e-4,
+            weights: control::Weights::default(),
+            control: control::Stabilized::for_order(3),
         }
     }
 
@@ -242,10 +240,7 @@ impl Ark436 {
             self.ynew = vec![0.0; n];
             self.cont = vec![0.0; 4 * n];
         }
-        self.w_rel = (0..n)
-            .map(|i| if sys.relative(i) { self.rtol } else { 0.0 })
-            .collect();
-        self.w_abs = (0..n).map(|i| self.rtol * sys.scale(i)).collect();
+        self.weights.prepare(sys, self.rtol, n);
     }
 }
 
@@ -344,12 +339,6 @@ impl Integrator for Ark436 {
         y: &mut [f64],
         observer: &mut dyn FnMut(&dyn DenseStep),
     ) -> Result<()> {
-        // dopri5's controller constants, with the exponent of an order-3 error estimate.
-        const SAFE: f64 = 0.9;
-        const BETA: f64 = 0.04;
-        const EXPO1: f64 = 0.25 - BETA * 0.75;
-        const FACC1: f64 = 1.0 / 0.2;
-        const FACC2: f64 = 1.0 / 10.0;
         let Some(sys) = sys.as_split() else {
             return Err(Error::Integration {
                 t: t0,
@@ -376,15 +365,7 @@ impl Integrator for Ark436 {
             if last {
                 h = t1 - t;
             }
-            if self.stats.steps + self.stats.rejected_steps >= self.max_steps {
-                return Err(Error::Integration {
-                    t,
-                    reason: format!(
-                        "step budget solver.max_steps = {} exhausted",
-                        self.max_steps
-                    ),
-                });
-            }
+            control::check_budget(&self.stats, self.max_steps, t)?;
             // Stages 2..6: R_i from the earlier stages, the implicit solve, f at Z_i.
             let hg = h * GAMMA;
             for (i, ci) in C.iter().enumerate().skip(1) {
@@ -417,7 +398,6 @@ impl Integrator for Ark436 {
             // Solution y_n + h sum b_j k_j, error estimate h sum (b_j - bhat_j) k_j and its
             // scaled norm, in one pass.
             let yn = &mut self.ynew[..n];
-            let (w_rel, w_abs) = (&self.w_rel[..n], &self.w_abs[..n]);
             let ks = blocks(&self.k, n);
             let cb: [f64; S] = B.map(|b| h * b);
             let mut ce = [0.0; S];
@@ -433,27 +413,18 @@ impl Integrator for Ark436 {
                     e += ce[j] * ks[j][m];
                 }
                 yn[m] = y0[m] + s;
-                let sc = w_rel[m] * y0[m].abs().max(yn[m].abs()) + w_abs[m];
+                let sc = self.weights.scale(m, y0[m], yn[m]);
                 err += (e / sc) * (e / sc);
             }
             let err = (err / n as f64).sqrt();
             if !err.is_finite() {
-                self.stats.rejected_steps += 1;
                 rejected = true;
-                h *= 0.1;
-                if h < 1e-14 * t.abs().max(1.0) {
-                    return Err(Error::Integration {
-                        t,
-                        reason: "non-finite state (NaN or infinity in the right-hand side)".into(),
-                    });
-                }
+                control::after_non_finite(&mut self.stats, &mut h, t)?;
                 continue;
             }
-            let fac11 = err.powf(EXPO1);
+            let fac11 = self.control.fac11(err);
             if err <= 1.0 {
-                // Stabilized step-size factor (dopri5): h_new = h / fac.
-                let fac = (fac11 / self.err_old.powf(BETA) / SAFE).clamp(FACC2, FACC1);
-                self.err_old = err.max(1e-4);
+                let h_next = self.control.accept(err, fac11, h);
                 // Dense output: y_n, then h sum_j b*_jm k_j for m = 1..3.
                 {
                     let (c0, rest) = self.cont.split_at_mut(n);
@@ -497,7 +468,7 @@ impl Integrator for Ark436 {
                 sys.rhs_split(t, y, &mut self.fe[..n], &mut self.fi[..n]);
                 self.stats.rhs_evaluations += 1;
                 sum_stage(&mut self.k, &self.fe, &self.fi, 0, n);
-                let mut hn = (h / fac).min(self.max_step);
+                let mut hn = h_next.min(self.max_step);
                 if rejected {
                     hn = hn.min(h);
                 }
@@ -507,13 +478,8 @@ impl Integrator for Ark436 {
             } else {
                 self.stats.rejected_steps += 1;
                 rejected = true;
-                h /= FACC1.min(fac11 / SAFE);
-                if h < 1e-14 * t.abs().max(1.0) {
-                    return Err(Error::Integration {
-                        t,
-                        reason: "step size underflow".into(),
-                    });
-                }
+                h = self.control.reject(fac11, h);
+                control::check_underflow(h, t)?;
             }
         }
     }

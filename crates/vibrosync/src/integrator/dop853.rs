@@ -11,6 +11,7 @@
 //! No stiffness detection: the problem is not stiff (electrical poles near -270 1/s against
 //! steps of milliseconds, docs/model.md §3), so the test of `dop853.f` is left out.
 
+use super::control;
 use super::{DenseStep, Integrator, OdeSystem, Stats};
 use crate::error::{Error, Result};
 
@@ -291,6 +292,8 @@ pub struct Dop853 {
     /// sum_j b_j k_j.
     kb: Vec<f64>,
     cont: [Vec<f64>; 8],
+    /// Error weights of the current call.
+    weights: control::Weights,
 }
 
 impl Dop853 {
@@ -307,6 +310,7 @@ impl Dop853 {
             ynew: Vec::new(),
             kb: Vec::new(),
             cont: Default::default(),
+            weights: control::Weights::default(),
         }
     }
 
@@ -367,6 +371,7 @@ impl Integrator for Dop853 {
     ) -> Result<()> {
         let n = sys.dim();
         self.resize(n);
+        self.weights.prepare(sys, self.rtol, n);
         if t1 <= t0 {
             return Ok(());
         }
@@ -381,15 +386,7 @@ impl Integrator for Dop853 {
             if last {
                 h = t1 - t;
             }
-            if self.stats.steps + self.stats.rejected_steps >= self.max_steps {
-                return Err(Error::Integration {
-                    t,
-                    reason: format!(
-                        "step budget solver.max_steps = {} exhausted",
-                        self.max_steps
-                    ),
-                });
-            }
+            control::check_budget(&self.stats, self.max_steps, t)?;
             // Stages 2..12.
             for (s, row) in A.iter().enumerate() {
                 let s = s + 1;
@@ -406,7 +403,7 @@ impl Integrator for Dop853 {
             let (mut err5, mut err3) = (0.0, 0.0);
             combine(&mut self.ytmp, &self.k, ER);
             for (i, yi) in y.iter().enumerate() {
-                let sk = super::error_scale(sys, self.rtol, i, *yi, self.ynew[i]);
+                let sk = self.weights.scale(i, *yi, self.ynew[i]);
                 let e3 = self.kb[i] - BHH.iter().map(|&(j, b)| b * self.k[j][i]).sum::<f64>();
                 err5 += (self.ytmp[i] / sk) * (self.ytmp[i] / sk);
                 err3 += (e3 / sk) * (e3 / sk);
@@ -417,15 +414,8 @@ impl Integrator for Dop853 {
             }
             let err = h.abs() * err5 * (1.0 / (n as f64 * deno)).sqrt();
             if !err.is_finite() {
-                self.stats.rejected_steps += 1;
                 rejected = true;
-                h *= 0.1;
-                if h < 1e-14 * t.abs().max(1.0) {
-                    return Err(Error::Integration {
-                        t,
-                        reason: "non-finite state (NaN or infinity in the right-hand side)".into(),
-                    });
-                }
+                control::after_non_finite(&mut self.stats, &mut h, t)?;
                 continue;
             }
             let fac = (SAFETY * err.powf(-1.0 / 8.0)).clamp(FAC_MIN, FAC_MAX);
@@ -497,12 +487,7 @@ impl Integrator for Dop853 {
                 self.stats.rejected_steps += 1;
                 rejected = true;
                 h *= fac.min(1.0);
-                if h < 1e-14 * t.abs().max(1.0) {
-                    return Err(Error::Integration {
-                        t,
-                        reason: "step size underflow".into(),
-                    });
-                }
+                control::check_underflow(h, t)?;
             }
         }
     }

@@ -1,0 +1,130 @@
+//! What the adaptive integrators share: the error weights, dopri5's stabilized step-size
+//! controller, the step budget, and the handling of non-finite estimates and step underflow.
+
+use super::{OdeSystem, Stats};
+use crate::error::{Error, Result};
+
+/// Per-state error weights, computed once per call of `integrate`: the error scale of state
+/// `i` is `rel[i] max(|y|, |y_new|) + abs[i]`, with `rel[i] = rtol` for a relative state (0 for an
+/// absolute one, [`OdeSystem::relative`]) and `abs[i] = rtol scale(i)`.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Weights {
+    rel: Vec<f64>,
+    abs: Vec<f64>,
+}
+
+impl Weights {
+    /// The weights of `sys` at relative tolerance `rtol`.
+    pub(crate) fn prepare(&mut self, sys: &dyn OdeSystem, rtol: f64, n: usize) {
+        self.rel = (0..n)
+            .map(|i| if sys.relative(i) { rtol } else { 0.0 })
+            .collect();
+        self.abs = (0..n).map(|i| rtol * sys.scale(i)).collect();
+    }
+
+    /// RMS norm of the error estimate `err(i)` against the scale of each state.
+    #[inline]
+    pub(crate) fn norm(&self, y: &[f64], y_new: &[f64], err: impl Fn(usize) -> f64) -> f64 {
+        let n = y.len();
+        let (rel, abs, y_new) = (&self.rel[..n], &self.abs[..n], &y_new[..n]);
+        let mut sum = 0.0;
+        for i in 0..n {
+            let sc = rel[i] * y[i].abs().max(y_new[i].abs()) + abs[i];
+            let e = err(i) / sc;
+            sum += e * e;
+        }
+        (sum / n as f64).sqrt()
+    }
+
+    /// Scale of state `i` (for methods that accumulate their norm themselves).
+    #[inline]
+    pub(crate) fn scale(&self, i: usize, y: f64, y_new: f64) -> f64 {
+        self.rel[i] * y.abs().max(y_new.abs()) + self.abs[i]
+    }
+}
+
+/// dopri5's stabilized step-size controller (Hairer, Nørsett & Wanner, *Solving ODEs I*,
+/// §II.4, the code `dopri5` with its default beta = 0.04): safety 0.9, step factor within
+/// [0.2, 10], for an error estimate of order `q` the exponent 1/(q+1) - 0.75 beta on the new
+/// error and beta on the last accepted one.
+#[derive(Debug, Clone)]
+pub(crate) struct Stabilized {
+    expo1: f64,
+    err_old: f64,
+}
+
+const SAFE: f64 = 0.9;
+const BETA: f64 = 0.04;
+/// 1 / smallest factor.
+const FACC1: f64 = 1.0 / 0.2;
+/// 1 / largest factor.
+const FACC2: f64 = 1.0 / 10.0;
+
+impl Stabilized {
+    /// The controller for an error estimate of order `q` (4 for dp54's, 3 for ark436's).
+    pub(crate) fn for_order(q: u32) -> Self {
+        Stabilized {
+            expo1: 1.0 / f64::from(q + 1) - BETA * 0.75,
+            err_old: 1e-4,
+        }
+    }
+
+    /// err^expo1, computed once per step for [`Stabilized::accept`] or [`Stabilized::reject`].
+    #[inline]
+    pub(crate) fn fac11(&self, err: f64) -> f64 {
+        err.powf(self.expo1)
+    }
+
+    /// The next step after an accepted step `h` with error `err` (before the largest-step and
+    /// no-increase-after-rejection limits).
+    #[inline]
+    pub(crate) fn accept(&mut self, err: f64, fac11: f64, h: f64) -> f64 {
+        let fac = (fac11 / self.err_old.powf(BETA) / SAFE).clamp(FACC2, FACC1);
+        self.err_old = err.max(1e-4);
+        h / fac
+    }
+
+    /// The retried step after a rejected step `h`.
+    #[inline]
+    pub(crate) fn reject(&self, fac11: f64, h: f64) -> f64 {
+        h / FACC1.min(fac11 / SAFE)
+    }
+}
+
+/// Fails when the step budget is spent.
+#[inline]
+pub(crate) fn check_budget(stats: &Stats, max_steps: u64, t: f64) -> Result<()> {
+    if stats.steps + stats.rejected_steps >= max_steps {
+        return Err(Error::Integration {
+            t,
+            reason: format!("step budget solver.max_steps = {max_steps} exhausted"),
+        });
+    }
+    Ok(())
+}
+
+/// A non-finite error estimate: counts the rejection and shrinks the step tenfold; fails when
+/// the step underflows.
+pub(crate) fn after_non_finite(stats: &mut Stats, h: &mut f64, t: f64) -> Result<()> {
+    stats.rejected_steps += 1;
+    *h *= 0.1;
+    if *h < 1e-14 * t.abs().max(1.0) {
+        return Err(Error::Integration {
+            t,
+            reason: "non-finite state (NaN or infinity in the right-hand side)".into(),
+        });
+    }
+    Ok(())
+}
+
+/// Fails when a retried step has underflowed.
+#[inline]
+pub(crate) fn check_underflow(h: f64, t: f64) -> Result<()> {
+    if h < 1e-14 * t.abs().max(1.0) {
+        return Err(Error::Integration {
+            t,
+            reason: "step size underflow".into(),
+        });
+    }
+    Ok(())
+}
