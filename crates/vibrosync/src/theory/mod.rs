@@ -284,6 +284,13 @@ pub struct Coefficients {
 /// W_s = r_m eta sum_i s_i w_i s'_i, with weights w = (1, 1, r_psi^2, r_theta^2), signs
 /// s = (+, +, -, -), and c_i, s'_i the [`DofResponse`] cos and sin terms.
 pub fn coefficients(m: &Machine, omega: f64, formulas: Formulas) -> Coefficients {
+    coefficients_with(m, omega, formulas, true)
+}
+
+/// [`coefficients`] with or without the per-DOF details (`dofs`: natural frequency, xi, mu,
+/// gamma = atan2): the speed scans need only the sums W_c0, W_c, W_s0, W_s, and the details
+/// (an allocation and an atan2 per DOF) were most of a theory point's cost.
+fn coefficients_with(m: &Machine, omega: f64, formulas: Formulas, details: bool) -> Coefficients {
     let names = ["x", "y", "psi", "theta"];
     let r_psi = m.r_psi();
     let r_theta = m.r_theta();
@@ -291,7 +298,7 @@ pub fn coefficients(m: &Machine, omega: f64, formulas: Formulas) -> Coefficients
     let sign = [1.0, 1.0, -1.0, -1.0];
     let r_m = m.r_m();
     let (mut wc0, mut wc, mut ws0, mut ws) = (0.0, 0.0, 0.0, 0.0);
-    let mut dofs = Vec::with_capacity(4);
+    let mut dofs = Vec::with_capacity(if details { 4 } else { 0 });
     for j in 0..4 {
         let inertia = m.dof_inertia(j);
         let k = m.stiffness[j];
@@ -305,7 +312,6 @@ pub fn coefficients(m: &Machine, omega: f64, formulas: Formulas) -> Coefficients
         let mu = 1.0 - (wn / omega).powi(2);
         // 2 xi_i omega_i / omega_m0 = f_i / (inertia_i omega_m0), defined without a spring too.
         let s = f / (inertia * omega);
-        let gamma = s.atan2(mu);
         let (ct, st) = match formulas {
             Formulas::Corrected => {
                 let d2 = mu * mu + s * s;
@@ -320,15 +326,17 @@ pub fn coefficients(m: &Machine, omega: f64, formulas: Formulas) -> Coefficients
         wc += sign[j] * weight[j] * ct;
         ws0 += weight[j] * st;
         ws += sign[j] * weight[j] * st;
-        dofs.push(DofResponse {
-            dof: names[j],
-            natural_frequency: wn,
-            xi,
-            mu,
-            gamma,
-            cos_term: ct,
-            sin_term: st,
-        });
+        if details {
+            dofs.push(DofResponse {
+                dof: names[j],
+                natural_frequency: wn,
+                xi,
+                mu,
+                gamma: s.atan2(mu),
+                cos_term: ct,
+                sin_term: st,
+            });
+        }
     }
     Coefficients {
         omega_m0: omega,
@@ -731,7 +739,7 @@ fn branch_angle(
     branch: Branch,
     formulas: Formulas,
 ) -> (Option<f64>, f64) {
-    let co = coefficients(m, omega, formulas);
+    let co = coefficients_with(m, omega, formulas, false);
     let (tr1, tr2) = residual_torques(m, on, omega, &co);
     let t_c = m.m0 * m.radius * m.radius * omega * omega * co.w_c;
     let ratio = (tr1 - tr2) / t_c;
@@ -776,14 +784,22 @@ pub fn configuration(m: &Machine, on: [bool; 2], opts: &Options) -> Configuratio
         let (ta, ratio) = branch_angle(m, on, omega, br, opts.formulas);
         match ta {
             Some(ta) => {
-                let co = coefficients(m, omega, opts.formulas);
+                let co = coefficients_with(m, omega, opts.formulas, false);
                 (Some(u(m, on, omega, ta, &co)[0]), ratio)
             }
             None => (None, ratio),
         }
     };
     // Running speed: highest sign change of u_1 with cos 2alpha = 0, refined by bisection.
-    let u1_free = |w: f64| u(m, on, w, 0.5 * PI, &coefficients(m, w, opts.formulas))[0];
+    let u1_free = |w: f64| {
+        u(
+            m,
+            on,
+            w,
+            0.5 * PI,
+            &coefficients_with(m, w, opts.formulas, false),
+        )[0]
+    };
     if let Some(k) = (0..n - 1)
         .rev()
         .find(|&k| u1_free(grid[k]) * u1_free(grid[k + 1]) <= 0.0)
