@@ -10,17 +10,8 @@ use vibrosync::scenarios::builtin;
 use vibrosync::simulate::StateRecord;
 use vibrosync::Model;
 
-/// Deterministic pseudo-random numbers in [-1, 1).
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
-}
+mod common;
+use common::Lcg;
 
 /// paper-fig9 with `n` rotors, each with its own motor, spread along the axis (and off the
 /// axis, so that every coupling term of the body mass matrix is present), unequal masses.
