@@ -144,8 +144,10 @@ pub struct Workspace {
     s: Vec<f64>,
     /// Electromagnetic torque per motor of the last evaluation, N m.
     torque: Vec<f64>,
-    /// Motor outputs of the last evaluation (filled by [`Dynamics::rhs`] when the energy
-    /// accumulators are integrated, and by [`Dynamics::motor_outputs`]).
+    /// (electrical input, copper losses) per motor of the last evaluation, W (only when the
+    /// energy accumulators are integrated).
+    power: Vec<(f64, f64)>,
+    /// Motor outputs (torque, current, powers) filled by [`Dynamics::motor_outputs`].
     pub motor_out: Vec<MotorOutput>,
 }
 
@@ -329,6 +331,7 @@ impl<'m> Dynamics<'m> {
             r: vec![0.0; nr],
             s: vec![0.0; nr * nr],
             torque: vec![0.0; nm],
+            power: vec![(0.0, 0.0); nm],
             motor_out: vec![MotorOutput::default(); nm],
         }
     }
@@ -384,6 +387,7 @@ impl<'m> Dynamics<'m> {
     /// with the constants folded; a test checks that both agree).
     #[inline]
     fn motor_torques(&self, on: &[bool], y: &[f64], dy: &mut [f64], ws: &mut Workspace) {
+        let energy = self.layout.with_energy;
         for (k, mc) in self.motors.iter().enumerate() {
             let w = y[mc.omega];
             ws.torque[k] = match mc.flux {
@@ -400,6 +404,11 @@ impl<'m> Dynamics<'m> {
                         d[1] = -mc.rs * isq - mc.ws * psd;
                         d[2] = -mc.rr * ird + slip * prq;
                         d[3] = -mc.rr * irq - slip * prd;
+                        if energy {
+                            let copper =
+                                mc.rs * (isd * isd + isq * isq) + mc.rr * (ird * ird + irq * irq);
+                            ws.power[k] = (1.5 * mc.usd * isd, 1.5 * copper);
+                        }
                         mc.tk * (psq * prd - psd * prq)
                     } else {
                         let drd = -mc.rr * mc.inv_lr * prd + slip * prq;
@@ -408,11 +417,25 @@ impl<'m> Dynamics<'m> {
                         d[1] = mc.k_open * drq;
                         d[2] = drd;
                         d[3] = drq;
+                        if energy {
+                            let (ird, irq) = (prd * mc.inv_lr, prq * mc.inv_lr);
+                            ws.power[k] = (0.0, 1.5 * mc.rr * (ird * ird + irq * irq));
+                        }
                         0.0
                     }
                 }
-                None if on[k] => self.model.motors[k].params.torque_eq18(w),
-                None => 0.0,
+                None if on[k] => {
+                    let p = &self.model.motors[k].params;
+                    if energy {
+                        let ss = p.steady_state(w);
+                        ws.power[k] = (ss.power_in, ss.copper_loss);
+                    }
+                    p.torque_eq18(w)
+                }
+                None => {
+                    ws.power[k] = (0.0, 0.0);
+                    0.0
+                }
             };
         }
     }
@@ -461,14 +484,14 @@ impl<'m> Dynamics<'m> {
         };
         let l = &self.layout;
         if l.with_energy {
-            self.motor_outputs(on, y, ws);
+            // The motor powers come from the same evaluation as the torques (motor_torques).
             let e = l.energy;
             dy[e + acc::SUPPORT] = support_power;
             dy[e + acc::SHAFT] = shaft_power;
-            for (k, o) in ws.motor_out.iter().enumerate() {
-                dy[e + acc::PER_MOTOR + 3 * k] = o.power_in;
-                dy[e + acc::PER_MOTOR + 3 * k + 1] = o.copper_loss;
-                dy[e + acc::PER_MOTOR + 3 * k + 2] = o.torque * y[self.motors[k].omega];
+            for (k, &(power_in, copper)) in ws.power.iter().enumerate() {
+                dy[e + acc::PER_MOTOR + 3 * k] = power_in;
+                dy[e + acc::PER_MOTOR + 3 * k + 1] = copper;
+                dy[e + acc::PER_MOTOR + 3 * k + 2] = ws.torque[k] * y[self.motors[k].omega];
             }
         }
     }

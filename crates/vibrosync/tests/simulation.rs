@@ -8,17 +8,8 @@ use vibrosync::scenarios::builtin;
 use vibrosync::simulate::{simulate, simulate_with};
 use vibrosync::spec::{SolverSpec, Spec};
 
-/// Deterministic pseudo-random numbers in [-1, 1).
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
-}
+mod common;
+use common::Lcg;
 
 /// Gaussian elimination with partial pivoting (test-side reference solver).
 fn solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Vec<f64> {
@@ -149,6 +140,7 @@ fn check_against_eq9(eta: f64) {
         }
         let mut dy = vec![0.0; y.len()];
         dynamics.rhs(&on, &y, &mut dy, &mut ws);
+        dynamics.motor_outputs(&on, &y, &mut ws);
         let te = [ws.motor_out[0].torque, ws.motor_out[1].torque];
         let ours: Vec<f64> = (0..4)
             .map(|j| dy[l.qd(j)])
