@@ -123,9 +123,9 @@ fn configuration(s: &mut String, k: usize, c: &Configuration) {
         let _ = writeln!(
             s,
             "   operating range searched: {:.1}-{:.1} r/min; running speed {:.3} r/min, |T_D/T_C| there {:.4}",
-            vibrosync::analysis::rpm(c.speed_range[0]),
-            vibrosync::analysis::rpm(c.speed_range[1]),
-            vibrosync::analysis::rpm(c.running_speed),
+            vibrosync::units::rpm(c.speed_range[0]),
+            vibrosync::units::rpm(c.speed_range[1]),
+            vibrosync::units::rpm(c.running_speed),
             c.sync_ratio
         );
     }

@@ -125,7 +125,7 @@ fn answers(f: &DesignFindings) -> Vec<(String, String)> {
 }
 
 fn deg360(a: f64) -> f64 {
-    vibrosync::analysis::for_display_360(a, 2)
+    vibrosync::units::for_display_360(a, 2)
 }
 
 fn brief(s: &Option<vibrosync::design::StateBrief>) -> String {

@@ -3,9 +3,9 @@
 use crate::plot::{draw_figure, draw_figure_with, Figure, FigureOptions, Panel, Series, Style};
 use anyhow::{Context, Result};
 use std::path::Path;
-use vibrosync::analysis::rpm;
 use vibrosync::dynamics::point_displacement;
 use vibrosync::simulate::{SimulationResult, Trajectory};
+use vibrosync::units::rpm;
 use vibrosync::Model;
 
 /// How the phase difference is wrapped.

@@ -76,7 +76,7 @@ pub fn trajectory_csv(model: &Model, r: &SimulationResult) -> String {
                 s,
                 ",{:.9e},{:.6}",
                 tr.phi(n, i),
-                vibrosync::analysis::rpm(tr.omega(n, i))
+                vibrosync::units::rpm(tr.omega(n, i))
             );
         }
         for k in 1..tr.nr {
@@ -122,7 +122,7 @@ pub fn print_summary(model: &Model, s: &Summary) {
             .phase_deg
             .iter()
             .map(|v| match w.synchronized {
-                Some(true) => format!("{:.2}", vibrosync::analysis::for_display_360(*v, 2)),
+                Some(true) => format!("{:.2}", vibrosync::units::for_display_360(*v, 2)),
                 _ => "-".into(),
             })
             .collect();

@@ -6,6 +6,7 @@
 use crate::dynamics::point_displacement;
 use crate::model::{Model, Resolved};
 use crate::simulate::{EnergyBalance, SimulationResult, Trajectory};
+use crate::units::{deg, rpm, wrap_360, wrap_pm180};
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -82,56 +83,6 @@ pub struct Summary {
     pub energy: EnergyBalance,
     /// Integrator statistics.
     pub solver: SolverSummary,
-}
-
-/// Radians to degrees.
-pub fn deg(x: f64) -> f64 {
-    x.to_degrees()
-}
-
-/// Wraps an angle in degrees to [0, 360).
-pub fn wrap_360(a: f64) -> f64 {
-    let w = a.rem_euclid(360.0);
-    if w >= 360.0 {
-        0.0
-    } else {
-        w
-    }
-}
-
-/// An angle in [0, 360) for printing with `decimals` decimals: values that would print as 360
-/// print as 0.
-pub fn for_display_360(a: f64, decimals: i32) -> f64 {
-    let w = wrap_360(a);
-    if w >= 360.0 - 0.5 * 10f64.powi(-decimals) {
-        0.0
-    } else {
-        w
-    }
-}
-
-/// Wraps an angle in degrees to (-180, 180].
-pub fn wrap_pm180(a: f64) -> f64 {
-    let w = wrap_360(a);
-    if w > 180.0 {
-        w - 360.0
-    } else {
-        w
-    }
-}
-
-/// Angular speed in rad/s to r/min.
-pub fn rpm(w: f64) -> f64 {
-    w * 60.0 / (2.0 * std::f64::consts::PI)
-}
-
-/// A number in the shortest readable form (scientific notation for very small or large values).
-pub fn fmt_num(v: f64) -> String {
-    if v != 0.0 && (v.abs() < 1e-3 || v.abs() >= 1e6) {
-        format!("{v:e}")
-    } else {
-        format!("{}", (v * 1e9).round() / 1e9)
-    }
 }
 
 /// Half the peak-to-peak value of a sampled signal, with the extremes refined by a parabola
@@ -374,18 +325,6 @@ pub fn analyze_run(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn wrapping() {
-        assert_eq!(wrap_360(-10.0), 350.0);
-        assert_eq!(wrap_360(720.0), 0.0);
-        assert_eq!(wrap_pm180(190.0), -170.0);
-        assert_eq!(wrap_pm180(180.0), 180.0);
-        assert_eq!(wrap_pm180(-180.0), 180.0);
-        assert_eq!(for_display_360(359.9999, 2), 0.0);
-        assert_eq!(for_display_360(359.99, 2), 359.99);
-        assert_eq!(for_display_360(-0.001, 1), 0.0);
-    }
 
     #[test]
     fn half_peak_to_peak_of_a_coarsely_sampled_sine() {

@@ -8,12 +8,13 @@
 //! scenario integrated with a tolerance 1000 times tighter (dop853), computed in the same call.
 //! See `docs/performance.md`.
 
-use crate::analysis::{analyze_windows, wrap_pm180};
+use crate::analysis::analyze_windows;
 use crate::dynamics::Dynamics;
 use crate::error::{Error, FieldError, Result};
 use crate::integrator::Stats;
 use crate::model::{Method, Model, SolverOptions};
 use crate::simulate::{integrator_for, simulate_states, StateRecord, Trajectory};
+use crate::units::wrap_pm180;
 use serde::Serialize;
 use std::time::Instant;
 

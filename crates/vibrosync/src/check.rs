@@ -2,10 +2,11 @@
 //! all motors on, each motor failing in turn) and turns them into findings. The averaged
 //! theory's findings are added where the machine is of the paper's geometry.
 
-use crate::analysis::{analyze_windows, wrap_pm180, WindowSummary};
+use crate::analysis::{analyze_windows, WindowSummary};
 use crate::error::Result;
 use crate::model::{Dof, Model, Source, SwitchEvent};
 use crate::simulate::{simulate, SimulationResult};
+use crate::units::wrap_pm180;
 use serde::Serialize;
 
 pub use crate::theory::Motion;
@@ -174,8 +175,7 @@ pub fn simulated_check(model: &Model) -> Result<(SimulatedCheck, CheckRuns)> {
     let alt = w_alt.last().cloned().unwrap_or_else(|| last.clone());
     let start_independent = match (last.synchronized, alt.synchronized) {
         (Some(true), Some(true)) => Some((0..last.phase_deg.len()).all(|k| {
-            crate::analysis::wrap_pm180(last.phase_deg[k] - alt.phase_deg[k]).abs()
-                <= SAME_STATE_DEG
+            crate::units::wrap_pm180(last.phase_deg[k] - alt.phase_deg[k]).abs() <= SAME_STATE_DEG
         })),
         (None, _) | (_, None) => None,
         _ => Some(false),
@@ -187,7 +187,7 @@ pub fn simulated_check(model: &Model) -> Result<(SimulatedCheck, CheckRuns)> {
         let n = tr.len();
         n > 1 && tr.nr > 1 && {
             let d = |s: usize| (tr.phi(s, 0) - tr.phi(s, 1)).to_degrees();
-            crate::analysis::wrap_pm180(d(0) - d(n - 1)).abs() > lock_tolerance_deg
+            crate::units::wrap_pm180(d(0) - d(n - 1)).abs() > lock_tolerance_deg
         }
     };
     let time_to_lock_s = if last.synchronized == Some(true) && start_independent == Some(true) {

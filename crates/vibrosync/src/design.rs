@@ -186,7 +186,7 @@ fn theory_findings(model: &Model, sim: &SimulatedCheck) -> TheoryFindings {
             f.synchronize_text = format!(
                 "Theory: yes. Synchronization condition |T_C| >= |T_D| (eq. 22): |T_C| = {:.4} N m, |T_D| = {} N m, margin |T_C|/|T_D| = {}; coefficient of synchronization ability zeta = {:.3} (eq. 23).",
                 q.T_C.abs(),
-                crate::analysis::fmt_num(q.T_D.abs()),
+                crate::units::fmt_num(q.T_D.abs()),
                 if margin.is_finite() { format!("{margin:.1}") } else { "infinite (T_D = 0: symmetric machine)".into() },
                 q.zeta
             );
@@ -195,7 +195,7 @@ fn theory_findings(model: &Model, sim: &SimulatedCheck) -> TheoryFindings {
                 .result
                 .phase_deg
                 .first()
-                .map_or(f64::NAN, |&p| crate::analysis::for_display_360(p, 2));
+                .map_or(f64::NAN, |&p| crate::units::for_display_360(p, 2));
             let sim_speed = sim
                 .startup
                 .result
@@ -205,7 +205,7 @@ fn theory_findings(model: &Model, sim: &SimulatedCheck) -> TheoryFindings {
                 .unwrap_or(f64::NAN);
             f.state_text = format!(
                 "Theory: stable 2alpha0 = {:.2} deg at {:.2} r/min, {}. Simulation: 2alpha = {:.2} deg at {:.2} r/min ({}).",
-                crate::analysis::for_display_360(q.two_alpha_deg, 2),
+                crate::units::for_display_360(q.two_alpha_deg, 2),
                 q.speed_rpm,
                 motion_name(s.motion),
                 sim_phase,
@@ -426,7 +426,7 @@ pub fn design_findings(model: &Model, sim: SimulatedCheck) -> DesignFindings {
     ));
     if theory.applies {
         if let (Some(tp), Some(sp)) = (&theory.stable, sim.startup.result.phase_deg.first()) {
-            let dphi = crate::analysis::wrap_pm180(tp.two_alpha_deg - sp).abs();
+            let dphi = crate::units::wrap_pm180(tp.two_alpha_deg - sp).abs();
             let dn = (tp.speed_rpm - sim.startup.result.speed_rpm[0]).abs();
             assumptions.push(format!(
                 "Theory against simulation (all motors on): speed differs by {dn:.3} r/min, 2alpha by {dphi:.3} deg ({}).",

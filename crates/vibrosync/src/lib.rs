@@ -24,6 +24,7 @@ pub mod simulate;
 pub mod spec;
 pub mod sweep;
 pub mod theory;
+pub mod units;
 
 pub use error::{Error, FieldError, Result};
 pub use model::Model;

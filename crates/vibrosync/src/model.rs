@@ -248,13 +248,13 @@ impl Resolved {
             format!(
                 "{} = {}{unit} ({how})",
                 self.name,
-                crate::analysis::fmt_num(self.value)
+                crate::units::fmt_num(self.value)
             )
         } else {
             format!(
                 "{} = {}{unit} ({how}) — {}",
                 self.name,
-                crate::analysis::fmt_num(self.value),
+                crate::units::fmt_num(self.value),
                 self.note
             )
         }

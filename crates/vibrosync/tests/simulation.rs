@@ -378,7 +378,7 @@ fn dop853_reproduces_the_dp54_run_of_paper_fig9() {
                 wb.speed_rpm[i]
             );
         }
-        let d = vibrosync::analysis::wrap_pm180(wa.phase_deg[0] - wb.phase_deg[0]);
+        let d = vibrosync::units::wrap_pm180(wa.phase_deg[0] - wb.phase_deg[0]);
         assert!(
             d.abs() < 0.01,
             "phase {} vs {}",
@@ -421,7 +421,7 @@ fn converged(name: &str) {
                 wb.speed_rpm[i]
             );
         }
-        let d = vibrosync::analysis::wrap_pm180(wa.phase_deg[0] - wb.phase_deg[0]);
+        let d = vibrosync::units::wrap_pm180(wa.phase_deg[0] - wb.phase_deg[0]);
         assert!(
             d.abs() < 0.01,
             "{name} phase {} vs {}",

@@ -441,7 +441,7 @@ fn theory_columns_follow_the_paper_at_its_two_experiments() {
     );
     let a = t.numbers("w1_theory_2alpha_deg").expect("2alpha");
     assert!((a[0] - 180.0).abs() < 10.0, "{a:?}");
-    assert!(vibrosync::analysis::wrap_pm180(a[1]).abs() < 10.0, "{a:?}");
+    assert!(vibrosync::units::wrap_pm180(a[1]).abs() < 10.0, "{a:?}");
     assert!(t.column("w1_synchronized").is_none());
 }
 

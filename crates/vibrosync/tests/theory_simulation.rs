@@ -4,8 +4,9 @@
 //! docs/theory.md documents a larger bound (the (m1 - m2) l0 inertial coupling that eq. (9)
 //! omits; it vanishes for eta = 1).
 
-use vibrosync::analysis::{analyze_windows, wrap_pm180};
+use vibrosync::analysis::analyze_windows;
 use vibrosync::theory::{self, Options};
+use vibrosync::units::wrap_pm180;
 
 /// Motor 1 on at 0 s, motor 2 on at 3 s, motor 2 off at 40 s, end at 70 s.
 fn case(eta: f64, r_psi: f64) -> vibrosync::Model {

@@ -3,8 +3,9 @@
 
 use super::theory_adapter::{self, TheoryPoint};
 use super::Plan;
-use crate::analysis::{analyze_windows, wrap_pm180, WindowSummary};
+use crate::analysis::{analyze_windows, WindowSummary};
 use crate::model::Model;
+use crate::units::wrap_pm180;
 
 /// The result of one point: its index in the grid and its cells (column, text) in order.
 #[derive(Debug, Clone, PartialEq)]

@@ -54,7 +54,7 @@ impl TheoryPoint {
         }
         match (self.stable, self.two_alpha_deg) {
             (true, Some(a)) => {
-                let a = crate::analysis::wrap_360(a);
+                let a = crate::units::wrap_360(a);
                 if !(90.0..=270.0).contains(&a) {
                     Region::I
                 } else {
@@ -111,7 +111,7 @@ pub fn evaluate(model: &Model, on: &[bool]) -> Result<TheoryPoint, String> {
             TheoryPoint {
                 synchronizable: true,
                 stable,
-                two_alpha_deg: stable.then(|| crate::analysis::wrap_360(q.two_alpha_deg)),
+                two_alpha_deg: stable.then(|| crate::units::wrap_360(q.two_alpha_deg)),
                 speed_rpm: q.speed_rpm,
                 tc_nm: q.T_C,
                 td_nm: q.T_D,

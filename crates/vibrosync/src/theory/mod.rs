@@ -589,12 +589,12 @@ pub fn quantities(
         vec![(f64::NAN, f64::NAN); 3]
     };
     let stable = eig.iter().all(|z| z.0 < 0.0);
-    let tad = crate::analysis::wrap_360(two_alpha.to_degrees());
+    let tad = crate::units::wrap_360(two_alpha.to_degrees());
     Quantities {
         omega_m0: omega,
-        speed_rpm: crate::analysis::rpm(omega),
+        speed_rpm: crate::units::rpm(omega),
         two_alpha_deg: tad,
-        two_alpha_deg_pm180: crate::analysis::wrap_pm180(tad),
+        two_alpha_deg_pm180: crate::units::wrap_pm180(tad),
         T_e0: [te1, te2],
         k_e0: [ke1, ke2],
         T_C: t_c,
@@ -655,7 +655,7 @@ pub enum Motion {
 impl Motion {
     /// Motion type of a phase difference in degrees.
     pub fn of(two_alpha_deg: f64) -> Motion {
-        let a = crate::analysis::wrap_pm180(two_alpha_deg).abs();
+        let a = crate::units::wrap_pm180(two_alpha_deg).abs();
         if a < 45.0 {
             Motion::Circle
         } else if a > 135.0 {
@@ -901,7 +901,7 @@ pub fn configuration(m: &Machine, on: [bool; 2], opts: &Options) -> Configuratio
         ),
         None if cfg.sync_ratio > 1.0 => format!(
             "no synchronized state: |T_D| > |T_C| at the running speed {:.1} r/min (|T_D/T_C| = {:.3}), condition (22) fails",
-            crate::analysis::rpm(cfg.running_speed),
+            crate::units::rpm(cfg.running_speed),
             cfg.sync_ratio
         ),
         None if cfg.steady_states.is_empty() => {

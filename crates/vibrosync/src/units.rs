@@ -1,0 +1,80 @@
+//! Units, angles and number formatting: the bottom layer of the library, used by every other
+//! module (model, theory, analysis, the front ends) and depending on none of them.
+
+/// Radians to degrees.
+pub fn deg(x: f64) -> f64 {
+    x.to_degrees()
+}
+
+/// Wraps an angle in degrees to [0, 360).
+pub fn wrap_360(a: f64) -> f64 {
+    let w = a.rem_euclid(360.0);
+    if w >= 360.0 {
+        0.0
+    } else {
+        w
+    }
+}
+
+/// An angle in [0, 360) for printing with `decimals` decimals: values that would print as 360
+/// print as 0.
+pub fn for_display_360(a: f64, decimals: i32) -> f64 {
+    let w = wrap_360(a);
+    if w >= 360.0 - 0.5 * 10f64.powi(-decimals) {
+        0.0
+    } else {
+        w
+    }
+}
+
+/// Wraps an angle in degrees to (-180, 180].
+pub fn wrap_pm180(a: f64) -> f64 {
+    let w = wrap_360(a);
+    if w > 180.0 {
+        w - 360.0
+    } else {
+        w
+    }
+}
+
+/// Angular speed in rad/s to r/min.
+pub fn rpm(w: f64) -> f64 {
+    w * 60.0 / (2.0 * std::f64::consts::PI)
+}
+
+/// A number in the shortest readable form (scientific notation for very small or large values).
+pub fn fmt_num(v: f64) -> String {
+    if v != 0.0 && (v.abs() < 1e-3 || v.abs() >= 1e6) {
+        format!("{v:e}")
+    } else {
+        format!("{}", (v * 1e9).round() / 1e9)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wrapping() {
+        assert_eq!(wrap_360(-10.0), 350.0);
+        assert_eq!(wrap_360(720.0), 0.0);
+        assert_eq!(wrap_pm180(190.0), -170.0);
+        assert_eq!(wrap_pm180(180.0), 180.0);
+        assert_eq!(wrap_pm180(-180.0), 180.0);
+        assert_eq!(for_display_360(359.9999, 2), 0.0);
+        assert_eq!(for_display_360(359.99, 2), 359.99);
+        assert_eq!(for_display_360(-0.001, 1), 0.0);
+    }
+
+    #[test]
+    fn speed_and_number_formatting() {
+        assert!((rpm(2.0 * std::f64::consts::PI) - 60.0).abs() < 1e-12);
+        assert_eq!(deg(std::f64::consts::PI), 180.0);
+        assert_eq!(fmt_num(0.0), "0");
+        assert_eq!(fmt_num(230.0), "230");
+        assert_eq!(fmt_num(0.1 + 0.2), "0.3");
+        assert_eq!(fmt_num(2.5e-4), "2.5e-4");
+        assert_eq!(fmt_num(1.6e6), "1.6e6");
+    }
+}
