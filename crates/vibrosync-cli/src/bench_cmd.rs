@@ -233,7 +233,9 @@ fn work_precision(name: &str, model: &vibrosync::Model, args: &BenchArgs) -> Res
             ..BenchSettings::default()
         };
         if method == Method::Rk4 {
-            m.solver.step = setting;
+            m = model.variant("work-precision rk4 step", |s| {
+                s.solver.get_or_insert_with(Default::default).step = Some(setting);
+            })?;
         } else {
             b.rtol = setting;
         }

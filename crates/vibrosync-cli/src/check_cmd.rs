@@ -286,7 +286,7 @@ fn pictures(
         crate::plot_sim::simulation_panel(mk, rk, &d)?;
         figs.push_str(&img_tag(
             &d.join("simulation.png"),
-            &format!("{} switched off", model.motors[k].name),
+            &format!("{} switched off", model.machine().motors()[k].name),
         )?);
     }
     Ok(figs)
@@ -303,7 +303,7 @@ pub fn run(args: &CheckArgs) -> Result<()> {
             println!("{line}");
         }
     } else {
-        println!("design check of {}\n", model.name);
+        println!("design check of {}\n", model.name());
         for (q, a) in &qa {
             println!("{q}\n  {a}\n");
         }
@@ -329,8 +329,8 @@ h2{{border-bottom:1px solid #ccc}}figure{{margin:1em 0}}img{{max-width:100%;bord
 table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:3px 8px;text-align:right}}\
 .q{{font-weight:bold;margin-top:1em}}pre{{background:#f6f6f6;padding:1em;overflow:auto;font-size:12px}}</style></head><body>\
 <h1>Design check: {name}</h1><p>{desc}</p>",
-        name = esc(&model.name),
-        desc = esc(&model.description)
+        name = esc(model.name()),
+        desc = esc(model.machine().description())
     );
     for (q, a) in &qa {
         let _ = write!(html, "<h2>{}</h2><p>{}</p>", esc(q), esc(a));

@@ -96,12 +96,14 @@ fn wrapped_with_breaks(t: &[f64], diff: &[f64], wrap: Wrap) -> (Vec<f64>, Vec<f6
 /// Vertical markers at the switching times; labelled ("M2 on") when `labelled`.
 fn event_markers(model: &Model, labelled: bool) -> Vec<(f64, f64, String)> {
     model
+        .run()
         .event_times()
         .into_iter()
         .map(|te| {
             let label = if labelled {
                 model
-                    .schedule
+                    .run()
+                    .schedule()
                     .iter()
                     .filter(|e| e.t == te)
                     .map(|e| switch_label(model, e))
@@ -125,12 +127,16 @@ pub fn simulation_panel(model: &Model, result: &SimulationResult, out: &Path) ->
     let tr = &result.trajectory;
     let n = tr.len();
     let t = tr.t.clone();
-    let x_range = Some((0.0, model.duration.max(t.last().copied().unwrap_or(0.0))));
+    let x_range = Some((
+        0.0,
+        model.run().duration().max(t.last().copied().unwrap_or(0.0)),
+    ));
     let time = "time t (s)".to_string();
     let mut panels = Vec::new();
     let motor_name = |k: usize| {
         model
-            .motors
+            .machine()
+            .motors()
             .get(k)
             .map(|m| m.name.clone())
             .unwrap_or_else(|| format!("motor {}", k + 1))
@@ -143,7 +149,8 @@ pub fn simulation_panel(model: &Model, result: &SimulationResult, out: &Path) ->
                 "rotor {} ({})",
                 i + 1,
                 model
-                    .rotors
+                    .machine()
+                    .rotors()
                     .get(i)
                     .map(|r| motor_name(r.motor))
                     .unwrap_or_default()
@@ -203,7 +210,7 @@ pub fn simulation_panel(model: &Model, result: &SimulationResult, out: &Path) ->
     });
 
     // Responses at the named points, in mm.
-    for p in &model.points {
+    for p in model.machine().points() {
         let disp: Vec<[f64; 3]> =
             tr.q.iter()
                 .map(|q| point_displacement(q, &p.position))
@@ -259,14 +266,15 @@ pub fn simulation_panel(model: &Model, result: &SimulationResult, out: &Path) ->
         p.title = format!("({}) {}", panel_letter(i), p.title);
     }
     let schedule: Vec<String> = model
-        .schedule
+        .run()
+        .schedule()
         .iter()
         .map(|e| format!("{} at {} s", switch_label(model, e), e.t))
         .collect();
     let title = if schedule.is_empty() {
-        format!("{}: simulated run", model.name)
+        format!("{}: simulated run", model.name())
     } else {
-        format!("{}: simulated run ({})", model.name, schedule.join(", "))
+        format!("{}: simulated run ({})", model.name(), schedule.join(", "))
     };
     let fig = Figure {
         title,
@@ -320,7 +328,7 @@ pub fn orbit_figure(
         f64::INFINITY
     };
     // One sample more than a period, so that the orbit closes.
-    let begin = (end - period - model.sample_interval).max(start_window);
+    let begin = (end - period - model.run().sample_interval()).max(start_window);
     let samples: Vec<usize> = (0..tr.len())
         .filter(|&s| tr.t[s] >= begin - 1e-12 && tr.t[s] <= end + 1e-12)
         .collect();
@@ -330,7 +338,8 @@ pub fn orbit_figure(
         format!("t = {begin:.2} to {end:.2} s")
     };
     let mut panels: Vec<Panel> = model
-        .points
+        .machine()
+        .points()
         .iter()
         .map(|p| {
             let d: Vec<[f64; 3]> = samples
@@ -372,7 +381,7 @@ pub fn orbit_figure(
     }
     let columns = panels.len().min(3);
     let fig = Figure {
-        title: format!("{}: orbits of the named points ({span})", model.name),
+        title: format!("{}: orbits of the named points ({span})", model.name()),
         panels,
         columns,
         panel_size: (460, 440),
@@ -383,7 +392,8 @@ pub fn orbit_figure(
 /// "motor2 on" / "motor2 off" for a switching event.
 fn switch_label(model: &Model, e: &vibrosync::model::SwitchEvent) -> String {
     let name = model
-        .motors
+        .machine()
+        .motors()
         .get(e.motor)
         .map(|m| m.name.as_str())
         .unwrap_or("motor");
@@ -396,8 +406,13 @@ mod tests {
 
     #[test]
     fn simulation_and_orbit_pictures() {
-        let (_, mut model) = crate::scenario_arg::load("paper-fig9").expect("built-in scenario");
-        model.duration = 8.0;
+        let (_, model) = crate::scenario_arg::load("paper-fig9").expect("built-in scenario");
+        let model = model
+            .variant("the first 8 s", |s| {
+                s.duration = 8.0;
+                s.schedule.retain(|e| e.t <= 8.0);
+            })
+            .expect("valid variant");
         let result = vibrosync::simulate::simulate(&model).expect("simulation");
         let dir = std::env::temp_dir().join(format!("vibrosync-plot-sim-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
@@ -417,7 +432,10 @@ mod tests {
         let img = image::open(dir.join("orbits.png"))
             .expect("PNG decodes")
             .to_rgb8();
-        assert_eq!(img.width(), 460 * model.points.len().clamp(1, 3) as u32);
+        assert_eq!(
+            img.width(),
+            460 * model.machine().points().len().clamp(1, 3) as u32
+        );
         if std::env::var_os("VIBROSYNC_KEEP_TEST_PLOTS").is_none() {
             let _ = std::fs::remove_dir_all(&dir);
         }

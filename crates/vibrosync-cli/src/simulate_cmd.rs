@@ -25,17 +25,12 @@ pub struct SimulateArgs<'a> {
 
 /// Runs a model and builds its summary.
 pub fn run_model(model: &Model, rtol: Option<f64>) -> Result<(SimulationResult, Summary)> {
-    let mut model = model.clone();
-    if let Some(r) = rtol {
-        model.solver.rtol = r;
-        if let Some(p) = model.resolved.iter_mut().find(|p| p.name == "solver.rtol") {
-            p.value = r;
-            p.source = vibrosync::model::Source::Scenario;
-            p.note = "set by --rtol".into();
-        }
-    }
+    let model = match rtol {
+        Some(r) => model.with_rtol(r, "set by --rtol")?,
+        None => model.clone(),
+    };
     let model = &model;
-    let rtol = model.solver.rtol;
+    let rtol = model.run().solver().rtol;
     let start = std::time::Instant::now();
     let result = simulate_with(model, rtol)?;
     let wall = start.elapsed().as_secs_f64();
@@ -55,15 +50,15 @@ pub fn trajectory_csv(model: &Model, r: &SimulationResult) -> String {
     for k in 1..tr.nr {
         head.push(format!("phase_1_{}_deg", k + 1));
     }
-    for d in &model.body.dofs {
+    for d in &model.machine().body().dofs {
         head.push(format!("{}_{}", d.name(), d.unit()));
     }
-    for p in &model.points {
+    for p in model.machine().points() {
         for a in ["x", "y", "z"] {
             head.push(format!("{}_{}_m", p.name, a));
         }
     }
-    for m in &model.motors {
+    for m in model.machine().motors() {
         head.push(format!("torque_{}_nm", m.name));
         head.push(format!("current_{}_a", m.name));
     }
@@ -82,10 +77,10 @@ pub fn trajectory_csv(model: &Model, r: &SimulationResult) -> String {
         for k in 1..tr.nr {
             let _ = write!(s, ",{:.6}", (tr.phi(n, 0) - tr.phi(n, k)).to_degrees());
         }
-        for d in &model.body.dofs {
+        for d in &model.machine().body().dofs {
             let _ = write!(s, ",{:.9e}", tr.q[n][d.index()]);
         }
-        for p in &model.points {
+        for p in model.machine().points() {
             let u = point_displacement(&tr.q[n], &p.position);
             let _ = write!(s, ",{:.9e},{:.9e},{:.9e}", u[0], u[1], u[2]);
         }
@@ -102,9 +97,9 @@ pub fn print_summary(model: &Model, s: &Summary) {
     println!(
         "scenario {}: {} rotors, {} motors, {:.1} s",
         s.scenario,
-        model.rotors.len(),
-        model.motors.len(),
-        model.duration
+        model.machine().rotors().len(),
+        model.machine().motors().len(),
+        model.run().duration()
     );
     let defaults: Vec<String> = s
         .parameters

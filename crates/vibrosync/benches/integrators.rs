@@ -12,7 +12,7 @@ use std::cell::RefCell;
 use std::time::Instant;
 use vibrosync::dynamics::{Dynamics, Workspace};
 use vibrosync::integrator::{Dop853, Dp54, Integrator, OdeSystem};
-use vibrosync::model::SwitchEvent;
+use vibrosync::spec::SwitchSpec;
 
 type V = ode_solvers::DVector<f64>;
 
@@ -54,23 +54,17 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() {
-    let mut model = vibrosync::scenarios::builtin("paper-fig9")
-        .unwrap()
-        .validate()
-        .unwrap();
-    model.schedule = vec![
-        SwitchEvent {
+    // Both motors on at t = 0, rotor 2 starting 1 rad ahead.
+    let mut spec = vibrosync::scenarios::builtin("paper-fig9").unwrap();
+    spec.schedule = ["motor1", "motor2"]
+        .map(|motor| SwitchSpec {
             t: 0.0,
-            motor: 0,
-            on: true,
-        },
-        SwitchEvent {
-            t: 0.0,
-            motor: 1,
-            on: true,
-        },
-    ];
-    model.rotors[1].initial_angle = 1.0;
+            motor: motor.into(),
+            action: "on".into(),
+        })
+        .to_vec();
+    spec.rotors[1].initial_angle = Some(1.0);
+    let model = spec.validate().unwrap();
     let t_end = 10.0;
     let d = Dynamics::new(&model);
     let y0 = d.initial_state();

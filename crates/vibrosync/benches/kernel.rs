@@ -14,7 +14,6 @@ use criterion::{
 use std::time::Duration;
 use vibrosync::bench::{run_once, FAST_MAX_STEP, FAST_METHOD, FAST_RTOL};
 use vibrosync::dynamics::Dynamics;
-use vibrosync::induction_motor::MotorModel;
 use vibrosync::integrator::Stats;
 use vibrosync::model::SolverOptions;
 use vibrosync::simulate::StateRecord;
@@ -45,7 +44,7 @@ fn fast(model: &Model) -> SolverOptions {
     SolverOptions {
         method: FAST_METHOD,
         max_step: FAST_MAX_STEP,
-        ..model.solver
+        ..*model.run().solver()
     }
 }
 
@@ -58,13 +57,13 @@ fn print_stats(case: &str, model: &Model, dynamics: &Dynamics<'_>, stats: &Stats
     eprintln!(
         "{case}: {} s, {} rotors, {} states: {} rhs evaluations, {} steps ({} rejected), \
          {:.1} evaluations per simulated second",
-        model.duration,
-        model.rotors.len(),
+        model.run().duration(),
+        model.machine().rotors().len(),
         dynamics.layout.len,
         stats.rhs_evaluations,
         stats.steps,
         stats.rejected_steps,
-        stats.rhs_evaluations as f64 / model.duration
+        stats.rhs_evaluations as f64 / model.run().duration()
     );
 }
 
@@ -154,10 +153,13 @@ fn rhs(c: &mut Criterion) {
 
 fn fig9_run(c: &mut Criterion) {
     let dynamic = validate(fig9());
-    let mut quasi = dynamic.clone();
-    for m in &mut quasi.motors {
-        m.model = MotorModel::QuasiStatic;
-    }
+    let quasi = dynamic
+        .variant("quasi-static motors", |s| {
+            for m in &mut s.motors {
+                m.model = Some("quasi-static".into());
+            }
+        })
+        .unwrap();
     let mut g = c.benchmark_group("fig9_run");
     g.sample_size(10)
         .sampling_mode(SamplingMode::Flat)

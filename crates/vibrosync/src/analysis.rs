@@ -161,9 +161,10 @@ pub fn analyze_window(
         .collect();
     let nr = traj.nr;
     let nm = traj.nm;
-    let on = model.motors_on_at(interval[0]);
+    let on = model.run().motors_on_at(interval[0]);
     let motors_on = model
-        .motors
+        .machine()
+        .motors()
         .iter()
         .zip(&on)
         .filter(|(_, &o)| o)
@@ -212,8 +213,8 @@ pub fn analyze_window(
         w.phase_deg_pm180.push(wrap_pm180(mean));
         w.phase_drift_deg.push(drift);
         w.phase_spread_deg.push(hi - lo);
-        if !(drift.abs() <= model.analysis.max_drift_deg
-            && hi - lo <= model.analysis.max_spread_deg)
+        if !(drift.abs() <= model.run().analysis().max_drift_deg
+            && hi - lo <= model.run().analysis().max_spread_deg)
         {
             locked = false;
         }
@@ -225,12 +226,12 @@ pub fn analyze_window(
         w.synchronized = Some(locked);
         w.settled = Some(locked && settled);
     }
-    for d in &model.body.dofs {
+    for d in &model.machine().body().dofs {
         let v: Vec<f64> = idx.iter().map(|&s| traj.q[s][d.index()]).collect();
         w.amplitudes
             .insert(format!("{}_{}", d.name(), d.unit()), half_peak_to_peak(&v));
     }
-    for p in &model.points {
+    for p in model.machine().points() {
         let disp: Vec<[f64; 3]> = idx
             .iter()
             .map(|&s| point_displacement(&traj.q[s], &p.position))
@@ -254,11 +255,11 @@ pub fn analyze_window(
 /// Analyses every schedule interval of a run.
 pub fn analyze_windows(model: &Model, traj: &Trajectory) -> Vec<WindowSummary> {
     let mut b = vec![0.0];
-    b.extend(model.event_times());
-    b.push(model.duration);
+    b.extend(model.run().event_times());
+    b.push(model.run().duration());
     b.windows(2)
         .map(|iv| {
-            let window = steady_window(iv[0], iv[1], model.analysis.window);
+            let window = steady_window(iv[0], iv[1], model.run().analysis().window);
             analyze_window(model, traj, [iv[0], iv[1]], window)
         })
         .collect()
@@ -267,27 +268,30 @@ pub fn analyze_windows(model: &Model, traj: &Trajectory) -> Vec<WindowSummary> {
 /// Derived quantities worth reporting for any machine.
 pub fn derived_quantities(model: &Model) -> BTreeMap<String, f64> {
     let mut m = BTreeMap::new();
-    for d in &model.body.dofs {
+    for d in &model.machine().body().dofs {
         m.insert(
             format!("natural_frequency_{}_hz", d.name()),
-            model.body.natural_frequency(*d) / (2.0 * std::f64::consts::PI),
+            model.machine().body().natural_frequency(*d) / (2.0 * std::f64::consts::PI),
         );
         m.insert(
             format!("damping_ratio_{}", d.name()),
-            model.body.damping_ratio(*d),
+            model.machine().body().damping_ratio(*d),
         );
     }
-    if model.body.inertia[0] > 0.0 {
-        m.insert("l_psi_m".into(), model.l_psi());
-        for (i, r) in model.rotors.iter().enumerate() {
-            m.insert(format!("rotor[{i}].r_psi"), r.position[2] / model.l_psi());
+    if model.machine().body().inertia[0] > 0.0 {
+        m.insert("l_psi_m".into(), model.machine().l_psi());
+        for (i, r) in model.machine().rotors().iter().enumerate() {
+            m.insert(
+                format!("rotor[{i}].r_psi"),
+                r.position[2] / model.machine().l_psi(),
+            );
         }
     }
     m.insert(
         "r_m".into(),
-        model.rotors.first().map_or(0.0, |r| r.mass) / model.body.mass,
+        model.machine().rotors().first().map_or(0.0, |r| r.mass) / model.machine().body().mass,
     );
-    for (k, mo) in model.motors.iter().enumerate() {
+    for (k, mo) in model.machine().motors().iter().enumerate() {
         m.insert(
             format!("motor[{k}].synchronous_speed_rpm"),
             rpm(mo.params.synchronous_speed()),
@@ -304,16 +308,16 @@ pub fn analyze_run(
     wall_seconds: f64,
 ) -> Summary {
     Summary {
-        scenario: model.name.clone(),
-        description: model.description.clone(),
-        parameters: model.resolved.clone(),
+        scenario: model.name().to_string(),
+        description: model.machine().description().to_string(),
+        parameters: model.resolved().to_vec(),
         derived: derived_quantities(model),
         windows: analyze_windows(model, &result.trajectory),
         energy: result.energy,
         solver: SolverSummary {
             method: result.method.to_string(),
             rtol,
-            max_step: model.solver.max_step,
+            max_step: model.run().solver().max_step,
             steps: result.stats.steps,
             rejected_steps: result.stats.rejected_steps,
             rhs_evaluations: result.stats.rhs_evaluations,

@@ -149,7 +149,7 @@ fn options(model: &Model, method: Method, max_step: f64) -> SolverOptions {
     SolverOptions {
         method,
         max_step,
-        ..model.solver
+        ..*model.run().solver()
     }
 }
 
@@ -169,7 +169,7 @@ pub fn run_once(
 pub fn windows_of(dynamics: &Dynamics<'_>, record: &StateRecord) -> Vec<BenchWindow> {
     let model = dynamics.model;
     let l = &dynamics.layout;
-    let (nr, nm) = (l.nr, model.motors.len());
+    let (nr, nm) = (l.nr, model.machine().motors().len());
     let mut traj = Trajectory {
         nr,
         nm,
@@ -230,7 +230,7 @@ pub fn deviation(run: &[BenchWindow], reference: &[BenchWindow]) -> (f64, f64) {
 pub fn reference_windows(model: &Model, rtol: f64) -> Result<Vec<BenchWindow>> {
     let dynamics = Dynamics::with_energy(model, false);
     let mut rec = StateRecord::default();
-    let solver = options(model, Method::Dop853, model.solver.max_step);
+    let solver = options(model, Method::Dop853, model.run().solver().max_step);
     run_once(&dynamics, &solver, rtol, &mut rec)?;
     Ok(windows_of(&dynamics, &rec))
 }
@@ -300,8 +300,8 @@ pub fn measure(
         rejected: stats.rejected_steps,
         states: rec.dim,
         samples: rec.t.len(),
-        sample_rate_hz: 1.0 / model.sample_interval,
-        duration_s: model.duration,
+        sample_rate_hz: 1.0 / model.run().sample_interval(),
+        duration_s: model.run().duration(),
         accuracy: Accuracy {
             speed_rpm: ds,
             phase_deg: dp,

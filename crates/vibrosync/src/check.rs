@@ -6,6 +6,7 @@ use crate::analysis::{analyze_windows, WindowSummary};
 use crate::error::Result;
 use crate::model::{Dof, Model, Source, SwitchEvent};
 use crate::simulate::{simulate, SimulationResult};
+use crate::spec::SwitchSpec;
 use crate::units::wrap_pm180;
 use serde::Serialize;
 
@@ -96,20 +97,49 @@ fn run_with_offset(
     schedule: Vec<SwitchEvent>,
     duration: f64,
 ) -> Result<(Model, SimulationResult, Vec<WindowSummary>)> {
-    let mut m = model.clone();
-    m.schedule = schedule;
-    m.duration = duration;
-    for (i, r) in m.rotors.iter_mut().enumerate() {
-        r.initial_angle += offset * i as f64;
-    }
+    let what = format!(
+        "design check: {} s, schedule {}, rotor k starting (k - 1) x {offset} rad ahead",
+        duration,
+        describe_schedule(model, &schedule)
+    );
+    let m = model.variant(&what, |s| {
+        s.duration = duration;
+        s.schedule = schedule
+            .iter()
+            .map(|e| SwitchSpec {
+                t: e.t,
+                motor: model.machine().motors()[e.motor].name.clone(),
+                action: if e.on { "on" } else { "off" }.to_string(),
+            })
+            .collect();
+        for (i, r) in s.rotors.iter_mut().enumerate() {
+            r.initial_angle = Some(r.initial_angle.unwrap_or(0.0) + offset * i as f64);
+        }
+    })?;
     let r = simulate(&m)?;
     let w = analyze_windows(&m, &r.trajectory);
     Ok((m, r, w))
 }
 
+/// A schedule in words: `motor1 on at 0 s, motor2 off at 20 s`.
+fn describe_schedule(model: &Model, schedule: &[SwitchEvent]) -> String {
+    schedule
+        .iter()
+        .map(|e| {
+            format!(
+                "{} {} at {} s",
+                model.machine().motors()[e.motor].name,
+                if e.on { "on" } else { "off" },
+                e.t
+            )
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// Schedule with every motor on at t = 0.
 pub fn all_on(model: &Model) -> Vec<SwitchEvent> {
-    (0..model.motors.len())
+    (0..model.machine().motors().len())
         .map(|k| SwitchEvent {
             t: 0.0,
             motor: k,
@@ -212,7 +242,7 @@ pub fn simulated_check(model: &Model) -> Result<(SimulatedCheck, CheckRuns)> {
     };
     let mut motor_failure = Vec::new();
     let mut failures = Vec::new();
-    for k in 0..model.motors.len() {
+    for k in 0..model.machine().motors().len() {
         let mut s = all_on(model);
         s.push(SwitchEvent {
             t: STARTUP_S,
@@ -222,7 +252,10 @@ pub fn simulated_check(model: &Model) -> Result<(SimulatedCheck, CheckRuns)> {
         let (mk, rk, w) = run(model, s.clone(), STARTUP_S + AFTER_FAILURE_S)?;
         if let Some(lw) = w.last() {
             motor_failure.push(Experiment {
-                label: format!("{} switched off at {STARTUP_S} s", model.motors[k].name),
+                label: format!(
+                    "{} switched off at {STARTUP_S} s",
+                    model.machine().motors()[k].name
+                ),
                 schedule: s,
                 duration: STARTUP_S + AFTER_FAILURE_S,
                 result: lw.clone(),
@@ -233,12 +266,13 @@ pub fn simulated_check(model: &Model) -> Result<(SimulatedCheck, CheckRuns)> {
     }
     let omega = last.speed_rpm.first().copied().unwrap_or(0.0) * 2.0 * std::f64::consts::PI / 60.0;
     let modes = model
-        .body
+        .machine()
+        .body()
         .dofs
         .iter()
         .map(|&d| {
-            let wn = model.body.natural_frequency(d);
-            let xi = model.body.damping_ratio(d);
+            let wn = model.machine().body().natural_frequency(d);
+            let xi = model.machine().body().damping_ratio(d);
             ModeNote {
                 dof: d,
                 natural_frequency_hz: wn / (2.0 * std::f64::consts::PI),
@@ -249,7 +283,7 @@ pub fn simulated_check(model: &Model) -> Result<(SimulatedCheck, CheckRuns)> {
         })
         .collect();
     let defaults = model
-        .resolved
+        .resolved()
         .iter()
         .filter(|p| p.source != Source::Scenario)
         .map(|p| p.describe())

@@ -305,7 +305,10 @@ fn theory_findings(model: &Model, sim: &SimulatedCheck) -> TheoryFindings {
     );
     // Motor failure.
     for k in 0..sim.motor_failure.len() {
-        let motor_of = [model.rotors[0].motor, model.rotors[1].motor];
+        let motor_of = [
+            model.machine().rotors()[0].motor,
+            model.machine().rotors()[1].motor,
+        ];
         let on = [motor_of[0] != k, motor_of[1] != k];
         let c = theory::configuration(&machine, on, &opts);
         f.failure_text.push(format!(
@@ -436,7 +439,7 @@ pub fn design_findings(model: &Model, sim: SimulatedCheck) -> DesignFindings {
     }
     assumptions.push("Motion types: circle within 45 deg of 2alpha = 0, cone within 45 deg of 180, mixed in between (theory and time domain alike).".into());
     DesignFindings {
-        scenario: model.name.clone(),
+        scenario: model.name().to_string(),
         theory,
         simulated: sim,
         assumptions,

@@ -77,11 +77,12 @@ impl Layout {
     /// Layout of a model's state; `with_energy = false` leaves the accumulators out (the
     /// physical state only: 2 n_b + 2 N + 4 per dynamic motor).
     pub fn with_energy(model: &Model, with_energy: bool) -> Layout {
-        let nb = model.body.dofs.len();
-        let nr = model.rotors.len();
+        let nb = model.machine().body().dofs.len();
+        let nr = model.machine().rotors().len();
         let mut off = 2 * nb + 2 * nr;
         let flux = model
-            .motors
+            .machine()
+            .motors()
             .iter()
             .map(|m| match m.model {
                 MotorModel::Dynamic => {
@@ -94,17 +95,30 @@ impl Layout {
             .collect();
         let energy = off;
         let len = if with_energy {
-            energy + acc::PER_MOTOR + 3 * model.motors.len()
+            energy + acc::PER_MOTOR + 3 * model.machine().motors().len()
         } else {
             energy
         };
-        let motor_rotor = (0..model.motors.len())
-            .map(|k| model.rotors.iter().position(|r| r.motor == k).unwrap_or(0))
+        let motor_rotor = (0..model.machine().motors().len())
+            .map(|k| {
+                model
+                    .machine()
+                    .rotors()
+                    .iter()
+                    .position(|r| r.motor == k)
+                    .unwrap_or(0)
+            })
             .collect();
         Layout {
             nb,
             nr,
-            dof_index: model.body.dofs.iter().map(|d| d.index()).collect(),
+            dof_index: model
+                .machine()
+                .body()
+                .dofs
+                .iter()
+                .map(|d| d.index())
+                .collect(),
             flux,
             motor_rotor,
             energy,
@@ -247,11 +261,15 @@ impl<'m> Dynamics<'m> {
         let mut support = [(0.0, 0.0); 4];
         let mut dof_slot = [usize::MAX; 4];
         for (r, &ir) in layout.dof_index.iter().enumerate() {
-            support[ir] = (model.body.damping[ir], model.body.stiffness[ir]);
+            support[ir] = (
+                model.machine().body().damping[ir],
+                model.machine().body().stiffness[ir],
+            );
             dof_slot[ir] = layout.q(r);
         }
         let rotors = model
-            .rotors
+            .machine()
+            .rotors()
             .iter()
             .map(|r| RotorConst {
                 mr: r.mass * r.radius,
@@ -261,12 +279,13 @@ impl<'m> Dynamics<'m> {
                 j0: r.total_inertia(),
                 damping: r.shaft_damping,
                 friction: r.friction_torque,
-                gravity: r.direction * r.mass * model.gravity * r.radius,
+                gravity: r.direction * r.mass * model.machine().gravity() * r.radius,
                 motor: r.motor,
             })
             .collect();
         let motors = model
-            .motors
+            .machine()
+            .motors()
             .iter()
             .enumerate()
             .map(|(k, m)| {
@@ -324,7 +343,7 @@ impl<'m> Dynamics<'m> {
     /// Scratch space sized for this model.
     pub fn workspace(&self) -> Workspace {
         let nr = self.layout.nr;
-        let nm = self.model.motors.len();
+        let nm = self.model.machine().motors().len();
         Workspace {
             b: vec![[0.0; 4]; nr],
             w: vec![[0.0; 4]; nr],
@@ -340,7 +359,7 @@ impl<'m> Dynamics<'m> {
     /// speeds, fluxes zero, accumulators zero.
     pub fn initial_state(&self) -> Vec<f64> {
         let mut y = vec![0.0; self.layout.len];
-        for (i, r) in self.model.rotors.iter().enumerate() {
+        for (i, r) in self.model.machine().rotors().iter().enumerate() {
             y[self.layout.phi(i)] = r.initial_angle;
             y[self.layout.omega(i)] = r.initial_speed;
         }
@@ -366,7 +385,7 @@ impl<'m> Dynamics<'m> {
     /// Torque, current and powers of every motor at state `y` into `ws.motor_out` (the flux
     /// derivatives are not needed here and not written).
     pub fn motor_outputs(&self, on: &[bool], y: &[f64], ws: &mut Workspace) {
-        for (k, m) in self.model.motors.iter().enumerate() {
+        for (k, m) in self.model.machine().motors().iter().enumerate() {
             let w = y[self.motors[k].omega];
             ws.motor_out[k] = match self.layout.flux[k] {
                 Some(o) => {
@@ -425,7 +444,7 @@ impl<'m> Dynamics<'m> {
                     }
                 }
                 None if on[k] => {
-                    let p = &self.model.motors[k].params;
+                    let p = &self.model.machine().motors()[k].params;
                     if energy {
                         let ss = p.steady_state(w);
                         ws.power[k] = (ss.power_in, ss.copper_loss);
@@ -701,7 +720,7 @@ impl<'m> Dynamics<'m> {
                 t += 0.5 * y[l.qd(r)] * self.body_mass[r * nb + c] * y[l.qd(c)];
             }
         }
-        for (i, rot) in self.model.rotors.iter().enumerate() {
+        for (i, rot) in self.model.machine().rotors().iter().enumerate() {
             let w = y[l.omega(i)];
             let beta = rot.direction * y[l.phi(i)];
             let (s, co) = beta.sin_cos();
@@ -722,11 +741,11 @@ impl<'m> Dynamics<'m> {
         let mut v = 0.0;
         for j in 0..l.nb {
             let q = y[l.q(j)];
-            v += 0.5 * self.model.body.stiffness[l.dof_index[j]] * q * q;
+            v += 0.5 * self.model.machine().body().stiffness[l.dof_index[j]] * q * q;
         }
-        for (i, rot) in self.model.rotors.iter().enumerate() {
+        for (i, rot) in self.model.machine().rotors().iter().enumerate() {
             let beta = rot.direction * y[l.phi(i)];
-            v += rot.mass * self.model.gravity * rot.radius * beta.sin();
+            v += rot.mass * self.model.machine().gravity() * rot.radius * beta.sin();
         }
         v
     }
@@ -734,7 +753,8 @@ impl<'m> Dynamics<'m> {
     /// Magnetic energy of all dynamic motors, J.
     pub fn magnetic_energy(&self, y: &[f64]) -> f64 {
         self.model
-            .motors
+            .machine()
+            .motors()
             .iter()
             .zip(&self.layout.flux)
             .filter_map(|(m, o)| {
@@ -756,7 +776,7 @@ impl<'m> Dynamics<'m> {
         }
         match self.layout.flux[motor] {
             Some(o) => {
-                let p = &self.model.motors[motor].params;
+                let p = &self.model.machine().motors()[motor].params;
                 let psi = [y[o], y[o + 1], y[o + 2], y[o + 3]];
                 let before = p.magnetic_energy(&psi);
                 let after_psi = p.open_stator_flux(&psi);
@@ -842,13 +862,13 @@ pub fn point_displacement(q: &[f64; 4], p: &[f64; 3]) -> [f64; 3] {
 
 /// The constant 4x4 body mass matrix in full coordinates (x, y, psi, theta).
 pub fn full_body_mass(model: &Model) -> [[f64; 4]; 4] {
-    let b = &model.body;
+    let b = &model.machine().body();
     let mut m = [[0.0; 4]; 4];
     m[0][0] = b.mass;
     m[1][1] = b.mass;
     m[2][2] = b.inertia[0];
     m[3][3] = b.inertia[1];
-    for r in &model.rotors {
+    for r in model.machine().rotors() {
         let [a, bb, c] = r.position;
         m[0][3] += r.mass * c;
         m[3][0] += r.mass * c;

@@ -43,7 +43,7 @@ mod tests {
     fn every_builtin_validates() {
         for name in super::names() {
             let m = super::builtin(name).unwrap().validate().unwrap();
-            assert_eq!(m.name, name);
+            assert_eq!(m.name(), name);
         }
     }
 }

@@ -167,7 +167,7 @@ impl SplitSystem for System<'_, '_> {
 
 /// Runs the model with its schedule from t = 0 to its duration.
 pub fn simulate(model: &Model) -> Result<SimulationResult> {
-    simulate_with(model, model.solver.rtol)
+    simulate_with(model, model.run().solver().rtol)
 }
 
 /// Runs the model with an explicit relative tolerance (convergence studies).
@@ -201,23 +201,24 @@ pub fn run_schedule(
     let mut y = dynamics.initial_state();
     let mut sys = System {
         dynamics,
-        on: vec![false; model.motors.len()],
+        on: vec![false; model.machine().motors().len()],
         ws: dynamics.workspace(),
         scales: dynamics.nominal_scales(),
     };
-    let n_samples = (model.duration / model.sample_interval + 1e-9).floor() as usize + 1;
-    let dt = model.sample_interval;
+    let n_samples =
+        (model.run().duration() / model.run().sample_interval() + 1e-9).floor() as usize + 1;
+    let dt = model.run().sample_interval();
     let mut next_sample = 0usize;
     let mut switching_loss = 0.0;
     let mut boundaries = vec![0.0];
-    boundaries.extend(model.event_times());
-    boundaries.push(model.duration);
+    boundaries.extend(model.run().event_times());
+    boundaries.push(model.run().duration());
     let mut ybuf = vec![0.0; y.len()];
 
     for w in boundaries.windows(2) {
         let (ta, tb) = (w[0], w[1]);
         // Apply the events at ta.
-        for e in model.schedule.iter().filter(|e| e.t == ta) {
+        for e in model.run().schedule().iter().filter(|e| e.t == ta) {
             switching_loss += dynamics.apply_switch(e.motor, e.on, &mut y);
             sys.on[e.motor] = e.on;
         }
@@ -233,7 +234,7 @@ pub fn run_schedule(
         integrator.integrate(&mut sys, ta, tb, &mut y, &mut |d: &dyn DenseStep| {
             while next_sample < n_samples {
                 let ts = next_sample as f64 * dt;
-                if ts > d.t_end() + 1e-9 * dt || (ts >= tb - 1e-12 && tb < model.duration) {
+                if ts > d.t_end() + 1e-9 * dt || (ts >= tb - 1e-12 && tb < model.run().duration()) {
                     break;
                 }
                 d.eval(ts.clamp(d.t_start(), d.t_end()), &mut ybuf);
@@ -275,7 +276,9 @@ pub fn simulate_states(
     record.dim = dim;
     record.t.clear();
     record.y.clear();
-    let n = (dynamics.model.duration / dynamics.model.sample_interval + 1e-9).floor() as usize + 1;
+    let n = (dynamics.model.run().duration() / dynamics.model.run().sample_interval() + 1e-9)
+        .floor() as usize
+        + 1;
     record.t.reserve(n);
     record.y.reserve(n * dim);
     let (y, _) = run_schedule(dynamics, integrator, &mut |t, y, _| {
@@ -290,11 +293,12 @@ pub fn simulate_states(
 /// [`simulate`].
 pub fn simulate_dynamics(dynamics: &Dynamics<'_>, rtol: f64) -> Result<SimulationResult> {
     let model = dynamics.model;
-    let mut integrator = integrator_for(&model.solver, rtol);
+    let mut integrator = integrator_for(model.run().solver(), rtol);
     let y_start = dynamics.initial_state();
-    let nr = model.rotors.len();
-    let nm = model.motors.len();
-    let n_samples = (model.duration / model.sample_interval + 1e-9).floor() as usize + 1;
+    let nr = model.machine().rotors().len();
+    let nm = model.machine().motors().len();
+    let n_samples =
+        (model.run().duration() / model.run().sample_interval() + 1e-9).floor() as usize + 1;
     let mut traj = Trajectory {
         nr,
         nm,

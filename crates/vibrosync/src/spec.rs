@@ -1,8 +1,8 @@
 //! The scenario format: plain serde types that mirror the TOML file, without logic.
 //!
 //! All quantities are SI. Every field is documented in `docs/scenario-format.md`. A [`Spec`]
-//! becomes a [`crate::model::Model`] through [`Spec::validate`], which checks every physical
-//! rule and resolves defaults and convenience inputs.
+//! becomes a [`crate::model::Model`] through [`Spec::validate`] (in `model/validate/`), which
+//! checks every physical rule and resolves defaults and convenience inputs.
 
 use serde::{Deserialize, Serialize};
 
@@ -188,11 +188,12 @@ pub struct PointSpec {
 #[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct SolverSpec {
-    /// `dp54` (Dormand–Prince 5(4), default), `dop853` (Dormand–Prince 8(5,3)) or `rk4`
-    /// (fixed-step oracle).
+    /// `dop853` (Dormand–Prince 8(5,3), default), `dp54` (Dormand–Prince 5(4)), `ark436`
+    /// (Kennedy & Carpenter's IMEX pair, motor fluxes implicit) or `rk4` (fixed-step oracle).
     #[serde(default)]
     pub method: Option<String>,
-    /// Relative tolerance (default 1e-9).
+    /// Relative tolerance; the default depends on the method: 1e-10 for dop853, 1e-9 for dp54,
+    /// 2e-5 for ark436 ([`crate::model::DEFAULT_RTOL_DOP853`] and its neighbours). rk4 ignores it.
     #[serde(default)]
     pub rtol: Option<f64>,
     /// Fixed step for `rk4`, s (default 1e-4).

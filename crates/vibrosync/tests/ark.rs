@@ -333,8 +333,8 @@ fn fig9_model_with(method: &str, rtol: Option<f64>) -> vibrosync::Model {
 #[test]
 fn scenarios_accept_ark436_and_its_default_tolerance_meets_the_goal() {
     let model = fig9_model_with("ark436", None);
-    assert_eq!(model.solver.method, Method::Ark436);
-    let rtol = model.solver.rtol;
+    assert_eq!(model.run().solver().method, Method::Ark436);
+    let rtol = model.run().solver().rtol;
     assert_eq!(rtol, 2e-5);
     // The bench setting of this tolerance agrees with dop853 at rtol / 1000 within 1e-3 r/min
     // and deg, with margin (the measured deviation is ~7e-5).
@@ -390,7 +390,7 @@ fn ark436_runs_are_deterministic_and_simulate_uses_it() {
     let solver = SolverOptions {
         method: Method::Ark436,
         max_step: 0.05,
-        ..model.solver
+        ..*model.run().solver()
     };
     let (mut a, mut b) = (StateRecord::default(), StateRecord::default());
     let sa = bench::run_once(&d, &solver, 3e-4, &mut a).unwrap();

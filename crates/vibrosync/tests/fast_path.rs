@@ -87,9 +87,9 @@ fn block_elimination_equals_the_cholesky_solve_of_the_assembled_matrix() {
                 // The forces themselves, independently: F_q = -C qd - K q + centrifugal,
                 // F_phi = T - f w - friction (gravity is off).
                 for (j, &dof) in l.dof_index.iter().enumerate() {
-                    let mut fq = -model.body.damping[dof] * y[l.qd(j)]
-                        - model.body.stiffness[dof] * y[l.q(j)];
-                    for (i, r) in model.rotors.iter().enumerate() {
+                    let mut fq = -model.machine().body().damping[dof] * y[l.qd(j)]
+                        - model.machine().body().stiffness[dof] * y[l.q(j)];
+                    for (i, r) in model.machine().rotors().iter().enumerate() {
                         let beta = r.direction * y[l.phi(i)];
                         let w = y[l.omega(i)];
                         let c = r.mass * r.radius * w * w;
@@ -110,7 +110,7 @@ fn block_elimination_equals_the_cholesky_solve_of_the_assembled_matrix() {
                 }
                 // Rotor rows, independently: T_e (reference motor equations) - f w - friction.
                 d.motor_outputs(&on, &y, &mut ws);
-                for (i, r) in model.rotors.iter().enumerate() {
+                for (i, r) in model.machine().rotors().iter().enumerate() {
                     let w = y[l.omega(i)];
                     let fr = ws.motor_out[r.motor].torque - r.shaft_damping * w - r.friction(w);
                     assert!(
@@ -156,7 +156,7 @@ fn folded_motor_kernel_equals_the_reference_dq_equations() {
                 let psi = [y[o], y[o + 1], y[o + 2], y[o + 3]];
                 let mut dpsi = [0.0; 4];
                 let w = y[l.omega(l.motor_rotor[k])];
-                let out = model.motors[k]
+                let out = model.machine().motors()[k]
                     .params
                     .flux_derivative(on[k], w, &psi, &mut dpsi);
                 for c in 0..4 {
@@ -184,7 +184,7 @@ fn the_physical_state_runs_exactly_like_the_state_with_energy_accumulators() {
     let solver = SolverOptions {
         method: FAST_METHOD,
         max_step: FAST_MAX_STEP,
-        ..model.solver
+        ..*model.run().solver()
     };
     let (mut a, mut b) = (StateRecord::default(), StateRecord::default());
     bench::run_once(&lean, &solver, 1e-8, &mut a).unwrap();

@@ -49,13 +49,19 @@ fn eq9_accelerations(
     te: [f64; 2],
     with_coupling: bool,
 ) -> Vec<f64> {
-    let b = &m.body;
+    let b = &m.machine().body();
     let (mm, jp, jt) = (b.mass, b.inertia[0], b.inertia[1]);
-    let l0 = m.rotors[0].position[2];
-    let r = m.rotors[0].radius;
-    let ms = [m.rotors[0].mass, m.rotors[1].mass];
-    let j0 = [m.rotors[0].total_inertia(), m.rotors[1].total_inertia()];
-    let f = [m.rotors[0].shaft_damping, m.rotors[1].shaft_damping];
+    let l0 = m.machine().rotors()[0].position[2];
+    let r = m.machine().rotors()[0].radius;
+    let ms = [m.machine().rotors()[0].mass, m.machine().rotors()[1].mass];
+    let j0 = [
+        m.machine().rotors()[0].total_inertia(),
+        m.machine().rotors()[1].total_inertia(),
+    ];
+    let f = [
+        m.machine().rotors()[0].shaft_damping,
+        m.machine().rotors()[1].shaft_damping,
+    ];
     let sgn = |i: usize| if i == 0 { -1.0 } else { 1.0 }; // (-1)^i for i = 1, 2
     let mut a = vec![vec![0.0; 6]; 6];
     let mut rhs = vec![0.0; 6];
@@ -205,7 +211,7 @@ fn free_rotor_on_a_fixed_body_decays_exponentially() {
     spec.points.clear();
     let model = spec.validate().unwrap();
     let r = simulate(&model).unwrap();
-    let j0 = model.rotors[0].total_inertia();
+    let j0 = model.machine().rotors()[0].total_inertia();
     let tr = &r.trajectory;
     for s in (0..tr.len()).step_by(97) {
         let exact = 100.0 * (-0.05 * tr.t[s] / j0).exp();
@@ -238,11 +244,14 @@ fn forced_response_matches_the_closed_form_amplitude() {
     let r = simulate(&model).unwrap();
     let w = analyze_windows(&model, &r.trajectory);
     let omega = w[0].speed_rpm[0] * 2.0 * std::f64::consts::PI / 60.0;
-    let (m, rr) = (model.rotors[0].mass, model.rotors[0].radius);
+    let (m, rr) = (
+        model.machine().rotors()[0].mass,
+        model.machine().rotors()[0].radius,
+    );
     let (mm, k, f) = (
-        model.body.mass,
-        model.body.stiffness[0],
-        model.body.damping[0],
+        model.machine().body().mass,
+        model.machine().body().stiffness[0],
+        model.machine().body().damping[0],
     );
     let amp =
         m * rr * omega * omega / ((k - mm * omega * omega).powi(2) + (f * omega).powi(2)).sqrt();
@@ -393,7 +402,7 @@ fn summary_numbers_are_bit_identical_between_runs() {
     let model = builtin("paper-fig10").unwrap().validate().unwrap();
     let run = || {
         let r = simulate(&model).unwrap();
-        let mut s = vibrosync::analysis::analyze_run(&model, &r, model.solver.rtol, 0.0);
+        let mut s = vibrosync::analysis::analyze_run(&model, &r, model.run().solver().rtol, 0.0);
         s.solver.wall_seconds = 0.0;
         serde_json::to_string(&s).unwrap()
     };
@@ -404,11 +413,13 @@ fn converged(name: &str) {
     let model = builtin(name).unwrap().validate().unwrap();
     let a = analyze_windows(
         &model,
-        &simulate_with(&model, model.solver.rtol).unwrap().trajectory,
+        &simulate_with(&model, model.run().solver().rtol)
+            .unwrap()
+            .trajectory,
     );
     let b = analyze_windows(
         &model,
-        &simulate_with(&model, model.solver.rtol / 100.0)
+        &simulate_with(&model, model.run().solver().rtol / 100.0)
             .unwrap()
             .trajectory,
     );

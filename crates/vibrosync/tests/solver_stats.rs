@@ -7,7 +7,6 @@
 use std::collections::BTreeMap;
 use vibrosync::bench::{self, FAST_MAX_STEP, FAST_METHOD, FAST_RTOL};
 use vibrosync::dynamics::Dynamics;
-use vibrosync::induction_motor::MotorModel;
 use vibrosync::integrator::Stats;
 use vibrosync::model::{Method, SolverOptions};
 use vibrosync::scenarios::builtin;
@@ -32,7 +31,7 @@ fn stats_of(model: &vibrosync::Model, method: Method, rtol: f64, max_step: f64) 
     let solver = SolverOptions {
         method,
         max_step,
-        ..model.solver
+        ..*model.run().solver()
     };
     bench::run_once(&d, &solver, rtol, &mut StateRecord::default()).unwrap()
 }
@@ -60,10 +59,11 @@ fn measured() -> BTreeMap<String, Stats> {
     }
     // The kernel benchmark's other runs: quasi-static motors, and 80 s (which crosses the
     // flux floor of the switched-off motor).
-    let mut qs = builtin("paper-fig9").unwrap().validate().unwrap();
+    let mut qs = builtin("paper-fig9").unwrap();
     for mt in &mut qs.motors {
-        mt.model = MotorModel::QuasiStatic;
+        mt.model = Some("quasi-static".into());
     }
+    let qs = qs.validate().unwrap();
     m.insert(
         "bench paper-fig9 quasi-static motors (the fast setting)".into(),
         stats_of(&qs, FAST_METHOD, FAST_RTOL, FAST_MAX_STEP),

@@ -74,20 +74,20 @@ values = [2.0]
     ));
     assert_eq!(p.len(), 1);
     let m = p.model(&p.values(0)).expect("valid machine");
-    assert_eq!(m.body.stiffness[0], 1.5e5);
-    assert_eq!(m.motors[1].params.voltage_rms, 180.0);
-    assert_eq!(m.motors[0].params.voltage_rms, 198.0);
-    assert_eq!(m.motors[0].params.pole_pairs, 2.0);
-    assert_eq!(m.rotors[0].mass, 8.0);
+    assert_eq!(m.machine().body().stiffness[0], 1.5e5);
+    assert_eq!(m.machine().motors()[1].params.voltage_rms, 180.0);
+    assert_eq!(m.machine().motors()[0].params.voltage_rms, 198.0);
+    assert_eq!(m.machine().motors()[0].params.pole_pairs, 2.0);
+    assert_eq!(m.machine().rotors()[0].mass, 8.0);
     // eta is applied after the plain paths: m2 = eta * the point's m1.
-    assert_eq!(m.rotors[1].mass, 0.75 * 8.0);
-    let l = m.l_psi();
-    assert!((m.rotors[0].position[2] - 0.8 * l).abs() < 1e-12);
-    assert!((m.rotors[1].position[2] + 0.8 * l).abs() < 1e-12);
-    assert!(m.rotors.iter().all(|r| r.radius == 0.05));
+    assert_eq!(m.machine().rotors()[1].mass, 0.75 * 8.0);
+    let l = m.machine().l_psi();
+    assert!((m.machine().rotors()[0].position[2] - 0.8 * l).abs() < 1e-12);
+    assert!((m.machine().rotors()[1].position[2] + 0.8 * l).abs() < 1e-12);
+    assert!(m.machine().rotors().iter().all(|r| r.radius == 0.05));
     // The overrides apply too.
-    assert_eq!(m.duration, 1.5);
-    assert_eq!(m.schedule.len(), 2);
+    assert_eq!(m.run().duration(), 1.5);
+    assert_eq!(m.run().schedule().len(), 2);
 }
 
 #[test]
@@ -102,8 +102,8 @@ values = [1e-7]
 "#,
     ));
     let m = p.model(&p.values(0)).expect("valid");
-    assert_eq!(m.solver.max_steps, 1234);
-    assert_eq!(m.solver.rtol, 1e-7);
+    assert_eq!(m.run().solver().max_steps, 1234);
+    assert_eq!(m.run().solver().rtol, 1e-7);
 }
 
 #[test]

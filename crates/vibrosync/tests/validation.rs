@@ -28,7 +28,7 @@ fn single(spec: &Spec) -> (String, String, String) {
 
 fn resolved(m: &Model, name: &str) -> (f64, Source, String) {
     let p = m
-        .resolved
+        .resolved()
         .iter()
         .find(|p| p.name == name)
         .unwrap_or_else(|| panic!("{name} not in parameters"));
@@ -141,8 +141,8 @@ fn zero_stiffness_and_zero_damping_are_allowed_negative_ones_are_not() {
     s.body.stiffness.x = Some(0.0);
     s.body.damping.as_mut().unwrap().x = Some(0.0);
     let m = s.validate().expect("k = 0 and f = 0 are physical");
-    assert_eq!(m.body.stiffness[0], 0.0);
-    assert_eq!(m.body.damping[0], 0.0);
+    assert_eq!(m.machine().body().stiffness[0], 0.0);
+    assert_eq!(m.machine().body().damping[0], 0.0);
     s.body.stiffness.x = Some(-1e-9);
     assert_eq!(
         single(&s),
@@ -172,10 +172,14 @@ fn inactive_degrees_of_freedom_need_no_stiffness_or_inertia() {
         r.position = Some([0.0, 0.0, z]);
     }
     let m = s.validate().expect("a planar (x, y) model");
-    assert_eq!(m.body.dofs.len(), 2);
-    assert_eq!(m.body.dofs[0].name(), "x", "dofs are kept in state order");
+    assert_eq!(m.machine().body().dofs.len(), 2);
+    assert_eq!(
+        m.machine().body().dofs[0].name(),
+        "x",
+        "dofs are kept in state order"
+    );
     assert!(m
-        .resolved
+        .resolved()
         .iter()
         .all(|p| !p.name.contains("psi") && !p.name.contains("theta")));
     // ... but axial_r_psi needs J_psi.
@@ -229,10 +233,10 @@ fn schedule_is_sorted_and_its_bounds_are_inclusive() {
     let m = s
         .validate()
         .expect("an unsorted schedule is sortable; t = duration is within it");
-    let ts: Vec<f64> = m.schedule.iter().map(|e| e.t).collect();
+    let ts: Vec<f64> = m.run().schedule().iter().map(|e| e.t).collect();
     assert_eq!(ts, [0.0, 3.0, 30.0, 40.0]);
-    assert_eq!(m.schedule[0].motor, 0);
-    assert!(m.schedule[0].on);
+    assert_eq!(m.run().schedule()[0].motor, 0);
+    assert!(m.run().schedule()[0].on);
 }
 
 #[test]
@@ -308,7 +312,7 @@ fn convenience_inputs_resolve_and_say_so() {
     assert!((v - f).abs() < 1e-12 * f, "{v} vs {f}");
     assert_eq!(src, Source::Derived);
     assert!(note.contains("damping_ratio 0.022"), "{note}");
-    assert_eq!(m.body.damping[0], v);
+    assert_eq!(m.machine().body().damping[0], v);
     assert_eq!(resolved(&m, "body.damping.y").1, Source::Scenario);
 
     // axial_r_psi -> z = r_psi sqrt(J_psi / M).
@@ -316,7 +320,7 @@ fn convenience_inputs_resolve_and_say_so() {
     let (z, src, _) = resolved(&m, "rotor[1].position[2]");
     assert!((z + l0).abs() < 1e-15, "{z}");
     assert_eq!(src, Source::Derived);
-    assert_eq!(m.rotors[1].position, [0.0, 0.0, z]);
+    assert_eq!(m.machine().rotors()[1].position, [0.0, 0.0, z]);
 
     // Defaults are marked as such.
     assert_eq!(resolved(&m, "gravity").0, 0.0);
@@ -324,7 +328,7 @@ fn convenience_inputs_resolve_and_say_so() {
     // The default method is dop853 with its default rtol 1e-10; dp54 defaults to 1e-9.
     assert_eq!(resolved(&m, "solver.rtol").0, 1e-10);
     assert_eq!(resolved(&m, "solver.rtol").1, Source::Default);
-    assert_eq!(m.solver.method, vibrosync::model::Method::Dop853);
+    assert_eq!(m.run().solver().method, vibrosync::model::Method::Dop853);
     let mut s54 = s.clone();
     s54.solver = Some(vibrosync::spec::SolverSpec {
         method: Some("dp54".into()),
@@ -423,9 +427,11 @@ fn leaves(v: &serde_json::Value, path: &str, all: &mut Vec<String>, set: &mut Ve
 fn the_documented_example_is_valid_and_uses_every_field() {
     let spec = Spec::from_toml(&doc_example()).expect("the documented example parses");
     let m = spec.validate().expect("the documented example validates");
-    assert_eq!(m.rotors.len(), 2);
+    assert_eq!(m.machine().rotors().len(), 2);
     assert_eq!(resolved(&m, "rotor[0].position[2]").1, Source::Derived);
-    assert!((m.rotors[0].position[2] + m.rotors[1].position[2]).abs() < 1e-6);
+    assert!(
+        (m.machine().rotors()[0].position[2] + m.machine().rotors()[1].position[2]).abs() < 1e-6
+    );
     assert_eq!(resolved(&m, "body.damping.psi").1, Source::Derived);
     assert_eq!(resolved(&m, "body.damping.x").1, Source::Scenario);
 
@@ -457,5 +463,66 @@ fn the_documented_example_is_valid_and_uses_every_field() {
 fn integers_are_accepted_where_numbers_are_expected() {
     let text = builtin_text_with("mass = 230.0", "mass = 230");
     let m = Spec::from_toml(&text).unwrap().validate().unwrap();
-    assert_eq!(m.body.mass, 230.0);
+    assert_eq!(m.machine().body().mass, 230.0);
+}
+
+#[test]
+fn a_variant_is_validated_again_and_records_what_changed() {
+    let model = fig9().validate().unwrap();
+    let v = model
+        .variant("motor2 weaker", |s| s.motors[1].voltage_rms = 150.0)
+        .unwrap();
+    // The change is in the new model, with its provenance; the original is untouched.
+    assert_eq!(v.machine().motors()[1].params.voltage_rms, 150.0);
+    assert_eq!(model.machine().motors()[1].params.voltage_rms, 198.0);
+    assert_eq!(
+        resolved(&v, "motor[1].voltage_rms"),
+        (150.0, Source::Override, "motor2 weaker".to_string())
+    );
+    assert_eq!(resolved(&model, "motor[1].voltage_rms").1, Source::Scenario);
+    // Everything else keeps its value and its source.
+    assert_eq!(v.resolved().len(), model.resolved().len());
+    for (a, b) in v.resolved().iter().zip(model.resolved()) {
+        assert_eq!(a.name, b.name);
+        if a.name != "motor[1].voltage_rms" {
+            assert_eq!((a.value.to_bits(), a.source), (b.value.to_bits(), b.source));
+        }
+    }
+    assert_eq!(v.variants(), ["motor2 weaker"]);
+    // A second variant keeps the first one's record.
+    let w = v.with_rtol(1e-8, "set by --rtol").unwrap();
+    assert_eq!(w.variants(), ["motor2 weaker", "set by --rtol"]);
+    assert_eq!(resolved(&w, "motor[1].voltage_rms").2, "motor2 weaker");
+    assert_eq!(
+        resolved(&w, "solver.rtol"),
+        (1e-8, Source::Override, "set by --rtol".into())
+    );
+    assert_eq!(w.run().solver().rtol, 1e-8);
+}
+
+#[test]
+fn an_invalid_variant_is_refused_with_the_field_rule_and_value() {
+    let model = fig9().validate().unwrap();
+    match model.with_rtol(1.0, "set by --rtol") {
+        Err(Error::Invalid(e)) => {
+            assert_eq!(e.len(), 1);
+            assert_eq!(e[0].path, "solver.rtol");
+            assert_eq!(e[0].rule, "must lie within [1e-14, 1e-2]");
+        }
+        other => panic!("expected the rtol rule, got {other:?}"),
+    }
+    // Shortening the run below a switching time must be refused, not silently ignored.
+    let e = model.variant("shorter", |s| s.duration = 10.0).unwrap_err();
+    assert!(e.to_string().contains("schedule[2].t"), "{e}");
+}
+
+#[test]
+fn the_run_reads_its_intervals_from_the_schedule() {
+    let model = fig9().validate().unwrap();
+    let run = model.run();
+    assert_eq!(run.event_times(), vec![3.0, 30.0]);
+    assert_eq!(run.motors_on_at(0.0), vec![true, false]);
+    assert_eq!(run.motors_on_at(3.0), vec![true, true]);
+    assert_eq!(run.motors_on_at(30.0), vec![true, false]);
+    assert_eq!(run.n_samples(), 40_001);
 }

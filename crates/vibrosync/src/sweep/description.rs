@@ -66,7 +66,8 @@ pub struct AxisSpec {
 #[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct CompareSpec {
-    /// Largest |theory - simulation| of 2alpha for agreement, deg (default 15).
+    /// Largest |theory - simulation| of 2alpha for agreement, deg (default
+    /// [`DEFAULT_TOLERANCE_DEG`] = 1).
     #[serde(default)]
     pub tolerance_deg: Option<f64>,
 }

@@ -113,8 +113,8 @@ pub fn evaluate(plan: &Plan, index: usize) -> PointRecord {
 
 fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
     let mut b = vec![0.0];
-    b.extend(model.event_times());
-    b.push(model.duration);
+    b.extend(model.run().event_times());
+    b.push(model.run().duration());
     let n_windows = b.len() - 1;
 
     // Theory per schedule interval, computed once per motor configuration.
@@ -122,7 +122,7 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
     if plan.compute.theory() {
         let mut cache: Vec<(Vec<bool>, Result<TheoryPoint, String>)> = Vec::new();
         for (k, t) in theory.iter_mut().enumerate() {
-            let on = model.motors_on_at(b[k]);
+            let on = model.run().motors_on_at(b[k]);
             if !cache.iter().any(|(o, _)| *o == on) {
                 let r = theory_adapter::evaluate(model, &on).and_then(|t| {
                     let finite = t.speed_rpm.is_finite() || !t.synchronizable;
@@ -150,7 +150,7 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
         // The physical state only: the sweep reports no energy balance, and the accumulators
         // would cost a quarter of every evaluation.
         let dynamics = crate::dynamics::Dynamics::with_energy(model, false);
-        match crate::simulate::simulate_dynamics(&dynamics, model.solver.rtol) {
+        match crate::simulate::simulate_dynamics(&dynamics, model.run().solver().rtol) {
             Ok(r) => {
                 let ws = analyze_windows(model, &r.trajectory);
                 match first_non_finite(&ws) {
@@ -162,13 +162,14 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
         }
     }
 
-    let nr = model.rotors.len();
+    let nr = model.machine().rotors().len();
     let names = amplitude_names(model);
     for k in 0..n_windows {
         let p = format!("w{}_", k + 1);
-        let on = model.motors_on_at(b[k]);
+        let on = model.run().motors_on_at(b[k]);
         let on_names: Vec<&str> = model
-            .motors
+            .machine()
+            .motors()
             .iter()
             .zip(&on)
             .filter(|(_, &o)| o)
@@ -270,12 +271,13 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
 /// Names of the amplitudes the analysis reports for this model, in its order.
 fn amplitude_names(model: &Model) -> Vec<String> {
     let mut v: Vec<String> = model
-        .body
+        .machine()
+        .body()
         .dofs
         .iter()
         .map(|d| format!("{}_{}", d.name(), d.unit()))
         .collect();
-    for p in &model.points {
+    for p in model.machine().points() {
         for axis in ["x", "y", "z"] {
             v.push(format!("{}.{}_m", p.name, axis));
         }

@@ -99,8 +99,12 @@ impl Region {
 pub fn evaluate(model: &Model, on: &[bool]) -> Result<TheoryPoint, String> {
     let machine = theory::Machine::from_model(model).map_err(|e| e.to_string())?;
     let er_on = [
-        on.get(model.rotors[0].motor).copied().unwrap_or(false),
-        on.get(model.rotors[1].motor).copied().unwrap_or(false),
+        on.get(model.machine().rotors()[0].motor)
+            .copied()
+            .unwrap_or(false),
+        on.get(model.machine().rotors()[1].motor)
+            .copied()
+            .unwrap_or(false),
     ];
     let cfg = theory::configuration(&machine, er_on, &theory::Options::default());
     let state = cfg.stable().or(cfg.steady_states.first());

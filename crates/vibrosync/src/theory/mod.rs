@@ -6,7 +6,7 @@
 //! correction of a misprint. [`Formulas::AsPrinted`] switches the corrected formulas back to
 //! the printed ones so that figures can be compared with the paper.
 //!
-//! Conventions: ER 1 is `model.rotors[0]` at z = l0 and ER 2 is `model.rotors[1]` at z = -l0
+//! Conventions: ER 1 is `model.machine().rotors()[0]` at z = l0 and ER 2 is `model.machine().rotors()[1]` at z = -l0
 //! (the sign of l0 does not enter the theory); 2alpha = phi_1 - phi_2 as in the simulator;
 //! m0 = m_1, eta = m_2 / m_1.
 
@@ -92,33 +92,33 @@ impl Machine {
     /// geometry: two co-rotating rotors of equal radius on the body's z axis at z = +l0 and
     /// -l0, each driven by its own motor, with all four body DOFs x, y, psi, theta active.
     pub fn from_model(model: &Model) -> Result<Machine> {
-        if model.rotors.len() != 2 {
+        if model.machine().rotors().len() != 2 {
             return Err(not_applicable(format!(
                 "it needs exactly two rotors, the model has {}",
-                model.rotors.len()
+                model.machine().rotors().len()
             )));
         }
-        if model.motors.len() != 2 {
+        if model.machine().motors().len() != 2 {
             return Err(not_applicable(format!(
                 "it needs two motors, the model has {}",
-                model.motors.len()
+                model.machine().motors().len()
             )));
         }
         for d in Dof::ALL {
-            if !model.body.has(d) {
+            if !model.machine().body().has(d) {
                 return Err(not_applicable(format!(
                     "it needs all four body DOFs x, y, psi, theta; '{}' is not active",
                     d.name()
                 )));
             }
         }
-        let (r1, r2) = (&model.rotors[0], &model.rotors[1]);
+        let (r1, r2) = (&model.machine().rotors()[0], &model.machine().rotors()[1]);
         if r1.motor == r2.motor {
             return Err(not_applicable("each rotor must be driven by its own motor"));
         }
         let z = r1.position[2];
         let scale = z.abs().max(r2.position[2].abs()).max(1e-3);
-        for (i, r) in model.rotors.iter().enumerate() {
+        for (i, r) in model.machine().rotors().iter().enumerate() {
             if r.position[0].abs() > 1e-9 * scale || r.position[1].abs() > 1e-9 * scale {
                 return Err(not_applicable(format!(
                     "the rotors must sit on the body's z axis (x = y = 0); rotor[{i}] is at ({}, {})",
@@ -144,10 +144,10 @@ impl Machine {
             )));
         }
         Ok(Machine {
-            mass: model.body.mass,
-            inertia: model.body.inertia,
-            stiffness: model.body.stiffness,
-            damping: model.body.damping,
+            mass: model.machine().body().mass,
+            inertia: model.machine().body().inertia,
+            stiffness: model.machine().body().stiffness,
+            damping: model.machine().body().damping,
             m0: r1.mass,
             eta: r2.mass / r1.mass,
             radius: r1.radius,
@@ -155,7 +155,10 @@ impl Machine {
             rotor_inertia: [r1.inertia, r2.inertia],
             shaft_damping: [r1.shaft_damping, r2.shaft_damping],
             friction_torque: [r1.friction(f64::INFINITY), r2.friction(f64::INFINITY)],
-            motors: [model.motors[r1.motor].params, model.motors[r2.motor].params],
+            motors: [
+                model.machine().motors()[r1.motor].params,
+                model.machine().motors()[r2.motor].params,
+            ],
         })
     }
 
@@ -933,13 +936,16 @@ pub struct Analysis {
 /// theory does not apply to the model.
 pub fn analyze(model: &Model, opts: &Options) -> Result<Analysis> {
     let machine = Machine::from_model(model)?;
-    let motor_of = [model.rotors[0].motor, model.rotors[1].motor];
+    let motor_of = [
+        model.machine().rotors()[0].motor,
+        model.machine().rotors()[1].motor,
+    ];
     let mut bounds = vec![0.0];
-    bounds.extend(model.event_times());
-    bounds.push(model.duration);
+    bounds.extend(model.run().event_times());
+    bounds.push(model.run().duration());
     let mut configurations: Vec<Configuration> = vec![];
     for iv in bounds.windows(2) {
-        let all = model.motors_on_at(iv[0]);
+        let all = model.run().motors_on_at(iv[0]);
         let on = [all[motor_of[0]], all[motor_of[1]]];
         if let Some(c) = configurations.iter_mut().find(|c| c.motors_on == on) {
             c.intervals.push([iv[0], iv[1]]);
@@ -949,13 +955,13 @@ pub fn analyze(model: &Model, opts: &Options) -> Result<Analysis> {
         c.intervals.push([iv[0], iv[1]]);
         c.motors_on_names = (0..2)
             .filter(|&i| on[i])
-            .map(|i| model.motors[motor_of[i]].name.clone())
+            .map(|i| model.machine().motors()[motor_of[i]].name.clone())
             .collect();
         configurations.push(c);
     }
     let (r_m, eta) = (machine.r_m(), machine.eta);
     Ok(Analysis {
-        scenario: model.name.clone(),
+        scenario: model.name().to_string(),
         formulas: opts.formulas,
         r_psi_max: r_psi_max(r_m, eta, Formulas::Corrected),
         r_psi_max_as_printed: r_psi_max(r_m, eta, Formulas::AsPrinted),

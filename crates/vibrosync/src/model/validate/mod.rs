@@ -1,0 +1,123 @@
+//! Validation of a [`Spec`] into a [`Model`]: one function per section of the scenario, in the
+//! files beside this one, called in the order of the scenario format so that all violations
+//! are reported together and the resolved parameters keep their order.
+
+mod analysis;
+mod body;
+mod motor;
+mod points;
+mod rotor;
+mod run;
+mod schedule;
+mod solver;
+
+use super::{Machine, Model, Resolved, Run, Source};
+use crate::error::{Error, FieldError, Result};
+use crate::spec::Spec;
+
+/// Collects field errors during validation.
+pub(super) struct Checker {
+    pub(super) errors: Vec<FieldError>,
+    /// Every resolved parameter, in the order the sections note them.
+    pub(super) resolved: Vec<Resolved>,
+}
+
+impl Checker {
+    pub(super) fn err(
+        &mut self,
+        path: impl Into<String>,
+        value: impl ToString,
+        rule: impl Into<String>,
+    ) {
+        self.errors.push(FieldError {
+            path: path.into(),
+            value: value.to_string(),
+            rule: rule.into(),
+        });
+    }
+    pub(super) fn finite(&mut self, path: &str, v: f64) -> bool {
+        if !v.is_finite() {
+            self.err(path, v, "must be a finite number");
+            false
+        } else {
+            true
+        }
+    }
+    pub(super) fn positive(&mut self, path: &str, v: f64) {
+        if self.finite(path, v) && v <= 0.0 {
+            self.err(path, v, "must be > 0");
+        }
+    }
+    pub(super) fn non_negative(&mut self, path: &str, v: f64) {
+        if self.finite(path, v) && v < 0.0 {
+            self.err(path, v, "must be >= 0");
+        }
+    }
+    /// Records a resolved parameter for the summary.
+    pub(super) fn note(&mut self, name: &str, value: f64, unit: &str, source: Source, note: &str) {
+        self.resolved.push(Resolved {
+            name: name.to_string(),
+            value,
+            unit: unit.to_string(),
+            source,
+            note: note.to_string(),
+        })
+    }
+}
+
+/// [`Source::Scenario`] when the field was given, else [`Source::Default`].
+pub(super) fn src(given: bool) -> Source {
+    if given {
+        Source::Scenario
+    } else {
+        Source::Default
+    }
+}
+
+impl Spec {
+    /// Checks every rule and builds the [`Model`]. All violations are reported together.
+    pub fn validate(&self) -> Result<Model> {
+        let spec = self;
+        let mut c = Checker {
+            errors: Vec::new(),
+            resolved: Vec::new(),
+        };
+        let sample_rate = run::duration_and_sampling(&mut c, spec);
+        let gravity = run::gravity(&mut c, spec);
+        let body = body::body(&mut c, &spec.body);
+        let motors = motor::motors(&mut c, &spec.motors);
+        run::sampling_resolves_motors(&mut c, sample_rate, &motors);
+        let rotors = rotor::rotors(&mut c, spec, &body);
+        rotor::body_exceeds_eccentric_share(&mut c, &body, &rotors);
+        let schedule = schedule::schedule(&mut c, spec, &rotors);
+        let points = points::points(&mut c, spec);
+        let solver = solver::solver(&mut c, spec);
+        let analysis = analysis::analysis(&mut c, spec, sample_rate);
+        if !c.errors.is_empty() {
+            return Err(Error::Invalid(c.errors));
+        }
+        let n_motors = motors.len();
+        Ok(Model {
+            machine: Machine {
+                name: spec.name.clone().unwrap_or_else(|| "unnamed".into()),
+                description: spec.description.clone().unwrap_or_default(),
+                gravity,
+                body,
+                rotors,
+                motors,
+                points,
+            },
+            run: Run {
+                duration: spec.duration,
+                sample_interval: 1.0 / sample_rate,
+                schedule,
+                solver,
+                analysis,
+                n_motors,
+            },
+            resolved: c.resolved,
+            spec: spec.clone(),
+            variants: Vec::new(),
+        })
+    }
+}

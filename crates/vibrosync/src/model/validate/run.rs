@@ -1,0 +1,74 @@
+//! Validation of the run's duration and output sampling, and of gravity.
+
+use super::{src, Checker};
+use crate::model::{Motor, Source, DEFAULT_SAMPLE_RATE};
+use crate::spec::Spec;
+/// `duration` and `sample_rate`; returns the sample rate (default applied).
+pub(super) fn duration_and_sampling(c: &mut Checker, spec: &Spec) -> f64 {
+    c.positive("duration", spec.duration);
+    c.note("duration", spec.duration, "s", Source::Scenario, "");
+    let sample_rate = spec.sample_rate.unwrap_or(DEFAULT_SAMPLE_RATE);
+    c.positive("sample_rate", sample_rate);
+    c.note(
+        "sample_rate",
+        sample_rate,
+        "Hz",
+        src(spec.sample_rate.is_some()),
+        "",
+    );
+    if sample_rate.is_finite()
+        && sample_rate > 0.0
+        && spec.duration.is_finite()
+        && spec.duration * sample_rate > 2e7
+    {
+        c.err(
+            "sample_rate",
+            sample_rate,
+            "duration * sample_rate must be <= 2e7 samples",
+        );
+    }
+    sample_rate
+}
+
+/// `gravity` (along -y, 0 = off); returns it.
+pub(super) fn gravity(c: &mut Checker, spec: &Spec) -> f64 {
+    let gravity = spec.gravity.unwrap_or(0.0);
+    c.non_negative("gravity", gravity);
+    c.note(
+        "gravity",
+        gravity,
+        "m/s^2",
+        src(spec.gravity.is_some()),
+        "along -y; 0 = off",
+    );
+    gravity
+}
+
+/// The output must resolve a revolution of the fastest motor.
+pub(super) fn sampling_resolves_motors(c: &mut Checker, sample_rate: f64, motors: &[Motor]) {
+    // The output must resolve a revolution: at least 20 samples per revolution at the
+    // fastest synchronous speed.
+    if let Some((name, f_rev)) = motors
+        .iter()
+        .map(|m| {
+            (
+                m.name.clone(),
+                m.params.synchronous_speed() / (2.0 * std::f64::consts::PI),
+            )
+        })
+        .filter(|(_, f)| f.is_finite())
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+    {
+        if sample_rate.is_finite() && sample_rate > 0.0 && sample_rate < 20.0 * f_rev {
+            c.err(
+                "sample_rate",
+                sample_rate,
+                format!(
+                    "must be >= 20 samples per revolution at the fastest synchronous speed ({:.1} Hz for motor \"{name}\" at {:.0} r/min)",
+                    20.0 * f_rev,
+                    60.0 * f_rev
+                ),
+            );
+        }
+    }
+}
