@@ -5,9 +5,67 @@
 //! Eccentric Rotors with Common Rotational Axis: Theory and Experiment", Shock and Vibration
 //! (2016). Equation numbers in the documentation are the paper's.
 //!
-//! Data flow: scenario TOML → [`spec::Spec`] → [`spec::Spec::validate`] → [`model::Model`] →
-//! [`simulate::simulate`] → [`simulate::Trajectory`] → [`analysis::analyze_run`] →
-//! [`analysis::Summary`].
+//! ## The data path
+//!
+//! ```text
+//! scenario TOML ──Spec::from_toml──▶ Spec ──Spec::validate──▶ Model = Machine + Run
+//!   (what the user wrote)           (plain data)              (immutable, SI, provenance)
+//!      Model ──simulate::simulate──▶ SimulationResult ──analysis::analyze_windows──▶ windows
+//!      Model ──theory::analyze──▶ the averaged theory per motor configuration
+//!      Model::variant(what, edit) ──▶ another Model, validated again, the change recorded
+//! ```
+//!
+//! ```
+//! use vibrosync::{analysis, scenarios, simulate, theory};
+//!
+//! // Load and validate a built-in scenario (a TOML file works the same way through Spec).
+//! let model = scenarios::builtin("paper-fig9")?.validate()?;
+//! // A shorter run with both motors on from the start, rotor 2 starting 1 rad ahead (from
+//! // equal angles identical rotors would stay on the symmetric state phi_1 = phi_2): a
+//! // variant, validated again.
+//! let model = model.variant("both motors on, 10 s", |s| {
+//!     s.duration = 10.0;
+//!     s.rotors[1].initial_angle = Some(1.0);
+//!     s.schedule.retain(|e| e.t == 0.0);
+//!     s.schedule.push(vibrosync::spec::SwitchSpec {
+//!         t: 0.0,
+//!         motor: "motor2".into(),
+//!         action: "on".into(),
+//!     });
+//! })?;
+//! let result = simulate::simulate(&model)?;
+//! let windows = analysis::analyze_windows(&model, &result.trajectory);
+//! let theory = theory::analyze(&model, &theory::Options::default())?;
+//! let predicted = theory.configurations[0].stable().expect("a stable state");
+//! // The simulated steady state agrees with the averaged theory's: 896 r/min, 2alpha = 180 deg.
+//! let (speed, phase) = (windows[0].speed_rpm[0], windows[0].phase_deg[0]);
+//! assert!((speed - predicted.quantities.speed_rpm).abs() < 0.05, "{speed}");
+//! assert!((phase - predicted.quantities.two_alpha_deg).abs() < 0.5, "{phase}");
+//! # Ok::<(), vibrosync::Error>(())
+//! ```
+//!
+//! `examples/simulate_and_analyze.rs` is the same path as a program.
+//!
+//! ## Layers
+//!
+//! Each module uses only the modules of the layers below it (a test, `tests/layering.rs`,
+//! reads the sources and keeps it so):
+//!
+//! | layer | modules | may use |
+//! |---|---|---|
+//! | bottom | [`units`], [`error`], [`fastmath`] | nothing |
+//! | format | [`spec`] | error |
+//! | motors | [`induction_motor`] | units, error, spec, fastmath |
+//! | machine | [`model`] (machine, run, validation, provenance) | the above |
+//! | | [`scenarios`] | error, spec, model |
+//! | numerics | [`integrator`] | error only: it knows nothing of the machine |
+//! | equations | [`dynamics`] | model, motors, integrator (its traits), units, fastmath |
+//! | theory | [`theory`] | model, motors, spec, scenarios, units: never the simulator |
+//! | time domain | [`simulate`], then [`analysis`] | dynamics, integrator, model, units |
+//! | applications | [`bench`], [`check`], [`design`], [`sweep`] | everything below |
+//!
+//! The motor kinds sit below the model because the machine holds their parameters; the
+//! theory sits beside the equations of motion and shares only the machine with them.
 
 pub mod analysis;
 pub mod bench;

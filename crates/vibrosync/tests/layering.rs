@@ -1,0 +1,207 @@
+//! The library's module layering (crate docs, "Layers"): every module may use only the modules
+//! of the layers below it and its own. The test reads the sources and fails on any `crate::`
+//! path outside a module's allowed set, or on a module missing from the table.
+
+use std::collections::BTreeSet;
+use std::path::Path;
+
+/// Each top-level module and the modules it may use (besides itself).
+const ALLOWED: &[(&str, &[&str])] = &[
+    // Bottom: no dependencies.
+    ("units", &[]),
+    ("error", &[]),
+    ("fastmath", &[]),
+    // The scenario format.
+    ("spec", &["error"]),
+    // The motor kinds: their parameters, equations and validation.
+    ("induction_motor", &["units", "error", "spec", "fastmath"]),
+    // The validated machine and run.
+    ("model", &["units", "error", "spec", "induction_motor"]),
+    ("scenarios", &["error", "spec", "model"]),
+    // Numerical integration knows nothing of the machine.
+    ("integrator", &["error"]),
+    // Equations of motion.
+    (
+        "dynamics",
+        &[
+            "units",
+            "error",
+            "fastmath",
+            "model",
+            "induction_motor",
+            "integrator",
+        ],
+    ),
+    // The averaged theory: the machine, never the simulator.
+    (
+        "theory",
+        &[
+            "units",
+            "error",
+            "spec",
+            "model",
+            "induction_motor",
+            "scenarios",
+        ],
+    ),
+    // Time-domain simulation and its analysis.
+    (
+        "simulate",
+        &[
+            "units",
+            "error",
+            "model",
+            "induction_motor",
+            "integrator",
+            "dynamics",
+        ],
+    ),
+    (
+        "analysis",
+        &["units", "error", "model", "dynamics", "simulate"],
+    ),
+    // Applications on top.
+    (
+        "bench",
+        &[
+            "units",
+            "error",
+            "model",
+            "scenarios",
+            "integrator",
+            "dynamics",
+            "simulate",
+            "analysis",
+        ],
+    ),
+    (
+        "check",
+        &[
+            "units", "error", "spec", "model", "simulate", "analysis", "theory",
+        ],
+    ),
+    (
+        "design",
+        &["units", "error", "model", "analysis", "theory", "check"],
+    ),
+    (
+        "sweep",
+        &[
+            "units",
+            "error",
+            "spec",
+            "model",
+            "scenarios",
+            "dynamics",
+            "simulate",
+            "analysis",
+            "theory",
+        ],
+    ),
+];
+
+/// `crate::name` paths used in code (comments and doc comments are skipped: doc links may
+/// point anywhere).
+fn crate_uses(text: &str) -> BTreeSet<String> {
+    let mut out = BTreeSet::new();
+    for line in text.lines() {
+        let code = line.split("//").next().unwrap_or("");
+        let mut rest = code;
+        while let Some(k) = rest.find("crate::") {
+            let after = &rest[k + "crate::".len()..];
+            let name: String = after
+                .chars()
+                .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+                .collect();
+            if !name.is_empty() {
+                out.insert(name);
+            }
+            rest = after;
+        }
+    }
+    out
+}
+
+fn sources(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
+    for e in std::fs::read_dir(dir).expect("source directory") {
+        let p = e.expect("entry").path();
+        if p.is_dir() {
+            sources(&p, out);
+        } else if p.extension().is_some_and(|x| x == "rs") {
+            out.push(p);
+        }
+    }
+}
+
+#[test]
+fn every_module_uses_only_the_layers_below_it() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut files = Vec::new();
+    sources(&src, &mut files);
+    files.sort();
+    assert!(files.len() > 10, "found only {} source files", files.len());
+    let mut violations = Vec::new();
+    for f in &files {
+        let rel = f.strip_prefix(&src).unwrap();
+        let first = rel
+            .components()
+            .next()
+            .unwrap()
+            .as_os_str()
+            .to_string_lossy();
+        let module = first.trim_end_matches(".rs").to_string();
+        if module == "lib" {
+            continue;
+        }
+        let Some((_, allowed)) = ALLOWED.iter().find(|(m, _)| *m == module) else {
+            violations.push(format!(
+                "{}: module `{module}` is not in the layering table",
+                rel.display()
+            ));
+            continue;
+        };
+        let text = std::fs::read_to_string(f).unwrap();
+        for used in crate_uses(&text) {
+            let is_root_reexport =
+                ["Error", "Result", "FieldError", "Model", "Spec"].contains(&used.as_str());
+            let target = match used.as_str() {
+                "Error" | "Result" | "FieldError" => "error",
+                "Model" => "model",
+                "Spec" => "spec",
+                m => m,
+            };
+            if target != module && !allowed.contains(&target) {
+                violations.push(format!(
+                    "{}: `{module}` uses `crate::{used}`{}, which is not below it",
+                    rel.display(),
+                    if is_root_reexport { " (re-export)" } else { "" }
+                ));
+            }
+        }
+    }
+    assert!(
+        violations.is_empty(),
+        "layering violated:\n{}",
+        violations.join("\n")
+    );
+}
+
+#[test]
+fn the_checker_sees_uses_and_skips_comments() {
+    let text = "use crate::model::Model;\n/// [`crate::simulate::simulate`]\nlet x = crate::units::rpm(1.0); // crate::theory\n";
+    let got: Vec<String> = crate_uses(text).into_iter().collect();
+    assert_eq!(got, ["model", "units"]);
+}
+
+#[test]
+fn the_table_is_acyclic_and_names_only_known_modules() {
+    let known: BTreeSet<&str> = ALLOWED.iter().map(|(m, _)| *m).collect();
+    // Each module may use only modules listed before it: the table is in layer order.
+    for (i, (m, deps)) in ALLOWED.iter().enumerate() {
+        for d in *deps {
+            assert!(known.contains(d), "{m} lists unknown module {d}");
+            let j = ALLOWED.iter().position(|(n, _)| n == d).unwrap();
+            assert!(j < i, "{m} may use {d}, which is not listed before it");
+        }
+    }
+}
