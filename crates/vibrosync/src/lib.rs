@@ -62,7 +62,7 @@
 //! | equations | [`dynamics`] | model, motors, integrator (its traits), units, fastmath |
 //! | theory | [`theory`] | model, motors, spec, scenarios, units: never the simulator |
 //! | time domain | [`simulate`], then [`analysis`] | dynamics, integrator, model, units |
-//! | applications | [`bench`], [`check`], [`design`], [`sweep`] | everything below |
+//! | applications | [`bench`](mod@bench), [`check`], [`design`], [`sweep`] | everything below |
 //!
 //! The motor kinds sit below the model because the machine holds their parameters; the
 //! theory sits beside the equations of motion and shares only the machine with them.
