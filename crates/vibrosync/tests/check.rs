@@ -6,6 +6,9 @@ use vibrosync::design::design_findings;
 use vibrosync::scenarios::builtin;
 use vibrosync::theory::Motion;
 
+mod common;
+use common::zip_eq;
+
 fn findings(name: &str) -> vibrosync::design::DesignFindings {
     let model = builtin(name).unwrap().validate().unwrap();
     let (sim, _) = simulated_check(&model).unwrap();
@@ -36,12 +39,7 @@ fn paper_fig9_is_cone_motion_and_survives_a_motor_failure() {
     assert!((0.9..1.1).contains(&at), "boundary at {at}");
     // Either motor failing: vibratory synchronization transmission, in theory and simulation.
     assert_eq!(f.simulated.motor_failure.len(), 2);
-    for (e, th) in f
-        .simulated
-        .motor_failure
-        .iter()
-        .zip(&f.theory.failure_states)
-    {
+    for (e, th) in zip_eq(&f.simulated.motor_failure, &f.theory.failure_states) {
         assert_eq!(e.result.synchronized, Some(true));
         let th = th.as_ref().expect("theory: transmission state");
         assert!((th.two_alpha_deg - e.result.phase_deg[0]).abs() < 0.1);

@@ -9,7 +9,7 @@ use vibrosync::simulate::{simulate, simulate_with};
 use vibrosync::spec::{SolverSpec, Spec};
 
 mod common;
-use common::Lcg;
+use common::{zip_eq, Lcg};
 
 /// Gaussian elimination with partial pivoting (test-side reference solver).
 fn solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Vec<f64> {
@@ -291,7 +291,7 @@ fn swapping_the_rotors_mirrors_the_phase_difference() {
     let mut swapped = spec.clone();
     swapped.rotors.swap(0, 1);
     let b = windows(&swapped);
-    for (wa, wb) in a.iter().zip(&b) {
+    for (wa, wb) in zip_eq(&a, &b) {
         let pa = wa.phase_deg_pm180[0];
         let pb = wb.phase_deg_pm180[0];
         let mirrored = if pa.abs() > 179.999 {
@@ -316,7 +316,7 @@ fn mirroring_the_machine_about_its_midplane_keeps_the_motion() {
         r.axial_r_psi = r.axial_r_psi.map(|v| -v);
     }
     let b = windows(&mirrored);
-    for (wa, wb) in a.iter().zip(&b) {
+    for (wa, wb) in zip_eq(&a, &b) {
         assert!((wa.phase_deg_pm180[0] - wb.phase_deg_pm180[0]).abs() < 1e-6);
         assert!((wa.speed_rpm[0] - wb.speed_rpm[0]).abs() < 1e-6);
         assert!((wa.amplitudes["psi_rad"] - wb.amplitudes["psi_rad"]).abs() < 1e-9);
@@ -378,7 +378,7 @@ fn dop853_reproduces_the_dp54_run_of_paper_fig9() {
     let a = windows(&dp54);
     let b = analyze_windows(&model, &r.trajectory);
     assert_eq!(a.len(), b.len());
-    for (wa, wb) in a.iter().zip(&b) {
+    for (wa, wb) in zip_eq(&a, &b) {
         for i in 0..2 {
             assert!(
                 (wa.speed_rpm[i] - wb.speed_rpm[i]).abs() < 0.01,
@@ -423,7 +423,7 @@ fn converged(name: &str) {
             .unwrap()
             .trajectory,
     );
-    for (wa, wb) in a.iter().zip(&b) {
+    for (wa, wb) in zip_eq(&a, &b) {
         for i in 0..2 {
             assert!(
                 (wa.speed_rpm[i] - wb.speed_rpm[i]).abs() < 0.01,
