@@ -18,22 +18,12 @@ enum Expect {
     Parse(&'static [&'static str]),
 }
 
-fn data(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data")
-        .join(rel)
-}
+mod common;
+use common::data;
 
 /// A fresh, empty directory for one test.
 fn fresh_dir(tag: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("bad_input")
-        .join(tag);
-    if dir.exists() {
-        std::fs::remove_dir_all(&dir).expect("remove old test directory");
-    }
-    std::fs::create_dir_all(&dir).expect("create test directory");
-    dir
+    common::fresh_dir("bad_input", tag)
 }
 
 fn simulate(scenario: &Path, out: &Path) -> Output {

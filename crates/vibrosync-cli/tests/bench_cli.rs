@@ -2,17 +2,15 @@
 //! work-precision table and picture, and bad arguments.
 
 use std::path::PathBuf;
-use std::process::Command;
+
+mod common;
 
 fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("vibrosync-bench-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::fresh_dir("bench_cli", name)
 }
 
 fn bench(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_vibrosync"))
+    common::vibrosync()
         .arg("bench")
         .args(args)
         .output()

@@ -3,14 +3,14 @@
 use std::path::PathBuf;
 use std::process::Command;
 
+mod common;
+
 fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_vibrosync"))
+    common::vibrosync()
 }
 
 fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("vibrosync-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    common::fresh_path("simulate_cli", name)
 }
 
 fn numbers_without_wall_time(path: &std::path::Path) -> serde_json::Value {

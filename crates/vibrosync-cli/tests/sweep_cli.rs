@@ -1,17 +1,15 @@
 //! The `sweep` command through the real binary: a small sweep, its table, its resume.
 
 use std::path::PathBuf;
-use std::process::Command;
+
+mod common;
 
 fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("vibrosync-sweep-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::fresh_dir("sweep_cli", name)
 }
 
 fn run(args: &[&str], out: &std::path::Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_vibrosync"))
+    common::vibrosync()
         .arg("sweep")
         .args(args)
         .arg("--out")
