@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 use vibrosync::analysis::{analyze_run, Summary};
 use vibrosync::dynamics::point_displacement;
-use vibrosync::simulate::{simulate_with, SimulationResult};
+use vibrosync::simulate::{simulate, SimulationResult};
 use vibrosync::Model;
 
 /// Options of the command.
@@ -29,12 +29,10 @@ pub fn run_model(model: &Model, rtol: Option<f64>) -> Result<(SimulationResult, 
         Some(r) => model.with_rtol(r, "set by --rtol")?,
         None => model.clone(),
     };
-    let model = &model;
-    let rtol = model.run().solver().rtol;
     let start = std::time::Instant::now();
-    let result = simulate_with(model, rtol)?;
+    let result = simulate(&model)?;
     let wall = start.elapsed().as_secs_f64();
-    let summary = analyze_run(model, &result, rtol, wall);
+    let summary = analyze_run(&model, &result, wall);
     Ok((result, summary))
 }
 

@@ -39,10 +39,11 @@ fn fig9_for(duration: f64) -> Spec {
 }
 
 /// The fast setting of `vibrosync bench`: the model's step budget and rk4 step, dp54, max step
-/// 0.05 s (rtol `FAST_RTOL` is passed to `run_once`).
+/// 0.05 s, rtol `FAST_RTOL`.
 fn fast(model: &Model) -> SolverOptions {
     SolverOptions {
         method: FAST_METHOD,
+        rtol: FAST_RTOL,
         max_step: FAST_MAX_STEP,
         ..*model.run().solver()
     }
@@ -50,7 +51,7 @@ fn fast(model: &Model) -> SolverOptions {
 
 /// One whole run of the physical state at the fast setting.
 fn run(dynamics: &Dynamics<'_>, solver: &SolverOptions, record: &mut StateRecord) -> Stats {
-    run_once(dynamics, solver, FAST_RTOL, record).expect("benchmark run integrates")
+    run_once(dynamics, solver, record).expect("benchmark run integrates")
 }
 
 fn print_stats(case: &str, model: &Model, dynamics: &Dynamics<'_>, stats: &Stats) {

@@ -300,13 +300,8 @@ pub fn derived_quantities(model: &Model) -> BTreeMap<String, f64> {
     m
 }
 
-/// Builds the summary of a run.
-pub fn analyze_run(
-    model: &Model,
-    result: &SimulationResult,
-    rtol: f64,
-    wall_seconds: f64,
-) -> Summary {
+/// Builds the summary of a run of `model` that took `wall_seconds`.
+pub fn analyze_run(model: &Model, result: &SimulationResult, wall_seconds: f64) -> Summary {
     Summary {
         scenario: model.name().to_string(),
         description: model.machine().description().to_string(),
@@ -316,7 +311,7 @@ pub fn analyze_run(
         energy: result.energy,
         solver: SolverSummary {
             method: result.method.to_string(),
-            rtol,
+            rtol: model.run().solver().rtol,
             max_step: model.run().solver().max_step,
             steps: result.stats.steps,
             rejected_steps: result.stats.rejected_steps,

@@ -145,9 +145,10 @@ pub fn median(v: &[f64]) -> f64 {
 }
 
 /// The solver options of a setting (step budget and rk4 step from the model).
-fn options(model: &Model, method: Method, max_step: f64) -> SolverOptions {
+fn options(model: &Model, method: Method, rtol: f64, max_step: f64) -> SolverOptions {
     SolverOptions {
         method,
+        rtol,
         max_step,
         ..*model.run().solver()
     }
@@ -157,10 +158,9 @@ fn options(model: &Model, method: Method, max_step: f64) -> SolverOptions {
 pub fn run_once(
     dynamics: &Dynamics<'_>,
     solver: &SolverOptions,
-    rtol: f64,
     record: &mut StateRecord,
 ) -> Result<Stats> {
-    let mut integ = integrator_for(solver, rtol);
+    let mut integ = integrator_for(solver);
     simulate_states(dynamics, integ.as_mut(), record)?;
     Ok(integ.stats())
 }
@@ -230,8 +230,8 @@ pub fn deviation(run: &[BenchWindow], reference: &[BenchWindow]) -> (f64, f64) {
 pub fn reference_windows(model: &Model, rtol: f64) -> Result<Vec<BenchWindow>> {
     let dynamics = Dynamics::with_energy(model, false);
     let mut rec = StateRecord::default();
-    let solver = options(model, Method::Dop853, model.run().solver().max_step);
-    run_once(&dynamics, &solver, rtol, &mut rec)?;
+    let solver = options(model, Method::Dop853, rtol, model.run().solver().max_step);
+    run_once(&dynamics, &solver, &mut rec)?;
     Ok(windows_of(&dynamics, &rec))
 }
 
@@ -275,20 +275,20 @@ pub fn measure(
 ) -> Result<BenchReport> {
     validate(settings)?;
     let dynamics = Dynamics::with_energy(model, false);
-    let solver = options(model, settings.method, settings.max_step);
+    let solver = options(model, settings.method, settings.rtol, settings.max_step);
     let mut rec = StateRecord::default();
     let mut walls = Vec::with_capacity(settings.repeat);
     let mut stats = Stats::default();
     for _ in 0..settings.repeat {
         let t0 = Instant::now();
-        stats = run_once(&dynamics, &solver, settings.rtol, &mut rec)?;
+        stats = run_once(&dynamics, &solver, &mut rec)?;
         walls.push(t0.elapsed().as_secs_f64() * 1e3);
     }
     let windows = windows_of(&dynamics, &rec);
     let (ds, dp) = deviation(&windows, reference);
     Ok(BenchReport {
         scenario: name.to_string(),
-        method: integrator_for(&solver, settings.rtol).name().to_string(),
+        method: integrator_for(&solver).name().to_string(),
         rtol: settings.rtol,
         max_step: settings.max_step,
         repeat: settings.repeat,

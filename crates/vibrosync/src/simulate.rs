@@ -165,21 +165,34 @@ impl SplitSystem for System<'_, '_> {
     }
 }
 
-/// Runs the model with its schedule from t = 0 to its duration.
+/// Runs the model with its schedule from t = 0 to its duration, with the run's solver
+/// settings (another tolerance is another model: [`Model::with_rtol`]).
+///
+/// ```
+/// let model = vibrosync::scenarios::builtin("paper-fig9")?
+///     .validate()?
+///     .variant("the first 5 s", |s| {
+///         s.duration = 5.0;
+///         s.schedule.retain(|e| e.t <= 5.0);
+///     })?;
+/// let r = vibrosync::simulate::simulate(&model)?;
+/// assert_eq!(r.trajectory.len(), 5001); // 1 kHz, both ends
+/// // Motor 1 alone runs its rotor up to just below the synchronous speed, 900 r/min.
+/// let last = vibrosync::units::rpm(r.trajectory.omega(5000, 0));
+/// assert!(last > 880.0 && last < 900.0, "{last}");
+/// assert!(r.energy.relative_closure_error < 1e-8);
+/// # Ok::<(), vibrosync::Error>(())
+/// ```
 pub fn simulate(model: &Model) -> Result<SimulationResult> {
-    simulate_with(model, model.run().solver().rtol)
-}
-
-/// Runs the model with an explicit relative tolerance (convergence studies).
-pub fn simulate_with(model: &Model, rtol: f64) -> Result<SimulationResult> {
-    simulate_dynamics(&Dynamics::new(model), rtol)
+    simulate_dynamics(&Dynamics::new(model))
 }
 
 /// Receives every sample of [`run_schedule`]: time, state, supply switches.
 pub type Sampler<'a> = dyn FnMut(f64, &[f64], &[bool]) + 'a;
 
-/// The integrator of a solver setting, with relative tolerance `rtol`.
-pub fn integrator_for(solver: &SolverOptions, rtol: f64) -> Box<dyn Integrator> {
+/// The integrator of a solver setting.
+pub fn integrator_for(solver: &SolverOptions) -> Box<dyn Integrator> {
+    let rtol = solver.rtol;
     match solver.method {
         Method::Dp54 => Box::new(Dp54::new(rtol, solver.max_step, solver.max_steps)),
         Method::Dop853 => Box::new(Dop853::new(rtol, solver.max_step, solver.max_steps)),
@@ -291,9 +304,9 @@ pub fn simulate_states(
 /// Runs prepared equations of motion: for studies that change a term of the assembled
 /// equations (e.g. switch off the inertial couplings to measure their effect), otherwise use
 /// [`simulate`].
-pub fn simulate_dynamics(dynamics: &Dynamics<'_>, rtol: f64) -> Result<SimulationResult> {
+pub fn simulate_dynamics(dynamics: &Dynamics<'_>) -> Result<SimulationResult> {
     let model = dynamics.model;
-    let mut integrator = integrator_for(model.run().solver(), rtol);
+    let mut integrator = integrator_for(model.run().solver());
     let y_start = dynamics.initial_state();
     let nr = model.machine().rotors().len();
     let nm = model.machine().motors().len();

@@ -389,14 +389,16 @@ fn ark436_runs_are_deterministic_and_simulate_uses_it() {
     let d = Dynamics::with_energy(&model, false);
     let solver = SolverOptions {
         method: Method::Ark436,
+        rtol: 3e-4,
         max_step: 0.05,
         ..*model.run().solver()
     };
     let (mut a, mut b) = (StateRecord::default(), StateRecord::default());
-    let sa = bench::run_once(&d, &solver, 3e-4, &mut a).unwrap();
-    let sb = bench::run_once(&d, &solver, 3e-4, &mut b).unwrap();
+    let sa = bench::run_once(&d, &solver, &mut a).unwrap();
+    let sb = bench::run_once(&d, &solver, &mut b).unwrap();
     assert_eq!(sa, sb);
     assert_eq!(a.t, b.t);
+    assert_eq!(a.y.len(), b.y.len());
     assert!(a
         .y
         .iter()
@@ -411,7 +413,9 @@ fn ark436_runs_are_deterministic_and_simulate_uses_it() {
     let reference = vibrosync::simulate::simulate(&model).unwrap();
     let wa = vibrosync::analysis::analyze_windows(&m, &r.trajectory);
     let wr = vibrosync::analysis::analyze_windows(&model, &reference.trajectory);
+    assert_eq!(wa.len(), wr.len());
     for (x, y) in wa.iter().zip(&wr) {
+        assert_eq!(x.speed_rpm.len(), y.speed_rpm.len());
         for (u, v) in x.speed_rpm.iter().zip(&y.speed_rpm) {
             assert!((u - v).abs() < 1e-3, "{u} vs {v}");
         }

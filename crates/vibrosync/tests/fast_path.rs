@@ -183,12 +183,13 @@ fn the_physical_state_runs_exactly_like_the_state_with_energy_accumulators() {
     let full = Dynamics::new(&model);
     let solver = SolverOptions {
         method: FAST_METHOD,
+        rtol: 1e-8,
         max_step: FAST_MAX_STEP,
         ..*model.run().solver()
     };
     let (mut a, mut b) = (StateRecord::default(), StateRecord::default());
-    bench::run_once(&lean, &solver, 1e-8, &mut a).unwrap();
-    bench::run_once(&full, &solver, 1e-8, &mut b).unwrap();
+    bench::run_once(&lean, &solver, &mut a).unwrap();
+    bench::run_once(&full, &solver, &mut b).unwrap();
     assert_eq!(a.t, b.t);
     let (wa, wb) = (bench::windows_of(&lean, &a), bench::windows_of(&full, &b));
     let (ds, dp) = bench::deviation(&wa, &wb);

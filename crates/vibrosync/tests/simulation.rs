@@ -5,7 +5,7 @@
 use vibrosync::analysis::{analyze_windows, WindowSummary};
 use vibrosync::dynamics::Dynamics;
 use vibrosync::scenarios::builtin;
-use vibrosync::simulate::{simulate, simulate_with};
+use vibrosync::simulate::simulate;
 use vibrosync::spec::{SolverSpec, Spec};
 
 mod common;
@@ -329,7 +329,7 @@ fn adaptive_integrator_agrees_with_the_rk4_oracle() {
     spec.duration = 4.0;
     spec.schedule.retain(|e| e.t < 4.0);
     let model = spec.validate().unwrap();
-    let a = simulate_with(&model, 1e-11).unwrap();
+    let a = simulate(&model.with_rtol(1e-11, "reference").unwrap()).unwrap();
     spec.solver = Some(SolverSpec {
         method: Some("rk4".into()),
         step: Some(2e-5),
@@ -402,7 +402,7 @@ fn summary_numbers_are_bit_identical_between_runs() {
     let model = builtin("paper-fig10").unwrap().validate().unwrap();
     let run = || {
         let r = simulate(&model).unwrap();
-        let mut s = vibrosync::analysis::analyze_run(&model, &r, model.run().solver().rtol, 0.0);
+        let mut s = vibrosync::analysis::analyze_run(&model, &r, 0.0);
         s.solver.wall_seconds = 0.0;
         serde_json::to_string(&s).unwrap()
     };
@@ -411,17 +411,16 @@ fn summary_numbers_are_bit_identical_between_runs() {
 
 fn converged(name: &str) {
     let model = builtin(name).unwrap().validate().unwrap();
-    let a = analyze_windows(
-        &model,
-        &simulate_with(&model, model.run().solver().rtol)
-            .unwrap()
-            .trajectory,
-    );
+    let a = analyze_windows(&model, &simulate(&model).unwrap().trajectory);
     let b = analyze_windows(
         &model,
-        &simulate_with(&model, model.run().solver().rtol / 100.0)
-            .unwrap()
-            .trajectory,
+        &simulate(
+            &model
+                .with_rtol(model.run().solver().rtol / 100.0, "100x tighter")
+                .unwrap(),
+        )
+        .unwrap()
+        .trajectory,
     );
     for (wa, wb) in zip_eq(&a, &b) {
         for i in 0..2 {

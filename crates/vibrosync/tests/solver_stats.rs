@@ -30,10 +30,11 @@ fn stats_of(model: &vibrosync::Model, method: Method, rtol: f64, max_step: f64) 
     let d = Dynamics::with_energy(model, false);
     let solver = SolverOptions {
         method,
+        rtol,
         max_step,
         ..*model.run().solver()
     };
-    bench::run_once(&d, &solver, rtol, &mut StateRecord::default()).unwrap()
+    bench::run_once(&d, &solver, &mut StateRecord::default()).unwrap()
 }
 
 fn measured() -> BTreeMap<String, Stats> {

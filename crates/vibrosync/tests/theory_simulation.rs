@@ -140,8 +140,7 @@ fn the_eta_08_gap_is_the_inertial_coupling_that_eq9_omits() {
         .quantities
         .two_alpha_deg;
     let gap = |dynamics: &vibrosync::dynamics::Dynamics| {
-        let r =
-            vibrosync::simulate::simulate_dynamics(dynamics, model.run().solver().rtol).unwrap();
+        let r = vibrosync::simulate::simulate_dynamics(dynamics).unwrap();
         let w = analyze_windows(&model, &r.trajectory);
         wrap_pm180(w[1].phase_deg[0] - both).abs()
     };

@@ -150,7 +150,7 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
         // The physical state only: the sweep reports no energy balance, and the accumulators
         // would cost a quarter of every evaluation.
         let dynamics = crate::dynamics::Dynamics::with_energy(model, false);
-        match crate::simulate::simulate_dynamics(&dynamics, model.run().solver().rtol) {
+        match crate::simulate::simulate_dynamics(&dynamics) {
             Ok(r) => {
                 let ws = analyze_windows(model, &r.trajectory);
                 match first_non_finite(&ws) {
