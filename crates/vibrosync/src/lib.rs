@@ -53,7 +53,7 @@
 //!
 //! | layer | modules | may use |
 //! |---|---|---|
-//! | bottom | [`units`], [`error`], [`fastmath`] | nothing |
+//! | bottom | [`units`], [`error`], `fastmath` (internal: sin and cos of the rotor angles) | nothing |
 //! | format | [`spec`] | error |
 //! | motors | [`induction_motor`] | units, error, spec, fastmath |
 //! | machine | [`model`] (machine, run, validation, provenance) | the above |
@@ -73,7 +73,7 @@ pub mod check;
 pub mod design;
 pub mod dynamics;
 pub mod error;
-pub mod fastmath;
+pub(crate) mod fastmath;
 pub mod induction_motor;
 pub mod integrator;
 pub mod model;
