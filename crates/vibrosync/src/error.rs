@@ -42,6 +42,40 @@ pub enum Error {
     /// A name that is not a built-in scenario.
     #[error("unknown built-in scenario '{0}' (known: {1})")]
     UnknownScenario(String, String),
+    /// A scenario argument that is neither a built-in name nor an existing file.
+    #[error("'{given}' is neither a built-in scenario ({known}) nor an existing file")]
+    ScenarioNotFound {
+        /// The argument as given.
+        given: String,
+        /// The built-in names, comma separated.
+        known: String,
+    },
+    /// A scenario file that exists but cannot be read.
+    #[error("cannot read scenario file {path}: {reason}")]
+    ScenarioRead {
+        /// The file as given.
+        path: String,
+        /// What the operating system said.
+        reason: String,
+    },
+    /// The text of a scenario file could not be parsed ([`Error::Parse`]): the file and the
+    /// error.
+    #[error("in {path}: {error}")]
+    InScenarioFile {
+        /// The file as given.
+        path: String,
+        /// The parse error.
+        error: Box<Error>,
+    },
+    /// A scenario (built-in or file) that parses but does not validate: the scenario as given
+    /// and the error (usually [`Error::Invalid`]).
+    #[error("in scenario {scenario}: {error}")]
+    InScenario {
+        /// The built-in name or file as given.
+        scenario: String,
+        /// The validation error.
+        error: Box<Error>,
+    },
     /// The averaged theory does not apply to this machine.
     #[error("the averaged theory does not apply: {0}")]
     TheoryNotApplicable(String),

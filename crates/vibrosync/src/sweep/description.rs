@@ -5,7 +5,6 @@
 use super::path;
 use super::SweepError;
 use crate::error::FieldError;
-use crate::spec::Spec;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use toml::Value;
@@ -189,28 +188,19 @@ impl SweepSpec {
     /// Loads the base scenario (built-in name, or path relative to `dir`) as a TOML value with
     /// the overrides applied.
     pub fn base_value(&self, dir: Option<&Path>) -> Result<Value, SweepError> {
-        let spec = if crate::scenarios::names().contains(&self.base.as_str()) {
-            crate::scenarios::builtin(&self.base).map_err(SweepError::Scenario)?
-        } else {
-            let p = match dir {
-                Some(d) => d.join(&self.base),
-                None => Path::new(&self.base).to_path_buf(),
-            };
-            if !p.exists() {
+        let spec = match crate::scenarios::read(&self.base, dir) {
+            Ok(spec) => spec,
+            Err(crate::Error::ScenarioNotFound { known, .. }) => {
                 return Err(SweepError::Invalid(vec![fe(
                     "base",
                     format!("\"{}\"", self.base),
-                    format!(
-                        "must be a built-in scenario ({}) or an existing scenario file",
-                        crate::scenarios::names().join(", ")
-                    ),
-                )]));
+                    format!("must be a built-in scenario ({known}) or an existing scenario file"),
+                )]))
             }
-            let text = std::fs::read_to_string(&p).map_err(|e| SweepError::Io {
-                path: p.display().to_string(),
-                reason: e.to_string(),
-            })?;
-            Spec::from_toml(&text).map_err(SweepError::Scenario)?
+            Err(crate::Error::ScenarioRead { path, reason }) => {
+                return Err(SweepError::Io { path, reason })
+            }
+            Err(e) => return Err(SweepError::Scenario(e)),
         };
         let mut v = Value::try_from(&spec).map_err(|e| SweepError::Parse(e.to_string()))?;
         if let Some(o) = &self.overrides {
