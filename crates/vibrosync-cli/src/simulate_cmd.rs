@@ -1,12 +1,11 @@
 //! `vibrosync simulate`: run a scenario and write the trajectory, the summary and the pictures.
 
-use crate::output::write_atomic;
-use anyhow::Result;
-use std::fmt::Write as _;
+use crate::output::{with_temp_file, write_atomic};
+use anyhow::{Context, Result};
 use std::path::Path;
 use vibrosync::analysis::{analyze_run, Summary};
-use vibrosync::dynamics::point_displacement;
 use vibrosync::simulate::{simulate_with, SimulationResult};
+use vibrosync::trajectory_table::TrajectoryTable;
 use vibrosync::Model;
 
 /// Options of the command.
@@ -41,60 +40,6 @@ pub fn run_model(model: &Model, rtol: Option<f64>) -> Result<(SimulationResult, 
     let wall = start.elapsed().as_secs_f64();
     let summary = analyze_run(model, &result, rtol, wall);
     Ok((result, summary))
-}
-
-/// The trajectory as CSV with named columns and units.
-pub fn trajectory_csv(model: &Model, r: &SimulationResult) -> String {
-    let tr = &r.trajectory;
-    let mut s = String::with_capacity(tr.len() * 300);
-    let mut head = vec!["t_s".to_string()];
-    for i in 0..tr.nr {
-        head.push(format!("phi{}_rad", i + 1));
-        head.push(format!("speed{}_rpm", i + 1));
-    }
-    for k in 1..tr.nr {
-        head.push(format!("phase_1_{}_deg", k + 1));
-    }
-    for d in &model.body.dofs {
-        head.push(format!("{}_{}", d.name(), d.unit()));
-    }
-    for p in &model.points {
-        for a in ["x", "y", "z"] {
-            head.push(format!("{}_{}_m", p.name, a));
-        }
-    }
-    for m in &model.motors {
-        head.push(format!("torque_{}_nm", m.name));
-        head.push(format!("current_{}_a", m.name));
-    }
-    s.push_str(&head.join(","));
-    s.push('\n');
-    for n in 0..tr.len() {
-        let _ = write!(s, "{:.6}", tr.t[n]);
-        for i in 0..tr.nr {
-            let _ = write!(
-                s,
-                ",{:.9e},{:.6}",
-                tr.phi(n, i),
-                vibrosync::analysis::rpm(tr.omega(n, i))
-            );
-        }
-        for k in 1..tr.nr {
-            let _ = write!(s, ",{:.6}", (tr.phi(n, 0) - tr.phi(n, k)).to_degrees());
-        }
-        for d in &model.body.dofs {
-            let _ = write!(s, ",{:.9e}", tr.q[n][d.index()]);
-        }
-        for p in &model.points {
-            let u = point_displacement(&tr.q[n], &p.position);
-            let _ = write!(s, ",{:.9e},{:.9e},{:.9e}", u[0], u[1], u[2]);
-        }
-        for k in 0..tr.nm {
-            let _ = write!(s, ",{:.6},{:.6}", tr.torque(n, k), tr.current(n, k));
-        }
-        s.push('\n');
-    }
-    s
 }
 
 /// Short human-readable summary.
@@ -168,10 +113,14 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let (result, summary) = run_model(&model, args.rtol)?;
     let json = serde_json::to_string_pretty(&summary)?;
     if !args.summary_only {
-        write_atomic(
-            &args.out.join("trajectory.csv"),
-            trajectory_csv(&model, &result).as_bytes(),
-        )?;
+        let table = TrajectoryTable::from_run(&model, &result);
+        with_temp_file(&args.out.join("trajectory.csv"), |tmp| {
+            let file = std::fs::File::create(tmp)
+                .with_context(|| format!("cannot write {}", tmp.display()))?;
+            table
+                .write_csv(std::io::BufWriter::new(file))
+                .with_context(|| format!("cannot write {}", tmp.display()))
+        })?;
         if !args.no_plots {
             crate::plot_sim::simulation_panel(&model, &result, args.out)?;
         }

@@ -24,6 +24,7 @@ pub mod simulate;
 pub mod spec;
 pub mod sweep;
 pub mod theory;
+pub mod trajectory_table;
 
 pub use error::{Error, FieldError, Result};
 pub use model::Model;

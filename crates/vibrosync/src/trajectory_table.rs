@@ -1,0 +1,214 @@
+//! The trajectory of a run as a typed table: named columns with units, one value per sample,
+//! and its CSV form (`trajectory.csv` of `vibrosync simulate`).
+//!
+//! Columns, in order: time; per rotor its angle and speed; the phase differences
+//! phi_1 - phi_k; the active body coordinates; the displacement (x, y, z) of every named point;
+//! per motor its electromagnetic torque and stator RMS current.
+
+use crate::analysis::rpm;
+use crate::dynamics::point_displacement;
+use crate::model::Model;
+use crate::simulate::{SimulationResult, Trajectory};
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::io::{self, Write};
+
+/// How the values of a column are written as text.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum NumberFormat {
+    /// Fixed point with this many decimals (`{:.N}`).
+    Fixed(usize),
+    /// Scientific notation with this many decimals of the mantissa (`{:.Ne}`).
+    Scientific(usize),
+}
+
+impl NumberFormat {
+    /// Appends `v` in this format.
+    fn push(self, s: &mut String, v: f64) {
+        let _ = match self {
+            NumberFormat::Fixed(p) => write!(s, "{v:.p$}"),
+            NumberFormat::Scientific(p) => write!(s, "{v:.p$e}"),
+        };
+    }
+}
+
+/// One column of the table.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Column {
+    /// Quantity, e.g. `speed1` or `p5_x`.
+    pub name: String,
+    /// Unit as it appears in the column header: `s`, `rad`, `rpm` (r/min), `deg`, `m`, `nm`
+    /// (N m), `a` (A).
+    pub unit: &'static str,
+    /// How the CSV writes the values.
+    pub format: NumberFormat,
+    /// One value per sample.
+    pub values: Vec<f64>,
+}
+
+impl Column {
+    /// The CSV header of the column: `name_unit`.
+    pub fn header(&self) -> String {
+        format!("{}_{}", self.name, self.unit)
+    }
+}
+
+/// The trajectory as columns of numbers, all of the same length (one row per sample).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TrajectoryTable {
+    /// The columns, in CSV order.
+    pub columns: Vec<Column>,
+}
+
+impl TrajectoryTable {
+    /// The table of a run of `model`.
+    pub fn from_run(model: &Model, result: &SimulationResult) -> TrajectoryTable {
+        TrajectoryTable::from_trajectory(model, &result.trajectory)
+    }
+
+    /// The table of a sampled trajectory of `model`.
+    pub fn from_trajectory(model: &Model, tr: &Trajectory) -> TrajectoryTable {
+        let n = tr.len();
+        const FIX: NumberFormat = NumberFormat::Fixed(6);
+        const SCI: NumberFormat = NumberFormat::Scientific(9);
+        let col = |name: String, unit: &'static str, format, f: &dyn Fn(usize) -> f64| Column {
+            name,
+            unit,
+            format,
+            values: (0..n).map(f).collect(),
+        };
+        let mut columns = vec![col("t".into(), "s", FIX, &|s| tr.t[s])];
+        for i in 0..tr.nr {
+            columns.push(col(format!("phi{}", i + 1), "rad", SCI, &|s| tr.phi(s, i)));
+            columns.push(col(format!("speed{}", i + 1), "rpm", FIX, &|s| {
+                rpm(tr.omega(s, i))
+            }));
+        }
+        for k in 1..tr.nr {
+            columns.push(col(format!("phase_1_{}", k + 1), "deg", FIX, &|s| {
+                (tr.phi(s, 0) - tr.phi(s, k)).to_degrees()
+            }));
+        }
+        for d in &model.body.dofs {
+            columns.push(col(d.name().into(), d.unit(), SCI, &|s| tr.q[s][d.index()]));
+        }
+        for p in &model.points {
+            for (a, axis) in ["x", "y", "z"].iter().enumerate() {
+                columns.push(col(format!("{}_{axis}", p.name), "m", SCI, &|s| {
+                    point_displacement(&tr.q[s], &p.position)[a]
+                }));
+            }
+        }
+        for (k, m) in model.motors.iter().enumerate() {
+            columns.push(col(format!("torque_{}", m.name), "nm", FIX, &|s| {
+                tr.torque(s, k)
+            }));
+            columns.push(col(format!("current_{}", m.name), "a", FIX, &|s| {
+                tr.current(s, k)
+            }));
+        }
+        TrajectoryTable { columns }
+    }
+
+    /// Number of rows (samples).
+    pub fn len(&self) -> usize {
+        self.columns.first().map_or(0, |c| c.values.len())
+    }
+
+    /// Whether the table has no rows.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The column with this header (`name_unit`), if any.
+    pub fn column(&self, header: &str) -> Option<&Column> {
+        self.columns.iter().find(|c| c.header() == header)
+    }
+
+    /// Writes the table as CSV: a header line of `name_unit`, then one line per sample, each
+    /// column in its [`NumberFormat`], no quoting (no field contains a separator).
+    pub fn write_csv<W: Write>(&self, mut w: W) -> io::Result<()> {
+        let head: Vec<String> = self.columns.iter().map(Column::header).collect();
+        let mut line = head.join(",");
+        line.push('\n');
+        w.write_all(line.as_bytes())?;
+        for r in 0..self.len() {
+            line.clear();
+            for (k, c) in self.columns.iter().enumerate() {
+                if k > 0 {
+                    line.push(',');
+                }
+                c.format.push(&mut line, c.values[r]);
+            }
+            line.push('\n');
+            w.write_all(line.as_bytes())?;
+        }
+        w.flush()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    /// Two samples of the paper's rig (two rotors, two motors, four DOFs, points p5 at
+    /// z = 0.5 m and p6 at the centre), with values whose text is known.
+    fn table() -> TrajectoryTable {
+        let model = crate::scenarios::builtin("paper-fig9")
+            .unwrap()
+            .validate()
+            .unwrap();
+        let tr = Trajectory {
+            t: vec![0.0, 0.5],
+            q: vec![[0.0; 4], [1e-3, -2e-3, 4e-3, 5e-4]],
+            phi: vec![0.0, 0.0, 3.0, 3.0 - 0.5 * PI],
+            // 30 pi rad/s = 900 r/min.
+            omega: vec![0.0, 0.0, 30.0 * PI, 30.0 * PI],
+            torque: vec![0.0, 0.0, 12.5, 0.0],
+            current: vec![0.0, 0.0, 3.25, 1.0],
+            nr: 2,
+            nm: 2,
+        };
+        TrajectoryTable::from_trajectory(&model, &tr)
+    }
+
+    #[test]
+    fn csv_has_the_named_columns_with_units_and_each_columns_format() {
+        let t = table();
+        assert_eq!(t.len(), 2);
+        let mut buf = Vec::new();
+        t.write_csv(&mut buf).unwrap();
+        let text = String::from_utf8(buf).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), 3);
+        assert!(text.ends_with('\n'));
+        assert_eq!(
+            lines[0],
+            "t_s,phi1_rad,speed1_rpm,phi2_rad,speed2_rpm,phase_1_2_deg,x_m,y_m,psi_rad,theta_rad,\
+             p5_x_m,p5_y_m,p5_z_m,p6_x_m,p6_y_m,p6_z_m,torque_motor1_nm,current_motor1_a,\
+             torque_motor2_nm,current_motor2_a"
+        );
+        // Point displacements (model-notes §5): p5 = (x + theta z, y - psi z, psi y - theta x)
+        // with z = 0.5 m; phase phi_1 - phi_2 = pi/2 = 90 deg.
+        assert_eq!(
+            lines[2],
+            "0.500000,3.000000000e0,900.000000,1.429203673e0,900.000000,90.000000,\
+             1.000000000e-3,-2.000000000e-3,4.000000000e-3,5.000000000e-4,\
+             1.250000000e-3,-4.000000000e-3,0.000000000e0,\
+             1.000000000e-3,-2.000000000e-3,0.000000000e0,\
+             12.500000,3.250000,0.000000,1.000000"
+        );
+    }
+
+    #[test]
+    fn columns_are_found_by_header_and_carry_their_values() {
+        let t = table();
+        let speed = t.column("speed2_rpm").unwrap();
+        assert_eq!((speed.name.as_str(), speed.unit), ("speed2", "rpm"));
+        assert!((speed.values[1] - 900.0).abs() < 1e-9);
+        assert_eq!(t.column("p5_y_m").unwrap().values, vec![0.0, -4e-3]);
+        assert!(t.column("speed3_rpm").is_none());
+        assert!(t.columns.iter().all(|c| c.values.len() == 2));
+    }
+}
