@@ -5,7 +5,7 @@ use crate::plot::{self, Figure, Panel, Series, Style};
 use anyhow::{ensure, Result};
 use std::fmt::Write as _;
 use std::path::Path;
-use vibrosync::bench::{self, BenchReport, BenchSettings};
+use vibrosync::bench::{self, BenchReport, BenchSettings, WpPoint, WP_REFERENCE_RTOL};
 use vibrosync::model::Method;
 
 /// Arguments of `bench`.
@@ -181,90 +181,8 @@ fn text_report(r: &BenchReport) -> String {
     s
 }
 
-/// One point of the work-precision diagram.
-#[derive(serde::Serialize)]
-struct WpPoint {
-    method: &'static str,
-    /// Relative tolerance (adaptive methods) or fixed step in s (rk4).
-    setting: f64,
-    wall_ms_median: f64,
-    wall_ms_min: f64,
-    rhs_evaluations: u64,
-    steps: u64,
-    rejected: u64,
-    speed_error_rpm: f64,
-    phase_error_deg: f64,
-    max_error: f64,
-    /// Why the point has no result (e.g. the fixed step is unstable).
-    error: Option<String>,
-}
-
-/// The settings of the work-precision diagram: every method over a range of tolerances
-/// (rk4: fixed steps).
-fn wp_settings() -> Vec<(&'static str, Method, f64)> {
-    let mut v = Vec::new();
-    for r in [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9] {
-        v.push(("dp54", Method::Dp54, r));
-    }
-    for r in [1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11] {
-        v.push(("dop853", Method::Dop853, r));
-    }
-    for h in [6e-3, 4e-3, 2e-3, 1e-3] {
-        v.push(("rk4", Method::Rk4, h));
-    }
-    for r in [1e-3, 3e-4, 1e-4, 1e-5, 1e-6, 1e-7] {
-        v.push(("ark436", Method::Ark436, r));
-    }
-    v
-}
-
-/// Reference tolerance of the work-precision diagram (dop853), tighter than every setting.
-const WP_REFERENCE_RTOL: f64 = 1e-13;
-
 fn work_precision(name: &str, model: &vibrosync::Model, args: &BenchArgs) -> Result<()> {
-    let reference = bench::reference_windows(model, WP_REFERENCE_RTOL)?;
-    let settings = wp_settings();
-    let mut points = Vec::new();
-    for (label, method, setting) in settings {
-        let mut m = model.clone();
-        let mut b = BenchSettings {
-            method,
-            repeat: args.repeat,
-            ..BenchSettings::default()
-        };
-        if method == Method::Rk4 {
-            m.solver.step = setting;
-        } else {
-            b.rtol = setting;
-        }
-        let p = match bench::measure(name, &m, &b, &reference, WP_REFERENCE_RTOL) {
-            Ok(r) => WpPoint {
-                method: label,
-                setting,
-                wall_ms_median: r.wall_ms_median,
-                wall_ms_min: r.wall_ms_min,
-                rhs_evaluations: r.rhs_evaluations,
-                steps: r.steps,
-                rejected: r.rejected,
-                speed_error_rpm: r.accuracy.speed_rpm,
-                phase_error_deg: r.accuracy.phase_deg,
-                max_error: r.accuracy.max,
-                error: None,
-            },
-            Err(e) => WpPoint {
-                method: label,
-                setting,
-                wall_ms_median: f64::NAN,
-                wall_ms_min: f64::NAN,
-                rhs_evaluations: 0,
-                steps: 0,
-                rejected: 0,
-                speed_error_rpm: f64::NAN,
-                phase_error_deg: f64::NAN,
-                max_error: f64::NAN,
-                error: Some(e.to_string()),
-            },
-        };
+    let points = bench::work_precision(name, model, args.repeat, &mut |p: &WpPoint| {
         eprintln!(
             "  {:<7} {:>8.0e}  {:>9.3} ms  {:>7} RHS  error {:.2e}{}",
             p.method,
@@ -277,8 +195,7 @@ fn work_precision(name: &str, model: &vibrosync::Model, args: &BenchArgs) -> Res
                 .map(|e| format!("  ({e})"))
                 .unwrap_or_default()
         );
-        points.push(p);
-    }
+    })?;
     let mut table = String::new();
     let _ = writeln!(
         table,

@@ -334,3 +334,192 @@ pub fn bench(name: &str, model: &Model, settings: &BenchSettings) -> Result<Benc
     let reference = reference_windows(model, ref_rtol)?;
     measure(name, model, settings, &reference, ref_rtol)
 }
+
+/// Reference tolerance of the work-precision diagram (dop853), tighter than every setting.
+pub const WP_REFERENCE_RTOL: f64 = 1e-13;
+
+/// One point of the work-precision diagram: a method at one setting, its cost and its error
+/// against the reference run.
+#[derive(Debug, Clone, Serialize)]
+pub struct WpPoint {
+    /// Method name (`dp54`, `dop853`, `rk4`, `ark436`).
+    pub method: &'static str,
+    /// Relative tolerance (adaptive methods) or fixed step in s (rk4).
+    pub setting: f64,
+    /// Median wall time of one run, ms (NaN when the point failed).
+    pub wall_ms_median: f64,
+    /// Shortest wall time, ms (NaN when the point failed).
+    pub wall_ms_min: f64,
+    /// Right-hand-side evaluations of one run.
+    pub rhs_evaluations: u64,
+    /// Accepted steps of one run.
+    pub steps: u64,
+    /// Rejected steps of one run.
+    pub rejected: u64,
+    /// Largest speed deviation from the reference, r/min.
+    pub speed_error_rpm: f64,
+    /// Largest phase deviation from the reference (synchronized windows), deg.
+    pub phase_error_deg: f64,
+    /// Largest of the two ([`Accuracy::max`]).
+    pub max_error: f64,
+    /// Why the point has no result (e.g. the fixed step is unstable).
+    pub error: Option<String>,
+}
+
+/// The settings of the work-precision diagram: every method over a range of tolerances
+/// (rk4: fixed steps in s), as (method name, method, setting).
+pub fn wp_settings() -> Vec<(&'static str, Method, f64)> {
+    let mut v = Vec::new();
+    for r in [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9] {
+        v.push(("dp54", Method::Dp54, r));
+    }
+    for r in [1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11] {
+        v.push(("dop853", Method::Dop853, r));
+    }
+    for h in [6e-3, 4e-3, 2e-3, 1e-3] {
+        v.push(("rk4", Method::Rk4, h));
+    }
+    for r in [1e-3, 3e-4, 1e-4, 1e-5, 1e-6, 1e-7] {
+        v.push(("ark436", Method::Ark436, r));
+    }
+    v
+}
+
+/// One point of the work-precision diagram: `repeat` timed runs of `model` with `method` at
+/// `setting` against the reference windows. A failed run (an unstable fixed step, an
+/// exhausted step budget) is a point with its `error` and NaN numbers, not an error.
+pub fn wp_point(
+    name: &str,
+    model: &Model,
+    (label, method, setting): (&'static str, Method, f64),
+    repeat: usize,
+    reference: &[BenchWindow],
+) -> WpPoint {
+    let mut m = model.clone();
+    let mut b = BenchSettings {
+        method,
+        repeat,
+        ..BenchSettings::default()
+    };
+    if method == Method::Rk4 {
+        m.solver.step = setting;
+    } else {
+        b.rtol = setting;
+    }
+    match measure(name, &m, &b, reference, WP_REFERENCE_RTOL) {
+        Ok(r) => WpPoint {
+            method: label,
+            setting,
+            wall_ms_median: r.wall_ms_median,
+            wall_ms_min: r.wall_ms_min,
+            rhs_evaluations: r.rhs_evaluations,
+            steps: r.steps,
+            rejected: r.rejected,
+            speed_error_rpm: r.accuracy.speed_rpm,
+            phase_error_deg: r.accuracy.phase_deg,
+            max_error: r.accuracy.max,
+            error: None,
+        },
+        Err(e) => WpPoint {
+            method: label,
+            setting,
+            wall_ms_median: f64::NAN,
+            wall_ms_min: f64::NAN,
+            rhs_evaluations: 0,
+            steps: 0,
+            rejected: 0,
+            speed_error_rpm: f64::NAN,
+            phase_error_deg: f64::NAN,
+            max_error: f64::NAN,
+            error: Some(e.to_string()),
+        },
+    }
+}
+
+/// The work-precision diagram of a model: the reference run (dop853 at
+/// [`WP_REFERENCE_RTOL`]), then every setting of [`wp_settings`] with `repeat` timed runs,
+/// in that order; `progress` sees each point as it is finished. Fails only when the reference
+/// run fails.
+pub fn work_precision(
+    name: &str,
+    model: &Model,
+    repeat: usize,
+    progress: &mut dyn FnMut(&WpPoint),
+) -> Result<Vec<WpPoint>> {
+    let reference = reference_windows(model, WP_REFERENCE_RTOL)?;
+    let mut points = Vec::new();
+    for setting in wp_settings() {
+        let p = wp_point(name, model, setting, repeat, &reference);
+        progress(&p);
+        points.push(p);
+    }
+    Ok(points)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fig9() -> Model {
+        crate::scenarios::builtin("paper-fig9")
+            .unwrap()
+            .validate()
+            .unwrap()
+    }
+
+    #[test]
+    fn the_diagram_covers_every_method_with_tolerances_or_steps() {
+        let s = wp_settings();
+        for name in ["dp54", "dop853", "rk4", "ark436"] {
+            let n = s.iter().filter(|(l, _, _)| *l == name).count();
+            assert!(n >= 4, "{name}: {n} settings");
+        }
+        for (label, method, setting) in &s {
+            let named = match method {
+                Method::Dp54 => "dp54",
+                Method::Dop853 => "dop853",
+                Method::Rk4 => "rk4",
+                Method::Ark436 => "ark436",
+            };
+            assert_eq!(*label, named);
+            // Every setting is looser than the reference.
+            assert!(*setting > WP_REFERENCE_RTOL, "{label} {setting}");
+        }
+    }
+
+    #[test]
+    fn a_point_applies_its_setting_and_measures_its_error() {
+        let model = fig9();
+        let reference = reference_windows(&model, 1e-9).unwrap();
+        let loose = wp_point("fig9", &model, ("dp54", Method::Dp54, 1e-3), 1, &reference);
+        let tight = wp_point("fig9", &model, ("dp54", Method::Dp54, 1e-6), 1, &reference);
+        for p in [&loose, &tight] {
+            assert!(p.error.is_none(), "{:?}", p.error);
+            assert_eq!(p.method, "dp54");
+            assert!(p.wall_ms_median > 0.0 && p.wall_ms_min <= p.wall_ms_median);
+            assert_eq!(p.max_error, p.speed_error_rpm.max(p.phase_error_deg));
+        }
+        // A tighter tolerance costs more evaluations and is closer to the reference.
+        assert!(tight.rhs_evaluations > loose.rhs_evaluations);
+        assert!(tight.max_error < loose.max_error, "{tight:?} {loose:?}");
+        assert!(tight.max_error < 1e-2, "{tight:?}");
+        // rk4's setting is its fixed step: half the step, twice the steps.
+        let h4 = wp_point("fig9", &model, ("rk4", Method::Rk4, 4e-3), 1, &reference);
+        let h2 = wp_point("fig9", &model, ("rk4", Method::Rk4, 2e-3), 1, &reference);
+        let ratio = h2.steps as f64 / h4.steps as f64;
+        assert!((ratio - 2.0).abs() < 0.01, "{} / {}", h2.steps, h4.steps);
+        assert_eq!(h4.rejected, 0);
+    }
+
+    #[test]
+    fn a_failing_setting_is_a_point_with_its_reason() {
+        let model = fig9();
+        let reference = reference_windows(&model, 1e-9).unwrap();
+        // rk4 far beyond its stability limit on the motor's electrical time constants.
+        let p = wp_point("fig9", &model, ("rk4", Method::Rk4, 0.05), 1, &reference);
+        let why = p.error.as_deref().expect("the run must fail");
+        assert!(why.contains("integration failed"), "{why}");
+        assert!(p.wall_ms_median.is_nan() && p.max_error.is_nan());
+        assert_eq!((p.rhs_evaluations, p.steps), (0, 0));
+    }
+}
