@@ -7,7 +7,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use vibrosync::sweep::{self, Observer, Plan, PointRecord, RunOptions, Table};
+use vibrosync::sweep::{self, Cell, Observer, Plan, PointRecord, RunOptions, Table};
 
 /// Options of the command.
 pub struct SweepArgs<'a> {
@@ -72,9 +72,9 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     progress.0.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
     let t = &report.table;
-    let failed = t
-        .column("status")
-        .map_or(0, |s| s.iter().filter(|s| **s != "ok").count());
+    let failed = t.column("status").map_or(0, |s| {
+        s.iter().filter(|s| s.as_text() != Some("ok")).count()
+    });
     println!(
         "sweep {}: {} points ({} computed, {} already done), {} failed, {:.1} s, {:.2} points/s",
         plan.name,
@@ -110,26 +110,28 @@ fn point_label(plan: &Plan, t: &Table, row: usize) -> String {
     plan.axes
         .iter()
         .map(|a| {
-            let v = t.column(&a.path).map(|c| c[row]).unwrap_or("");
-            format!("{} = {}", a.path, short(v))
+            let v = t.column(&a.path).map_or(String::new(), |c| short(c[row]));
+            format!("{} = {v}", a.path)
         })
         .collect::<Vec<_>>()
         .join(", ")
 }
 
-fn short(v: &str) -> String {
-    v.parse::<f64>()
-        .map(|x| format!("{x:.4}"))
-        .unwrap_or_else(|_| v.to_string())
-        .trim_end_matches('0')
-        .trim_end_matches('.')
-        .to_string()
+/// A number with at most four decimals, trailing zeros dropped; other cells as written.
+fn short(v: &Cell) -> String {
+    match v {
+        Cell::Number(x) => format!("{x:.4}"),
+        other => other.to_string(),
+    }
+    .trim_end_matches('0')
+    .trim_end_matches('.')
+    .to_string()
 }
 
 /// Theory versus simulation, per schedule interval: counts and where they disagree.
 fn print_agreement(plan: &Plan, t: &Table) {
     for k in windows(t) {
-        let Some(agree) = t.column(&format!("w{k}_agree")) else {
+        let Some(agree) = t.bools(&format!("w{k}_agree")) else {
             continue;
         };
         let motors = t
@@ -137,14 +139,16 @@ fn print_agreement(plan: &Plan, t: &Table) {
             .and_then(|c| c.first().map(|s| s.to_string()))
             .unwrap_or_default();
         let th = t
-            .column(&format!("w{k}_theory_synchronized"))
+            .bools(&format!("w{k}_theory_synchronized"))
             .unwrap_or_default();
-        let sim = t.column(&format!("w{k}_synchronized")).unwrap_or_default();
+        let sim = t.bools(&format!("w{k}_synchronized")).unwrap_or_default();
         let err = t
             .numbers(&format!("w{k}_phase_error_deg"))
             .unwrap_or_default();
-        let compared = agree.iter().filter(|a| !a.is_empty()).count();
-        let bad: Vec<usize> = (0..agree.len()).filter(|&i| agree[i] == "false").collect();
+        let compared = agree.iter().filter(|a| a.is_some()).count();
+        let bad: Vec<usize> = (0..agree.len())
+            .filter(|&i| agree[i] == Some(false))
+            .collect();
         println!(
             "interval {k} ({}): theory and simulation compared at {compared} points, disagree at {} (tolerance {} deg)",
             if motors.is_empty() { "no motor on" } else { &motors },
@@ -152,9 +156,9 @@ fn print_agreement(plan: &Plan, t: &Table) {
             plan.tolerance_deg
         );
         for &i in bad.iter().take(40) {
-            let why = match (th.get(i).copied(), sim.get(i).copied()) {
-                (Some("true"), Some("false")) => "theory synchronized, simulation not".to_string(),
-                (Some("false"), Some("true")) => "simulation synchronized, theory not".to_string(),
+            let why = match (th.get(i).copied().flatten(), sim.get(i).copied().flatten()) {
+                (Some(true), Some(false)) => "theory synchronized, simulation not".to_string(),
+                (Some(false), Some(true)) => "simulation synchronized, theory not".to_string(),
                 _ => format!(
                     "2alpha differs by {:.1} deg",
                     err.get(i).copied().unwrap_or(f64::NAN)
@@ -272,7 +276,7 @@ fn region_codes(t: &Table, k: usize) -> Option<Vec<f64>> {
             .map(|r| {
                 REGIONS
                     .iter()
-                    .find(|(n, _)| n == r)
+                    .find(|(n, _)| r.as_text() == Some(*n))
                     .map_or(f64::NAN, |(_, v)| *v)
             })
             .collect(),
@@ -281,17 +285,17 @@ fn region_codes(t: &Table, k: usize) -> Option<Vec<f64>> {
 
 /// Agreement categories per point.
 fn agreement_codes(t: &Table, k: usize) -> Option<Vec<f64>> {
-    let agree = t.column(&format!("w{k}_agree"))?;
-    let th = t.column(&format!("w{k}_theory_synchronized"))?;
-    let sim = t.column(&format!("w{k}_synchronized"))?;
+    let agree = t.bools(&format!("w{k}_agree"))?;
+    let th = t.bools(&format!("w{k}_theory_synchronized"))?;
+    let sim = t.bools(&format!("w{k}_synchronized"))?;
     Some(
         (0..agree.len())
             .map(|i| match (agree[i], th[i], sim[i]) {
-                ("true", "true", _) => 1.0,
-                ("true", _, _) => 2.0,
-                ("false", "true", "false") => 3.0,
-                ("false", "false", "true") => 4.0,
-                ("false", _, _) => 5.0,
+                (Some(true), Some(true), _) => 1.0,
+                (Some(true), _, _) => 2.0,
+                (Some(false), Some(true), Some(false)) => 3.0,
+                (Some(false), Some(false), Some(true)) => 4.0,
+                (Some(false), _, _) => 5.0,
                 _ => f64::NAN,
             })
             .collect(),

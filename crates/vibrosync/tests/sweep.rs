@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use vibrosync::sweep::{
-    self, Observer, Plan, PointRecord, RunOptions, Silent, SweepError, SweepSpec,
+    self, Cell, CellKind, Observer, Plan, PointRecord, RunOptions, Silent, SweepError, SweepSpec,
 };
 
 fn plan(text: &str) -> Plan {
@@ -243,7 +243,7 @@ fn a_failing_point_is_recorded_and_the_sweep_goes_on() {
     let rep = sweep::run(&p, &RunOptions::default(), &Silent).expect("sweep runs");
     let t = &rep.table;
     assert_eq!(t.rows.len(), 6);
-    let status = t.column("status").expect("status column");
+    let status = t.texts("status").expect("status column");
     // (7.6, 1e6) fine; (7.6, 20) runs out of steps; (-1, *) is no machine; (5.0, 1e6) fine.
     assert_eq!(status[0], "ok");
     assert!(
@@ -251,7 +251,7 @@ fn a_failing_point_is_recorded_and_the_sweep_goes_on() {
         "{}",
         status[1]
     );
-    for s in [status[2], status[3]] {
+    for s in [&status[2], &status[3]] {
         assert!(s.starts_with("invalid machine:"), "{s}");
         assert!(
             s.contains("rotor[1].mass") && s.contains("must be > 0") && s.contains("-1"),
@@ -259,10 +259,10 @@ fn a_failing_point_is_recorded_and_the_sweep_goes_on() {
         );
     }
     assert_eq!(status[4], "ok");
-    let sync = t.column("w1_speed_rpm_1").expect("speed column");
+    let sync = t.texts("w1_speed_rpm_1").expect("speed column");
     assert!(sync[0].parse::<f64>().expect("a number") > 100.0);
     assert_eq!(sync[2], "");
-    assert_eq!(t.column("rotor[1].mass").expect("axis column")[2], "-1");
+    assert_eq!(t.texts("rotor[1].mass").expect("axis column")[2], "-1");
     assert!(t.to_csv().lines().count() == 7);
 }
 
@@ -419,7 +419,7 @@ fn the_table_does_not_depend_on_the_thread_count() {
     assert_eq!(one.table, two.table);
     assert_eq!(one.table.to_csv(), two.table.to_csv());
     assert_eq!(one.table.rows.len(), 6);
-    let idx = one.table.column("index").expect("index");
+    let idx = one.table.texts("index").expect("index");
     assert_eq!(idx, vec!["0", "1", "2", "3", "4", "5"]);
 }
 
@@ -434,10 +434,10 @@ fn theory_columns_follow_the_paper_at_its_two_experiments() {
     let t = sweep::run(&p, &RunOptions::default(), &Silent)
         .expect("runs")
         .table;
-    assert_eq!(t.column("status").expect("status"), vec!["ok", "ok"]);
+    assert_eq!(t.texts("status").expect("status"), vec!["ok", "ok"]);
     assert_eq!(
         t.column("w1_theory_region").expect("region"),
-        vec!["II", "I"]
+        vec![&Cell::Text("II".into()), &Cell::Text("I".into())]
     );
     let a = t.numbers("w1_theory_2alpha_deg").expect("2alpha");
     assert!((a[0] - 180.0).abs() < 10.0, "{a:?}");
@@ -456,4 +456,189 @@ fn builtin_sweeps_resolve() {
     assert_eq!(Plan::load("paper-regions").expect("loads").len(), 400);
     let e = Plan::load("no-such-sweep").expect_err("unknown");
     assert!(e.to_string().contains("no-such-sweep"), "{e}");
+}
+
+/// A file of the sweep directory written by the version before the cells were typed
+/// (`tests/data/sweep-old-format/`: theory and simulation, points that pass, points whose
+/// simulation runs out of steps, points that are no machine).
+fn old_format(file: &str) -> String {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/sweep-old-format")
+        .join(file);
+    std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+fn old_format_plan() -> Plan {
+    let spec = SweepSpec::from_toml(&old_format("sweep.toml")).expect("description parses");
+    Plan::new(&spec, None).expect("description is valid")
+}
+
+/// The old header with this version's fingerprint: the fingerprint covers the crate version and
+/// the serialized base scenario, which may change without changing the journal's format.
+fn old_format_header(plan: &Plan) -> String {
+    let text = old_format("sweep.json");
+    let old: serde_json::Value = serde_json::from_str(&text).expect("header");
+    let fp = old["fingerprint"].as_str().expect("fingerprint");
+    text.replace(fp, &plan.fingerprint)
+}
+
+fn index_of(journal_line: &str) -> usize {
+    let v: serde_json::Value = serde_json::from_str(journal_line).expect("journal line");
+    v["index"].as_u64().expect("index") as usize
+}
+
+#[test]
+fn a_finished_sweep_of_the_previous_version_is_read_and_rewritten_byte_for_byte() {
+    let p = old_format_plan();
+    let d = scratch("old-full");
+    std::fs::create_dir_all(&d).expect("dir");
+    std::fs::write(d.join("sweep.json"), old_format_header(&p)).expect("header");
+    std::fs::write(d.join("points.jsonl"), old_format("points.jsonl")).expect("journal");
+    let rep = sweep::run(
+        &p,
+        &RunOptions {
+            threads: Some(1),
+            dir: Some(&d),
+        },
+        &Silent,
+    )
+    .expect("resumes");
+    assert_eq!((rep.computed, rep.skipped), (0, 8));
+    let csv = std::fs::read_to_string(d.join("points.csv")).expect("table");
+    assert_eq!(csv, old_format("points.csv"));
+    assert_eq!(
+        std::fs::read_to_string(d.join("points.jsonl")).expect("journal"),
+        old_format("points.jsonl")
+    );
+    // The cells read back typed.
+    let t = &rep.table;
+    assert_eq!(t.column("index").expect("index")[3], &Cell::Integer(3));
+    assert_eq!(
+        t.bools("w1_synchronized").expect("synchronized")[..4],
+        [Some(true), None, Some(true), None]
+    );
+    assert_eq!(
+        t.numbers("w1_theory_margin").expect("margin")[0],
+        f64::INFINITY
+    );
+    assert!(t.column("w2_theory_region").expect("region")[4].is_missing());
+    assert_eq!(t.rows[0].last(), Some(&Cell::Text("ok".into())));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn an_interrupted_sweep_of_the_previous_version_resumes_with_its_cells_as_written() {
+    let p = old_format_plan();
+    let journal = old_format("points.jsonl");
+    let lines: Vec<&str> = journal.lines().collect();
+    let line = |i: usize| {
+        *lines
+            .iter()
+            .find(|l| index_of(l) == i)
+            .expect("point in journal")
+    };
+    // An invalid machine, a synchronized point, a simulation out of steps, and a line cut short.
+    let kept = [4, 0, 3];
+    let mut part: String = kept.iter().map(|&i| format!("{}\n", line(i))).collect();
+    let cut = line(1);
+    part.push_str(&cut[..cut.len() / 2]);
+    let d = scratch("old-part");
+    std::fs::create_dir_all(&d).expect("dir");
+    std::fs::write(d.join("sweep.json"), old_format_header(&p)).expect("header");
+    std::fs::write(d.join("points.jsonl"), &part).expect("journal");
+    let rep = sweep::run(
+        &p,
+        &RunOptions {
+            threads: Some(2),
+            dir: Some(&d),
+        },
+        &Silent,
+    )
+    .expect("resumes");
+    assert_eq!((rep.computed, rep.skipped), (5, 3));
+    // The old lines stay as they were; the cut line is dropped and its point computed again.
+    let new_journal = std::fs::read_to_string(d.join("points.jsonl")).expect("journal");
+    let new_lines: Vec<&str> = new_journal.lines().collect();
+    assert_eq!(new_lines.len(), 8);
+    for (k, &i) in kept.iter().enumerate() {
+        assert_eq!(new_lines[k], line(i));
+    }
+    // The resumed rows are the old rows byte for byte, the others those of a fresh run.
+    let fresh = sweep::run(&p, &RunOptions::default(), &Silent)
+        .expect("runs")
+        .table
+        .to_csv();
+    let old_csv = old_format("points.csv");
+    let (old_rows, fresh_rows): (Vec<&str>, Vec<&str>) =
+        (old_csv.lines().collect(), fresh.lines().collect());
+    let csv = std::fs::read_to_string(d.join("points.csv")).expect("table");
+    let rows: Vec<&str> = csv.lines().collect();
+    assert_eq!(rows.len(), 9);
+    assert_eq!(rows[0], old_rows[0]);
+    for i in 0..8 {
+        let want = if kept.contains(&i) {
+            old_rows[i + 1]
+        } else {
+            fresh_rows[i + 1]
+        };
+        assert_eq!(rows[i + 1], want, "row of point {i}");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn cells_are_typed_and_read_back_from_their_text_form_unchanged() {
+    let p = old_format_plan();
+    let mut kinds_seen = Vec::new();
+    for i in 0..p.len() {
+        let r = sweep::point::evaluate(&p, i);
+        for (c, v) in &r.cells {
+            let kind = CellKind::of(c);
+            let fits = matches!(
+                (kind, v),
+                (CellKind::Integer, Cell::Integer(_))
+                    | (CellKind::Number, Cell::Number(_) | Cell::Missing)
+                    | (CellKind::Bool, Cell::Bool(_) | Cell::Missing)
+                    | (CellKind::Label, Cell::Text(_) | Cell::Missing)
+                    | (CellKind::Text, Cell::Text(_))
+            );
+            assert!(fits, "point {i}: column {c} of kind {kind:?} holds {v:?}");
+            if !kinds_seen.contains(&kind) {
+                kinds_seen.push(kind);
+            }
+        }
+        let back = PointRecord::from_text(i, r.text_cells());
+        assert_eq!(back, r, "point {i}");
+        assert_eq!(back.text_cells(), r.text_cells());
+    }
+    assert_eq!(kinds_seen.len(), 5, "{kinds_seen:?}");
+    // Text that a kind would not write stays text and is written back as found.
+    for (kind, s) in [
+        (CellKind::Number, "1e5"),
+        (CellKind::Number, "fast"),
+        (CellKind::Bool, "yes"),
+        (CellKind::Integer, "07"),
+    ] {
+        let c = Cell::parse(kind, s);
+        assert_eq!(c, Cell::Text(s.into()));
+        assert_eq!(c.to_string(), s);
+    }
+    for s in [
+        "NaN",
+        "inf",
+        "-inf",
+        "-0",
+        "0.000012259903456879329",
+        "896.3498814493154",
+    ] {
+        let c = Cell::parse(CellKind::Number, s);
+        assert!(matches!(c, Cell::Number(_)), "{s}: {c:?}");
+        assert_eq!(c.to_string(), s);
+    }
+    assert_eq!(Cell::parse(CellKind::Text, ""), Cell::Text(String::new()));
+    assert_eq!(Cell::parse(CellKind::Label, ""), Cell::Missing);
+    assert_eq!(CellKind::of("w12_agree"), CellKind::Bool);
+    assert_eq!(CellKind::of("w1_amp_p5.x_m"), CellKind::Number);
+    assert_eq!(CellKind::of("wx_agree"), CellKind::Number);
+    assert_eq!(CellKind::of("w2_motors_on"), CellKind::Text);
 }

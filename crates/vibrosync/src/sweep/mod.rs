@@ -17,7 +17,7 @@ pub mod store;
 pub mod theory_adapter;
 
 pub use description::{Axis, Compute, SweepSpec};
-pub use point::PointRecord;
+pub use point::{Cell, CellKind, PointRecord};
 
 use crate::error::FieldError;
 use crate::model::Model;
@@ -394,8 +394,8 @@ pub fn run(
 pub struct Table {
     /// Column names.
     pub columns: Vec<String>,
-    /// Rows (cells as text; empty where a point has no value).
-    pub rows: Vec<Vec<String>>,
+    /// Rows of typed cells ([`Cell::Missing`] where a point has no value).
+    pub rows: Vec<Vec<Cell>>,
 }
 
 impl Table {
@@ -419,7 +419,7 @@ impl Table {
         let rows = records
             .iter()
             .map(|r| {
-                let mut row = vec![String::new(); columns.len()];
+                let mut row = vec![Cell::Missing; columns.len()];
                 for (c, v) in &r.cells {
                     if let Some(&k) = pos.get(c.as_str()) {
                         row[k] = v.clone();
@@ -431,39 +431,46 @@ impl Table {
         Table { columns, rows }
     }
 
-    /// The table as CSV (RFC 4180 quoting).
+    /// The table as CSV (RFC 4180 quoting), every cell in its text form.
     pub fn to_csv(&self) -> String {
         let mut s = String::new();
-        let line = |cells: &[String], s: &mut String| {
-            let q: Vec<String> = cells.iter().map(|c| csv_field(c)).collect();
+        let line = |cells: &mut dyn Iterator<Item = String>, s: &mut String| {
+            let q: Vec<String> = cells.map(|c| csv_field(&c)).collect();
             s.push_str(&q.join(","));
             s.push('\n');
         };
-        line(&self.columns, &mut s);
+        line(&mut self.columns.iter().cloned(), &mut s);
         for r in &self.rows {
-            line(r, &mut s);
+            line(&mut r.iter().map(Cell::to_string), &mut s);
         }
         s
     }
 
     /// The cells of a column, `None` if there is no such column.
-    pub fn column(&self, name: &str) -> Option<Vec<&str>> {
+    pub fn column(&self, name: &str) -> Option<Vec<&Cell>> {
         let k = self.columns.iter().position(|c| c == name)?;
-        Some(self.rows.iter().map(|r| r[k].as_str()).collect())
+        Some(self.rows.iter().map(|r| &r[k]).collect())
     }
 
-    /// A column as numbers (`true`/`false` as 1/0; NaN where empty or not a number).
+    /// A column in its text form (as in the CSV).
+    pub fn texts(&self, name: &str) -> Option<Vec<String>> {
+        Some(self.column(name)?.iter().map(|c| c.to_string()).collect())
+    }
+
+    /// A column as numbers ([`Cell::as_f64`]: `true`/`false` as 1/0; NaN where missing or
+    /// text).
     pub fn numbers(&self, name: &str) -> Option<Vec<f64>> {
         Some(
             self.column(name)?
                 .iter()
-                .map(|c| match *c {
-                    "true" => 1.0,
-                    "false" => 0.0,
-                    _ => c.parse().unwrap_or(f64::NAN),
-                })
+                .map(|c| c.as_f64().unwrap_or(f64::NAN))
                 .collect(),
         )
+    }
+
+    /// A column of yes/no results (`None` where missing or not a yes/no).
+    pub fn bools(&self, name: &str) -> Option<Vec<Option<bool>>> {
+        Some(self.column(name)?.iter().map(|c| c.as_bool()).collect())
     }
 }
 

@@ -1,32 +1,194 @@
 //! Evaluating one point of a sweep: build the machine, run the theory and/or the simulation,
-//! and flatten the results into named cells. A failure becomes the point's `status`.
+//! and flatten the results into named, typed cells. A failure becomes the point's `status`.
+//!
+//! The text form of a cell ([`Cell`]'s `Display`) is what `points.csv` and the journal
+//! `points.jsonl` hold; [`PointRecord::from_text`] reads it back to the same typed cells.
 
 use super::theory_adapter::{self, TheoryPoint};
 use super::Plan;
 use crate::analysis::{analyze_windows, wrap_pm180, WindowSummary};
 use crate::model::Model;
+use std::fmt;
 
-/// The result of one point: its index in the grid and its cells (column, text) in order.
+/// The value of one cell of a point.
+#[derive(Debug, Clone)]
+pub enum Cell {
+    /// A number (NaN and infinities included).
+    Number(f64),
+    /// A count or index.
+    Integer(u64),
+    /// A yes/no result.
+    Bool(bool),
+    /// A text: names, a region label, the status.
+    Text(String),
+    /// No value: the point has no such result (e.g. the theory does not apply).
+    Missing,
+}
+
+impl Cell {
+    /// The number of a `Number` or `Integer` cell; `true`/`false` as 1/0.
+    pub fn as_f64(&self) -> Option<f64> {
+        match self {
+            Cell::Number(v) => Some(*v),
+            Cell::Integer(v) => Some(*v as f64),
+            Cell::Bool(b) => Some(if *b { 1.0 } else { 0.0 }),
+            Cell::Text(_) | Cell::Missing => None,
+        }
+    }
+
+    /// The value of a `Bool` cell.
+    pub fn as_bool(&self) -> Option<bool> {
+        match self {
+            Cell::Bool(b) => Some(*b),
+            _ => None,
+        }
+    }
+
+    /// The text of a `Text` cell.
+    pub fn as_text(&self) -> Option<&str> {
+        match self {
+            Cell::Text(s) => Some(s),
+            _ => None,
+        }
+    }
+
+    /// Whether the cell has no value.
+    pub fn is_missing(&self) -> bool {
+        matches!(self, Cell::Missing)
+    }
+
+    /// Reads the text form of a cell of the given kind back. Text that the kind would not
+    /// write (a journal edited by hand) is kept as `Text`, so that it is written back as found.
+    pub fn parse(kind: CellKind, s: &str) -> Cell {
+        let text = || Cell::Text(s.to_string());
+        match kind {
+            CellKind::Text => text(),
+            _ if s.is_empty() => Cell::Missing,
+            CellKind::Label => text(),
+            CellKind::Integer => match s.parse::<u64>() {
+                Ok(v) if v.to_string() == s => Cell::Integer(v),
+                _ => text(),
+            },
+            CellKind::Number => match s.parse::<f64>() {
+                Ok(v) if fmt_f64(v) == s => Cell::Number(v),
+                _ => text(),
+            },
+            CellKind::Bool => match s {
+                "true" => Cell::Bool(true),
+                "false" => Cell::Bool(false),
+                _ => text(),
+            },
+        }
+    }
+}
+
+/// Two cells are equal when they hold the same value: numbers bit for bit, with every NaN
+/// equal to every NaN (both are written `NaN`).
+impl PartialEq for Cell {
+    fn eq(&self, other: &Cell) -> bool {
+        match (self, other) {
+            (Cell::Number(a), Cell::Number(b)) => {
+                a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+            }
+            (Cell::Integer(a), Cell::Integer(b)) => a == b,
+            (Cell::Bool(a), Cell::Bool(b)) => a == b,
+            (Cell::Text(a), Cell::Text(b)) => a == b,
+            (Cell::Missing, Cell::Missing) => true,
+            _ => false,
+        }
+    }
+}
+
+/// The text form of the CSV and the journal: numbers by [`fmt_f64`], `true`/`false`, the text
+/// as it is, and nothing for a missing value.
+impl fmt::Display for Cell {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Cell::Number(v) => f.write_str(&fmt_f64(*v)),
+            Cell::Integer(v) => write!(f, "{v}"),
+            Cell::Bool(b) => write!(f, "{b}"),
+            Cell::Text(s) => f.write_str(s),
+            Cell::Missing => Ok(()),
+        }
+    }
+}
+
+/// What a column holds, by its name: how its text form is read back.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CellKind {
+    /// `index`.
+    Integer,
+    /// The axes and every numeric result; empty = missing.
+    Number,
+    /// `wK_theory_synchronized`, `wK_synchronized`, `wK_settled`, `wK_agree`; empty = missing.
+    Bool,
+    /// `wK_theory_region`: a label; empty = missing.
+    Label,
+    /// `wK_motors_on` (empty when no motor is on) and `status`: text, also when empty.
+    Text,
+}
+
+impl CellKind {
+    /// The kind of a column of [`evaluate`]'s records.
+    pub fn of(column: &str) -> CellKind {
+        match column {
+            "index" => return CellKind::Integer,
+            "status" => return CellKind::Text,
+            _ => {}
+        }
+        let suffix = column
+            .strip_prefix('w')
+            .and_then(|r| r.split_once('_'))
+            .filter(|(k, _)| !k.is_empty() && k.bytes().all(|b| b.is_ascii_digit()))
+            .map(|(_, s)| s);
+        match suffix {
+            Some("motors_on") => CellKind::Text,
+            Some("theory_region") => CellKind::Label,
+            Some("theory_synchronized" | "synchronized" | "settled" | "agree") => CellKind::Bool,
+            _ => CellKind::Number,
+        }
+    }
+}
+
+/// The result of one point: its index in the grid and its cells (column, value) in order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PointRecord {
     /// Index of the point in the grid (last axis fastest).
     pub index: usize,
     /// (column, value) pairs; the last one is `status`.
-    pub cells: Vec<(String, String)>,
+    pub cells: Vec<(String, Cell)>,
 }
 
 impl PointRecord {
     /// The value of a column, if the point has it.
-    pub fn get(&self, column: &str) -> Option<&str> {
-        self.cells
-            .iter()
-            .find(|(c, _)| c == column)
-            .map(|(_, v)| v.as_str())
+    pub fn get(&self, column: &str) -> Option<&Cell> {
+        self.cells.iter().find(|(c, _)| c == column).map(|(_, v)| v)
     }
 
     /// `ok`, or the reasons the point failed.
     pub fn status(&self) -> &str {
-        self.get("status").unwrap_or("")
+        self.get("status").and_then(Cell::as_text).unwrap_or("")
+    }
+
+    /// The cells in their text form, as the journal stores them.
+    pub fn text_cells(&self) -> Vec<(String, String)> {
+        self.cells
+            .iter()
+            .map(|(c, v)| (c.clone(), v.to_string()))
+            .collect()
+    }
+
+    /// A record from the text form of its cells (a journal line), each read by the kind of
+    /// its column ([`CellKind::of`]).
+    pub fn from_text(index: usize, cells: Vec<(String, String)>) -> PointRecord {
+        let cells = cells
+            .into_iter()
+            .map(|(c, v)| {
+                let cell = Cell::parse(CellKind::of(&c), &v);
+                (c, cell)
+            })
+            .collect();
+        PointRecord { index, cells }
     }
 }
 
@@ -41,17 +203,25 @@ pub fn fmt_f64(v: f64) -> String {
     }
 }
 
-struct Cells(Vec<(String, String)>);
+struct Cells(Vec<(String, Cell)>);
 
 impl Cells {
     fn num(&mut self, c: impl Into<String>, v: f64) {
-        self.0.push((c.into(), fmt_f64(v)));
+        self.0.push((c.into(), Cell::Number(v)));
     }
     fn text(&mut self, c: impl Into<String>, v: impl Into<String>) {
-        self.0.push((c.into(), v.into()));
+        self.0.push((c.into(), Cell::Text(v.into())));
     }
     fn opt(&mut self, c: impl Into<String>, v: Option<f64>) {
-        self.0.push((c.into(), v.map(fmt_f64).unwrap_or_default()));
+        self.0
+            .push((c.into(), v.map_or(Cell::Missing, Cell::Number)));
+    }
+    fn flag(&mut self, c: impl Into<String>, v: Option<bool>) {
+        self.0.push((c.into(), v.map_or(Cell::Missing, Cell::Bool)));
+    }
+    fn label(&mut self, c: impl Into<String>, v: Option<&str>) {
+        self.0
+            .push((c.into(), v.map_or(Cell::Missing, |s| Cell::Text(s.into()))));
     }
 }
 
@@ -70,7 +240,7 @@ fn one_line(s: &str) -> String {
 pub fn evaluate(plan: &Plan, index: usize) -> PointRecord {
     let values = plan.values(index);
     let mut cells = Cells(Vec::new());
-    cells.text("index", index.to_string());
+    cells.0.push(("index".into(), Cell::Integer(index as u64)));
     for (a, v) in plan.axes.iter().zip(&values) {
         cells.num(a.path.clone(), *v);
     }
@@ -176,10 +346,9 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
         c.text(format!("{p}motors_on"), on_names.join("+"));
         if plan.compute.theory() {
             let t = theory[k].as_ref();
-            c.text(
+            c.flag(
                 format!("{p}theory_synchronized"),
-                t.map(|t| t.predicts_synchronization().to_string())
-                    .unwrap_or_default(),
+                t.map(|t| t.predicts_synchronization()),
             );
             c.opt(
                 format!("{p}theory_2alpha_deg"),
@@ -191,25 +360,12 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
             c.opt(format!("{p}theory_td_nm"), t.map(|t| t.td_nm));
             c.opt(format!("{p}theory_zeta"), t.map(|t| t.zeta));
             c.opt(format!("{p}theory_h0"), t.map(|t| t.h0));
-            c.text(
-                format!("{p}theory_region"),
-                t.map(|t| t.region().label()).unwrap_or_default(),
-            );
+            c.label(format!("{p}theory_region"), t.map(|t| t.region().label()));
         }
         let w = windows.as_ref().and_then(|ws| ws.get(k));
         if plan.compute.simulation() {
-            c.text(
-                format!("{p}synchronized"),
-                w.and_then(|w| w.synchronized)
-                    .map(|s| s.to_string())
-                    .unwrap_or_default(),
-            );
-            c.text(
-                format!("{p}settled"),
-                w.and_then(|w| w.settled)
-                    .map(|s| s.to_string())
-                    .unwrap_or_default(),
-            );
+            c.flag(format!("{p}synchronized"), w.and_then(|w| w.synchronized));
+            c.flag(format!("{p}settled"), w.and_then(|w| w.settled));
             for j in 1..nr {
                 let sfx = if nr == 2 {
                     String::new()
@@ -258,10 +414,7 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
                 _ => (None, None),
             };
             c.opt(format!("{p}phase_error_deg"), err);
-            c.text(
-                format!("{p}agree"),
-                agree.map(|a| a.to_string()).unwrap_or_default(),
-            );
+            c.flag(format!("{p}agree"), agree);
         }
     }
 }

@@ -4,7 +4,8 @@
 //! Files in DIR:
 //! - `sweep.json`: fingerprint, name, number of points, axes;
 //! - `points.jsonl`: the journal, one `{"index": i, "cells": [[column, value], ...]}` per line,
-//!   in finishing order;
+//!   in finishing order, every value in its text form (as in the table; read back by
+//!   [`PointRecord::from_text`]);
 //! - `points.csv`: the final table, sorted by point index, written atomically.
 
 use super::point::PointRecord;
@@ -31,6 +32,7 @@ struct Header {
     axes: Vec<String>,
 }
 
+/// One journal line: the cells in their text form.
 #[derive(Serialize, Deserialize)]
 struct Line {
     index: usize,
@@ -111,10 +113,8 @@ impl Store {
                         .ok()
                         .filter(|l| l.index < plan.len())
                         .map(|l| {
-                            done.entry(l.index).or_insert(PointRecord {
-                                index: l.index,
-                                cells: l.cells,
-                            });
+                            done.entry(l.index)
+                                .or_insert_with(|| PointRecord::from_text(l.index, l.cells));
                         })
                         .is_some();
                 if ok {
@@ -145,7 +145,7 @@ impl Store {
     pub fn append(&self, r: &PointRecord) -> Result<(), SweepError> {
         let line = Line {
             index: r.index,
-            cells: r.cells.clone(),
+            cells: r.text_cells(),
         };
         let mut text = serde_json::to_string(&line).map_err(|e| SweepError::Io {
             path: self.dir.join(JOURNAL).display().to_string(),
