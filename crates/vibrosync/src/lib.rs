@@ -61,7 +61,7 @@
 //! | numerics | [`integrator`] | error only: it knows nothing of the machine |
 //! | equations | [`dynamics`] | model, motors, integrator (its traits), units, fastmath |
 //! | theory | [`theory`] | model, motors, spec, scenarios, units: never the simulator |
-//! | time domain | [`simulate`], then [`analysis`] | dynamics, integrator, model, units |
+//! | time domain | [`simulate`], then [`analysis`] and [`trajectory_table`] | dynamics, integrator, model, units |
 //! | applications | [`bench`](mod@bench), [`check`], [`design`], [`sweep`] | everything below |
 //!
 //! The motor kinds sit below the model because the machine holds their parameters; the
@@ -82,6 +82,7 @@ pub mod simulate;
 pub mod spec;
 pub mod sweep;
 pub mod theory;
+pub mod trajectory_table;
 pub mod units;
 
 pub use error::{Error, FieldError, Result};

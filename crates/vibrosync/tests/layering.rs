@@ -60,6 +60,11 @@ const ALLOWED: &[(&str, &[&str])] = &[
         "analysis",
         &["units", "error", "model", "dynamics", "simulate"],
     ),
+    // The sampled run as a table of named columns with units (CSV).
+    (
+        "trajectory_table",
+        &["units", "error", "model", "dynamics", "simulate"],
+    ),
     // Applications on top.
     (
         "bench",
@@ -101,10 +106,14 @@ const ALLOWED: &[(&str, &[&str])] = &[
 ];
 
 /// `crate::name` paths used in code (comments and doc comments are skipped: doc links may
-/// point anywhere).
+/// point anywhere; so is everything from a `#[cfg(test)]` on: unit tests may use any module
+/// to build their cases).
 fn crate_uses(text: &str) -> BTreeSet<String> {
     let mut out = BTreeSet::new();
     for line in text.lines() {
+        if line.trim_start().starts_with("#[cfg(test)]") {
+            break;
+        }
         let code = line.split("//").next().unwrap_or("");
         let mut rest = code;
         while let Some(k) = rest.find("crate::") {
@@ -188,7 +197,7 @@ fn every_module_uses_only_the_layers_below_it() {
 
 #[test]
 fn the_checker_sees_uses_and_skips_comments() {
-    let text = "use crate::model::Model;\n/// [`crate::simulate::simulate`]\nlet x = crate::units::rpm(1.0); // crate::theory\n";
+    let text = "use crate::model::Model;\n/// [`crate::simulate::simulate`]\nlet x = crate::units::rpm(1.0); // crate::theory\n#[cfg(test)]\nuse crate::sweep;\n";
     let got: Vec<String> = crate_uses(text).into_iter().collect();
     assert_eq!(got, ["model", "units"]);
 }
