@@ -5,7 +5,7 @@
 //! cargo run --release -p vibrosync --example simulate_and_analyze [SCENARIO]
 //! ```
 //!
-//! SCENARIO is a built-in name (default `paper-fig9`).
+//! SCENARIO is a built-in name (default `paper-fig9`) or a path to a scenario TOML file.
 
 use vibrosync::analysis::analyze_windows;
 use vibrosync::simulate::simulate;
@@ -16,7 +16,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .nth(1)
         .unwrap_or_else(|| scenarios::DEFAULT.to_string());
     // Scenario TOML -> Spec (plain data) -> Model (validated, immutable: machine + run).
-    let model = scenarios::builtin(&name)?.validate()?;
+    let (_spec, model) = scenarios::load(&name)?;
     let machine = model.machine();
     println!(
         "{}: {} rotors, {} motors, body DOFs {}, {} s",
