@@ -223,6 +223,7 @@ fn compact(f: &DesignFindings) -> Vec<String> {
 
 fn img_tag(path: &Path, alt: &str) -> Result<String> {
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let alt = escape_html(alt);
     Ok(format!(
         "<figure><img alt=\"{alt}\" src=\"data:image/png;base64,{}\"><figcaption>{alt}</figcaption></figure>",
         base64(&bytes)
@@ -253,10 +254,46 @@ pub fn base64(b: &[u8]) -> String {
     s
 }
 
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
+/// Text made safe for HTML, in element content and in quoted attribute values alike: `&`, `<`,
+/// `>`, `"` and `'` as character references.
+pub fn escape_html(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&#39;"),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// The stability numbers of the theory's stable state as an HTML table (only the header when
+/// there is none): the Routh–Hurwitz terms of (26)/(29), the simplified coefficients
+/// H0'..H3' of (28) and the eigenvalues of C (eq. 25).
+fn robust_table(t: &vibrosync::design::TheoryFindings) -> String {
+    let mut h = String::from("<table><tr><th>quantity</th><th>value</th></tr>");
+    for (k, v) in t.routh_hurwitz.iter().chain(&t.h_simplified) {
+        let _ = write!(
+            h,
+            "<tr><td>{}</td><td>{}</td></tr>",
+            escape_html(k),
+            escape_html(&format!("{v:.4e}"))
+        );
+    }
+    for (i, e) in t.eigenvalues.iter().enumerate() {
+        let _ = write!(
+            h,
+            "<tr><td>eigenvalue {} of C</td><td>{}</td></tr>",
+            i + 1,
+            escape_html(&format!("{:.4} {:+.4} i", e[0], e[1]))
+        );
+    }
+    h.push_str("</table>");
+    h
 }
 
 /// Draws the report's pictures into `scratch` and returns them as HTML figures.
@@ -329,18 +366,22 @@ h2{{border-bottom:1px solid #ccc}}figure{{margin:1em 0}}img{{max-width:100%;bord
 table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:3px 8px;text-align:right}}\
 .q{{font-weight:bold;margin-top:1em}}pre{{background:#f6f6f6;padding:1em;overflow:auto;font-size:12px}}</style></head><body>\
 <h1>Design check: {name}</h1><p>{desc}</p>",
-        name = esc(&model.name),
-        desc = esc(&model.description)
+        name = escape_html(&model.name),
+        desc = escape_html(&model.description)
     );
     for (q, a) in &qa {
-        let _ = write!(html, "<h2>{}</h2><p>{}</p>", esc(q), esc(a));
-        if q == "How robust?" {
-            html.push_str(&findings.theory.robust_html);
+        let _ = write!(html, "<h2>{}</h2><p>{}</p>", escape_html(q), escape_html(a));
+        if q == "How robust?" && findings.theory.applies {
+            html.push_str(&robust_table(&findings.theory));
         }
     }
     html.push_str("<h2>Pictures</h2>");
     html.push_str(&figs);
-    let _ = write!(html, "<h2>All numbers</h2><pre>{}</pre>", esc(&json));
+    let _ = write!(
+        html,
+        "<h2>All numbers</h2><pre>{}</pre>",
+        escape_html(&json)
+    );
     // Self-check of the page: every picture decoded (read by the browser test).
     html.push_str(
         "<p id=\"selfcheck\"></p><script>window.addEventListener('load',function(){\
@@ -359,6 +400,40 @@ p.textContent=imgs.length+' pictures, '+bad.length+' missing, '+window.__errors.
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn escape_html_replaces_the_five_special_characters() {
+        assert_eq!(
+            super::escape_html(r#"<a href="x">Tom & Jerry's</a>"#),
+            "&lt;a href=&quot;x&quot;&gt;Tom &amp; Jerry&#39;s&lt;/a&gt;"
+        );
+        // Already escaped text is escaped again (the ampersand), not passed through.
+        assert_eq!(super::escape_html("&lt;"), "&amp;lt;");
+        assert_eq!(
+            super::escape_html("H0' = 7.0, 2alpha"),
+            "H0&#39; = 7.0, 2alpha"
+        );
+        assert_eq!(super::escape_html(""), "");
+    }
+
+    #[test]
+    fn the_stability_table_lists_every_number_with_escaped_names() {
+        let t = vibrosync::design::TheoryFindings {
+            routh_hurwitz: vec![("c1".into(), 98.1071), ("<c2>".into(), 2716.0)],
+            h_simplified: vec![("H0'".into(), 7.0115)],
+            eigenvalues: vec![[-7.2776, 0.0], [-42.67, 1.5]],
+            ..Default::default()
+        };
+        assert_eq!(
+            super::robust_table(&t),
+            "<table><tr><th>quantity</th><th>value</th></tr>\
+             <tr><td>c1</td><td>9.8107e1</td></tr>\
+             <tr><td>&lt;c2&gt;</td><td>2.7160e3</td></tr>\
+             <tr><td>H0&#39;</td><td>7.0115e0</td></tr>\
+             <tr><td>eigenvalue 1 of C</td><td>-7.2776 +0.0000 i</td></tr>\
+             <tr><td>eigenvalue 2 of C</td><td>-42.6700 +1.5000 i</td></tr></table>"
+        );
+    }
+
     #[test]
     fn base64_matches_rfc4648_vectors() {
         for (i, o) in [

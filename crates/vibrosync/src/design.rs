@@ -63,8 +63,6 @@ pub struct TheoryFindings {
     pub h_simplified: Vec<(String, f64)>,
     /// Nearest boundaries in the design parameters.
     pub boundaries: Vec<Boundary>,
-    /// HTML table of the stability numbers (for reports).
-    pub robust_html: String,
 }
 
 /// All answers of the design check.
@@ -376,21 +374,6 @@ fn theory_findings(model: &Model, sim: &SimulatedCheck) -> TheoryFindings {
         r_psi_max * l_psi
     ));
     f.change_text = change.join(" ");
-    // HTML table.
-    let mut h = String::from("<table><tr><th>quantity</th><th>value</th></tr>");
-    for (k, v) in f.routh_hurwitz.iter().chain(&f.h_simplified) {
-        h.push_str(&format!("<tr><td>{k}</td><td>{v:.4e}</td></tr>"));
-    }
-    for (i, e) in f.eigenvalues.iter().enumerate() {
-        h.push_str(&format!(
-            "<tr><td>eigenvalue {} of C</td><td>{:.4} {:+.4} i</td></tr>",
-            i + 1,
-            e[0],
-            e[1]
-        ));
-    }
-    h.push_str("</table>");
-    f.robust_html = h;
     f
 }
 
