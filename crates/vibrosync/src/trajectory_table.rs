@@ -212,3 +212,49 @@ mod tests {
         assert!(t.columns.iter().all(|c| c.values.len() == 2));
     }
 }
+
+#[cfg(test)]
+mod run_tests {
+    use super::*;
+
+    /// The first 4 s of the paper's Fig. 9 experiment (both motors on).
+    fn short_run() -> (Model, SimulationResult) {
+        let mut spec = crate::scenarios::builtin("paper-fig9").unwrap();
+        spec.duration = 4.0;
+        spec.schedule.retain(|e| e.t < 4.0);
+        let model = spec.validate().unwrap();
+        let result = crate::simulate::simulate(&model).unwrap();
+        (model, result)
+    }
+
+    #[test]
+    fn the_csv_of_a_run_reads_back_to_its_trajectory() {
+        let (model, result) = short_run();
+        let tr = &result.trajectory;
+        let table = TrajectoryTable::from_run(&model, &result);
+        assert_eq!(table.len(), tr.len());
+        assert_eq!(table.columns.len(), 1 + 2 * 2 + 1 + 4 + 2 * 3 + 2 * 2);
+        let mut buf = Vec::new();
+        table.write_csv(&mut buf).unwrap();
+        let text = String::from_utf8(buf).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), tr.len() + 1);
+        let last: Vec<f64> = lines[tr.len()]
+            .split(',')
+            .map(|v| v.parse().unwrap())
+            .collect();
+        assert_eq!(last.len(), table.columns.len());
+        let n = tr.len() - 1;
+        // Each value within half a unit of its last printed digit.
+        let close = |got: f64, want: f64, tol: f64| (got - want).abs() <= tol;
+        assert!(close(last[0], tr.t[n], 5e-7));
+        assert!(close(last[1], tr.phi(n, 0), 5e-10 * tr.phi(n, 0).abs()));
+        assert!(close(last[2], rpm(tr.omega(n, 0)), 5e-7));
+        // The phase column is phi_1 - phi_2 in degrees, unwrapped.
+        let phase = (tr.phi(n, 0) - tr.phi(n, 1)).to_degrees();
+        assert!(close(last[5], phase, 5e-7));
+        assert!(close(last[16], tr.torque(n, 0), 5e-7));
+        // Both motors run near 896 r/min after 4 s.
+        assert!((last[2] - 896.0).abs() < 5.0 && (last[4] - 896.0).abs() < 5.0);
+    }
+}

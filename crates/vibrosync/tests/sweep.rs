@@ -642,3 +642,35 @@ fn cells_are_typed_and_read_back_from_their_text_form_unchanged() {
     assert_eq!(CellKind::of("wx_agree"), CellKind::Number);
     assert_eq!(CellKind::of("w2_motors_on"), CellKind::Text);
 }
+
+#[test]
+fn a_base_scenario_file_is_found_next_to_the_sweep_file_and_a_broken_one_is_named() {
+    let d = scratch("base-file");
+    std::fs::create_dir_all(&d).expect("dir");
+    let rig = vibrosync::scenarios::builtin("paper-fig9").expect("built-in");
+    std::fs::write(d.join("rig.toml"), rig.to_toml()).expect("scenario");
+    let sweep_file = d.join("s.toml");
+    std::fs::write(
+        &sweep_file,
+        short_with_axes("[[axis]]\npath = \"eta\"\nvalues = [1.0]\n")
+            .replace("base = \"paper-fig9\"", "base = \"rig.toml\""),
+    )
+    .expect("sweep");
+    let p = Plan::load(sweep_file.to_str().expect("utf-8 path")).expect("loads");
+    assert_eq!(p.name, "s");
+    // The base is the file's machine with the overrides.
+    assert_eq!(p.spec(&[1.0]).expect("point").duration, 1.5);
+
+    std::fs::write(d.join("rig.toml"), "duration = [\n").expect("scenario");
+    let e = Plan::load(sweep_file.to_str().expect("utf-8 path"))
+        .expect_err("broken base")
+        .to_string();
+    let shown = d.join("rig.toml").display().to_string();
+    assert!(
+        e.starts_with(&format!(
+            "base scenario: in {shown}: scenario could not be read"
+        )),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
