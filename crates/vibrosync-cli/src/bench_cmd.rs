@@ -346,7 +346,6 @@ fn work_precision(name: &str, model: &vibrosync::Model, args: &BenchArgs) -> Res
         columns: 1,
         panel_size: (900, 600),
     };
-    plot::ensure_font()?;
     plot::draw_figure(&fig, &out.join("work-precision"))?;
     println!(
         "wrote {} (csv, json, png, svg)",

@@ -269,21 +269,21 @@ fn pictures(
     let mut figs = String::new();
     let (m0, r0) = &runs.startup;
     let w = findings.simulated.startup.result.window;
-    crate::plot_sim::orbit_figure(m0, r0, w, &scratch.join("orbits"))?;
+    crate::plot::simulation::orbit_figure(m0, r0, w, &scratch.join("orbits"))?;
     figs.push_str(&img_tag(
         &scratch.join("orbits.png"),
         "Orbits of the named points over one revolution (steady state after start-up)",
     )?);
 
     let d = scratch.join("startup");
-    crate::plot_sim::simulation_panel(m0, r0, &d)?;
+    crate::plot::simulation::simulation_panel(m0, r0, &d)?;
     figs.push_str(&img_tag(
         &d.join("simulation.png"),
         "Start-up with all motors on",
     )?);
     for (k, (mk, rk)) in runs.failures.iter().enumerate() {
         let d = scratch.join(format!("failure-{k}"));
-        crate::plot_sim::simulation_panel(mk, rk, &d)?;
+        crate::plot::simulation::simulation_panel(mk, rk, &d)?;
         figs.push_str(&img_tag(
             &d.join("simulation.png"),
             &format!("{} switched off", model.motors[k].name),

@@ -6,7 +6,6 @@ mod check_cmd;
 mod figures_cmd;
 mod output;
 mod plot;
-mod plot_sim;
 mod scenario_arg;
 mod simulate_cmd;
 mod sweep_cmd;

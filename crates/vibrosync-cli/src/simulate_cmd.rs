@@ -173,7 +173,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             trajectory_csv(&model, &result).as_bytes(),
         )?;
         if !args.no_plots {
-            crate::plot_sim::simulation_panel(&model, &result, args.out)?;
+            crate::plot::simulation::simulation_panel(&model, &result, args.out)?;
         }
     }
     write_atomic(&args.out.join("summary.json"), json.as_bytes())?;

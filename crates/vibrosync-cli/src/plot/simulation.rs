@@ -1,6 +1,7 @@
 //! Pictures of a simulation run.
 
-use crate::plot::{draw_figure, draw_figure_with, Figure, FigureOptions, Panel, Series, Style};
+use super::line_charts::{draw_figure, draw_figure_with, Figure, FigureOptions, Panel};
+use super::{Series, Style};
 use anyhow::{Context, Result};
 use std::path::Path;
 use vibrosync::analysis::rpm;
