@@ -17,7 +17,7 @@ use plotters::coord::Shift;
 use plotters::element::{Circle, Rectangle, Text};
 use plotters::prelude::{
     ChartBuilder, Color, DashedLineSeries, DrawingArea, DrawingBackend, LineSeries, RGBColor,
-    BLACK, WHITE,
+    ViridisRGB, BLACK, WHITE,
 };
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
@@ -63,31 +63,15 @@ pub fn draw_heatmap(map: &HeatMap, stem: &Path) -> Result<()> {
     write_picture(&HeatGrid::new(map)?, stem)
 }
 
-/// The viridis colour map at `t` in [0, 1] (values outside are clamped, non-finite ones count
-/// as 0).
+/// The colour of `t` in [0, 1] in the viridis colour map of the drawing library (values outside
+/// are clamped, non-finite ones count as 0).
 fn colormap(t: f64) -> RGBColor {
-    const STOPS: [(u8, u8, u8); 9] = [
-        (68, 1, 84),
-        (71, 44, 122),
-        (59, 81, 139),
-        (44, 113, 142),
-        (33, 144, 141),
-        (39, 173, 129),
-        (92, 200, 99),
-        (170, 220, 50),
-        (253, 231, 37),
-    ];
     let t = if t.is_finite() {
         t.clamp(0.0, 1.0)
     } else {
         0.0
     };
-    let s = t * (STOPS.len() - 1) as f64;
-    let i = (s.floor() as usize).min(STOPS.len() - 2);
-    let f = s - i as f64;
-    let mix = |a: u8, b: u8| (a as f64 + (b as f64 - a as f64) * f).round() as u8;
-    let (a, b) = (STOPS[i], STOPS[i + 1]);
-    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+    ViridisRGB::get_color(t)
 }
 
 /// A heat map with its cell edges and value range, checked.
@@ -493,6 +477,22 @@ mod tests {
                     > 1000
             );
         }
+    }
+
+    #[test]
+    fn colour_map_is_viridis_from_dark_blue_to_yellow_with_rising_lightness() {
+        assert_eq!(colormap(0.0), RGBColor(68, 1, 84));
+        assert_eq!(colormap(1.0), RGBColor(254, 232, 37));
+        assert_eq!(colormap(-3.0), colormap(0.0));
+        assert_eq!(colormap(7.0), colormap(1.0));
+        assert_eq!(colormap(f64::NAN), colormap(0.0));
+        // Lightness (Rec. 709 luma) never falls along the map.
+        let luma = |c: RGBColor| 0.2126 * c.0 as f64 + 0.7152 * c.1 as f64 + 0.0722 * c.2 as f64;
+        let l: Vec<f64> = (0..=255)
+            .map(|k| luma(colormap(k as f64 / 255.0)))
+            .collect();
+        assert!(l.windows(2).all(|w| w[1] >= w[0] - 0.5), "{l:?}");
+        assert!(l[255] - l[0] > 180.0);
     }
 
     /// The colour bar shows the map of the cells: the colour of the smallest value at its
