@@ -115,7 +115,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
                 .with_context(|| format!("cannot write {}", tmp.display()))
         })?;
         if !args.no_plots {
-            crate::plot_sim::simulation_panel(&model, &result, args.out)?;
+            crate::plot::simulation::simulation_panel(&model, &result, args.out)?;
         }
     }
     write_atomic(&args.out.join("summary.json"), json.as_bytes())?;
