@@ -90,7 +90,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         }
     );
     print_agreement(&plan, t);
-    println!("wrote {}", out.join(sweep::store::TABLE).display());
+    println!("wrote {}", out.join(sweep::TABLE).display());
     if !args.no_plots {
         let n = maps(&plan, t, &out)?;
         if n > 0 {

@@ -591,7 +591,7 @@ fn cells_are_typed_and_read_back_from_their_text_form_unchanged() {
     let p = old_format_plan();
     let mut kinds_seen = Vec::new();
     for i in 0..p.len() {
-        let r = sweep::point::evaluate(&p, i);
+        let r = sweep::evaluate(&p, i);
         for (c, v) in &r.cells {
             let kind = CellKind::of(c);
             let fits = matches!(

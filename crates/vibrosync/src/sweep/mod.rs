@@ -12,12 +12,13 @@
 
 pub mod description;
 pub mod path;
-pub mod point;
-pub mod store;
-pub mod theory_adapter;
+pub(crate) mod point;
+pub(crate) mod store;
+pub(crate) mod theory_adapter;
 
 pub use description::{Axis, Compute, SweepSpec};
-pub use point::{Cell, CellKind, PointRecord};
+pub use point::{evaluate, Cell, CellKind, PointRecord};
+pub use store::{HEADER, JOURNAL, TABLE};
 
 use crate::error::FieldError;
 use crate::model::Model;

@@ -66,7 +66,8 @@ impl TheoryPoint {
     }
 }
 
-/// The regions of the paper's Fig. 3.
+/// The regions of the paper's Fig. 3 (named as in the paper).
+#[allow(clippy::upper_case_acronyms)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Region {
     /// Stable synchronized state with 2alpha in (-90, 90) deg (spatial circle motion).
