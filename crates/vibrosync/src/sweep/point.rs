@@ -100,7 +100,7 @@ impl PartialEq for Cell {
     }
 }
 
-/// The text form of the CSV and the journal: numbers by [`fmt_f64`], `true`/`false`, the text
+/// The text form of the CSV and the journal: numbers in their shortest form that reads back to the same bits (`NaN`, `inf` as such), `true`/`false`, the text
 /// as it is, and nothing for a missing value.
 impl fmt::Display for Cell {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
