@@ -310,3 +310,32 @@ fn good_scenario_writes_its_outputs() {
     assert!(out.join("trajectory.csv").is_file());
     assert!(!files_under(&out).is_empty());
 }
+
+/// A valid scenario whose rk4 step is far too small for the step budget (`method = "rk4"`,
+/// `step = 1e-12` over 40 s: 4e13 steps, days of work) is refused at once with the budget
+/// error, which names both settings, instead of running until the budget is spent.
+#[test]
+fn rk4_step_beyond_the_step_budget_fails_at_once() {
+    let base = std::fs::read_to_string(data("good/small.toml")).expect("good/small.toml");
+    assert!(base.contains("\nduration = 0.5\n"));
+    let text = base.replace("\nduration = 0.5\n", "\nduration = 40.0\n")
+        + "\n[solver]\nmethod = \"rk4\"\nstep = 1e-12\n";
+    let dir = fresh_dir("rk4-step-budget-scenario");
+    let scenario = dir.join("rk4-step-budget.toml");
+    std::fs::write(&scenario, text).expect("write the scenario");
+    let start = std::time::Instant::now();
+    let stderr = run_refused(&scenario, "rk4-step-budget");
+    assert!(
+        start.elapsed().as_secs_f64() < 10.0,
+        "took {:?}",
+        start.elapsed()
+    );
+    for piece in [
+        "integration failed at t = 0.000000 s",
+        "step budget solver.max_steps = 50000000 too small",
+        "rk4 with solver.step = 1e-12 s needs 200000000000 steps to reach t = 0.2 s",
+        "raise solver.step or solver.max_steps",
+    ] {
+        assert!(stderr.contains(piece), "{piece:?} missing from:\n{stderr}");
+    }
+}

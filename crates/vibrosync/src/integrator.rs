@@ -9,20 +9,24 @@
 //! test oracle.
 //!
 //! Every call of [`Integrator::integrate`] ends exactly at `t1`: the caller integrates interval
-//! by interval and so steps exactly onto every switching time.
+//! by interval and so steps exactly onto every switching time. An empty interval (`t1 <= t0`)
+//! takes no step. Every method has a step budget over all its calls; [`Rk4`], whose steps are
+//! known in advance, refuses an interval that would exceed what is left before its first step.
 //!
 //! Why our own and not a crate: the problem is small (tens of states) and not stiff, so an
 //! explicit pair with dense output is all it needs; owning the loop lets the step end exactly
 //! at events, lets the observer see each step's interpolant without allocation, and keeps the
 //! statistics exact. See `docs/model.md` §3 for the evaluation of the crates.
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 
 mod ark;
 mod control;
 mod dop853;
+mod rk4;
 pub use ark::{Ark436, SplitSystem};
 pub use dop853::Dop853;
+pub use rk4::Rk4;
 
 /// A first-order system dy/dt = f(t, y).
 pub trait OdeSystem {
@@ -394,146 +398,10 @@ impl Integrator for Dp54 {
     }
 }
 
-/// Classical Runge–Kutta 4 with a fixed step and cubic Hermite dense output: the test oracle.
-#[derive(Debug, Clone)]
-pub struct Rk4 {
-    /// Step, s (the last step of an interval is shortened to end exactly at `t1`).
-    pub step: f64,
-    stats: Stats,
-    k: [Vec<f64>; 4],
-    y0: Vec<f64>,
-    f0: Vec<f64>,
-    f1: Vec<f64>,
-    tmp: Vec<f64>,
-}
-
-impl Rk4 {
-    /// A new fixed-step integrator.
-    pub fn new(step: f64) -> Self {
-        Rk4 {
-            step,
-            stats: Stats::default(),
-            k: Default::default(),
-            y0: vec![],
-            f0: vec![],
-            f1: vec![],
-            tmp: vec![],
-        }
-    }
-}
-
-struct HermiteDense<'a> {
-    t0: f64,
-    h: f64,
-    y0: &'a [f64],
-    f0: &'a [f64],
-    y1: &'a [f64],
-    f1: &'a [f64],
-}
-
-impl DenseStep for HermiteDense<'_> {
-    fn t_start(&self) -> f64 {
-        self.t0
-    }
-    fn t_end(&self) -> f64 {
-        self.t0 + self.h
-    }
-    fn eval(&self, t: f64, out: &mut [f64]) {
-        let s = (t - self.t0) / self.h;
-        let h00 = 2.0 * s * s * s - 3.0 * s * s + 1.0;
-        let h10 = s * s * s - 2.0 * s * s + s;
-        let h01 = -2.0 * s * s * s + 3.0 * s * s;
-        let h11 = s * s * s - s * s;
-        for (i, o) in out.iter_mut().enumerate() {
-            *o = h00 * self.y0[i]
-                + h10 * self.h * self.f0[i]
-                + h01 * self.y1[i]
-                + h11 * self.h * self.f1[i];
-        }
-    }
-}
-
-impl Integrator for Rk4 {
-    fn name(&self) -> &'static str {
-        "rk4 (classical, fixed step, Hermite dense output)"
-    }
-
-    fn stats(&self) -> Stats {
-        self.stats
-    }
-
-    fn integrate(
-        &mut self,
-        sys: &mut dyn OdeSystem,
-        t0: f64,
-        t1: f64,
-        y: &mut [f64],
-        observer: &mut dyn FnMut(&dyn DenseStep),
-    ) -> Result<()> {
-        let n = sys.dim();
-        if self.y0.len() != n {
-            for v in self.k.iter_mut() {
-                *v = vec![0.0; n];
-            }
-            self.y0 = vec![0.0; n];
-            self.f0 = vec![0.0; n];
-            self.f1 = vec![0.0; n];
-            self.tmp = vec![0.0; n];
-        }
-        let steps = ((t1 - t0) / self.step).ceil().max(1.0) as u64;
-        let h = (t1 - t0) / steps as f64;
-        sys.rhs(t0, y, &mut self.f0);
-        self.stats.rhs_evaluations += 1;
-        for s in 0..steps {
-            let t = t0 + s as f64 * h;
-            self.y0.copy_from_slice(y);
-            let [k1, k2, k3, k4] = &mut self.k;
-            k1.copy_from_slice(&self.f0);
-            for i in 0..n {
-                self.tmp[i] = y[i] + 0.5 * h * k1[i];
-            }
-            sys.rhs(t + 0.5 * h, &self.tmp, k2);
-            for i in 0..n {
-                self.tmp[i] = y[i] + 0.5 * h * k2[i];
-            }
-            sys.rhs(t + 0.5 * h, &self.tmp, k3);
-            for i in 0..n {
-                self.tmp[i] = y[i] + h * k3[i];
-            }
-            sys.rhs(t + h, &self.tmp, k4);
-            for i in 0..n {
-                y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-            }
-            if y.iter().any(|v| !v.is_finite()) {
-                return Err(Error::Integration {
-                    t,
-                    reason: "non-finite state".into(),
-                });
-            }
-            sys.rhs(t + h, y, &mut self.f1);
-            self.stats.rhs_evaluations += 4;
-            self.stats.steps += 1;
-            observer(&HermiteDense {
-                t0: t,
-                h,
-                y0: &self.y0,
-                f0: &self.f0,
-                y1: y,
-                f1: &self.f1,
-            });
-            if sys.after_step(t + h, y) {
-                sys.rhs(t + h, y, &mut self.f1);
-                self.stats.rhs_evaluations += 1;
-            }
-            std::mem::swap(&mut self.f0, &mut self.f1);
-        }
-        Ok(())
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::error::Error;
 
     #[test]
     fn error_scale_is_absolute_for_states_that_say_so() {
@@ -650,7 +518,7 @@ mod tests {
         let run = |h: f64| {
             let mut o = Osc { w: 5.0, a: 2.0 };
             let mut y = [1.0, 0.0, 1.0];
-            let mut rk = Rk4::new(h);
+            let mut rk = Rk4::new(h, 1_000_000);
             rk.integrate(&mut o, 0.0, 1.0, &mut y, &mut |_| {}).unwrap();
             let e = exact(&o, 1.0);
             (y[0] - e[0]).abs()
@@ -667,7 +535,7 @@ mod tests {
         Dp54::new(1e-11, 0.01, 10_000_000)
             .integrate(&mut o, 0.0, 1.0, &mut y1, &mut |_| {})
             .unwrap();
-        Rk4::new(1e-4)
+        Rk4::new(1e-4, 1_000_000)
             .integrate(&mut o, 0.0, 1.0, &mut y2, &mut |_| {})
             .unwrap();
         for i in 0..3 {
@@ -762,7 +630,7 @@ mod tests {
         Dop853::new(1e-11, 0.01, 10_000_000)
             .integrate(&mut o, 0.0, 1.0, &mut y1, &mut |_| {})
             .unwrap();
-        Rk4::new(1e-4)
+        Rk4::new(1e-4, 1_000_000)
             .integrate(&mut o, 0.0, 1.0, &mut y2, &mut |_| {})
             .unwrap();
         for i in 0..3 {

@@ -183,7 +183,7 @@ pub fn integrator_for(solver: &SolverOptions, rtol: f64) -> Box<dyn Integrator> 
     match solver.method {
         Method::Dp54 => Box::new(Dp54::new(rtol, solver.max_step, solver.max_steps)),
         Method::Dop853 => Box::new(Dop853::new(rtol, solver.max_step, solver.max_steps)),
-        Method::Rk4 => Box::new(Rk4::new(solver.step)),
+        Method::Rk4 => Box::new(Rk4::new(solver.step, solver.max_steps)),
         Method::Ark436 => Box::new(Ark436::new(rtol, solver.max_step, solver.max_steps)),
     }
 }

@@ -95,12 +95,25 @@ impl Stabilized {
 #[inline]
 pub(crate) fn check_budget(stats: &Stats, max_steps: u64, t: f64) -> Result<()> {
     if stats.steps + stats.rejected_steps >= max_steps {
-        return Err(Error::Integration {
-            t,
-            reason: format!("step budget solver.max_steps = {max_steps} exhausted"),
-        });
+        return Err(budget_error(max_steps, t, "exhausted"));
     }
     Ok(())
+}
+
+/// The error of a step budget that is spent (`what`: "exhausted") or would be, at `t`.
+pub(crate) fn budget_error(max_steps: u64, t: f64, what: &str) -> Error {
+    Error::Integration {
+        t,
+        reason: format!("step budget solver.max_steps = {max_steps} {what}"),
+    }
+}
+
+/// The error of a non-finite state or right-hand side at `t`.
+pub(crate) fn non_finite_error(t: f64) -> Error {
+    Error::Integration {
+        t,
+        reason: "non-finite state (NaN or infinity in the right-hand side)".into(),
+    }
 }
 
 /// A non-finite error estimate: counts the rejection and shrinks the step tenfold; fails when
@@ -109,10 +122,7 @@ pub(crate) fn after_non_finite(stats: &mut Stats, h: &mut f64, t: f64) -> Result
     stats.rejected_steps += 1;
     *h *= 0.1;
     if *h < 1e-14 * t.abs().max(1.0) {
-        return Err(Error::Integration {
-            t,
-            reason: "non-finite state (NaN or infinity in the right-hand side)".into(),
-        });
+        return Err(non_finite_error(t));
     }
     Ok(())
 }
