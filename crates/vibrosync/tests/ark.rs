@@ -1,7 +1,9 @@
-//! The IMEX integrator `ark436` (Kennedy & Carpenter's ARK4(3)6L[2]SA): convergence order and
-//! stiff stability on a split test problem, dense-output order, exact counters and end times,
-//! the split of the motor equations (f_E + f_I = f, the flux solve), and on `paper-fig9` the
-//! accuracy against a tight reference, the work against dp54 and determinism.
+//! The IMEX integrator `ark436` (Kennedy & Carpenter's ARK4(3)6L[2]SA), what is its own (the
+//! conformance suite `tests/integrator_conformance.rs` checks what all integrators share):
+//! convergence order with a nonlinear two-way coupling of the explicit and implicit parts and
+//! stiff stability on a split test problem, the need for a split system, the split of the
+//! motor equations (f_E + f_I = f, the flux solve), and on `paper-fig9` the accuracy against a
+//! tight reference, the work against dp54 and determinism.
 
 use vibrosync::bench::{self, BenchSettings};
 use vibrosync::dynamics::Dynamics;
@@ -74,7 +76,8 @@ fn max_diff(a: &[f64], b: &[f64]) -> f64 {
 
 #[test]
 fn ark436_converges_at_fourth_order_on_a_split_problem() {
-    // Non-stiff regime (h lambda <= 0.2): the coupled IMEX method shows its order 4.
+    // Non-stiff regime (h lambda <= 0.2): the IMEX method shows its order 4 with the explicit
+    // and implicit parts coupled nonlinearly both ways (the coupling order conditions).
     let exact = reference(2.0, 2.0);
     let errs: Vec<f64> = [0.1, 0.05, 0.025]
         .iter()
@@ -136,68 +139,7 @@ fn both_ways_of_taking_the_implicit_stage_derivative_agree() {
 }
 
 #[test]
-fn ark436_dense_output_is_third_order() {
-    // The interpolation error at step midpoints falls like h^4 (local) when the step halves;
-    // the reference at each midpoint is a tight dop853 run to it.
-    let mid_error = |h: f64| {
-        let mut worst: f64 = 0.0;
-        let mut y = Y0;
-        let mut ark = Ark436::new(1e12, h, 1_000_000);
-        ark.integrate(&mut Split { lambda: 2.0 }, 0.0, 1.0, &mut y, &mut |d| {
-            if d.t_end() - d.t_start() < 0.9 * h {
-                return; // the first steps, while the step grows to h
-            }
-            let tm = 0.5 * (d.t_start() + d.t_end());
-            let mut out = [0.0; 3];
-            d.eval(tm, &mut out);
-            worst = worst.max(max_diff(&out, &reference(2.0, tm)));
-        })
-        .unwrap();
-        worst
-    };
-    let (e1, e2) = (mid_error(0.1), mid_error(0.05));
-    let order = (e1 / e2).log2();
-    assert!(
-        order > 3.5,
-        "dense output order {order} (errors {e1}, {e2})"
-    );
-}
-
-#[test]
-fn ark436_ends_exactly_at_t1_tiles_its_steps_and_counts_evaluations() {
-    let mut sys = Split { lambda: 50.0 };
-    let mut y = Y0;
-    let mut ark = Ark436::new(1e-9, 0.2, 1_000_000);
-    let calls = [(0.0, 1.2345), (1.2345, 2.0), (2.0, 2.0 + 1e-3)];
-    let mut prev_end = 0.0;
-    let mut end_mismatch: f64 = 0.0;
-    for (a, b) in calls {
-        let mut last_end = f64::NAN;
-        let mut y_end = [0.0; 3];
-        ark.integrate(&mut sys, a, b, &mut y, &mut |d| {
-            assert_eq!(d.t_start(), prev_end);
-            prev_end = d.t_end();
-            last_end = d.t_end();
-            d.eval(d.t_end(), &mut y_end);
-        })
-        .unwrap();
-        assert_eq!(last_end, b);
-        end_mismatch = end_mismatch.max(max_diff(&y_end, &y));
-    }
-    assert!(end_mismatch < 1e-14, "{end_mismatch}");
-    // Per call one evaluation at its start; 5 stages per attempted step; f(y_{n+1}) for every
-    // accepted step but the last of a call.
-    let s = ark.stats();
-    let n_calls = calls.len() as u64;
-    assert_eq!(
-        s.rhs_evaluations,
-        n_calls + 5 * (s.steps + s.rejected_steps) + (s.steps - n_calls)
-    );
-    assert!((max_diff(&y, &reference(50.0, 2.001))) < 1e-7);
-}
-
-#[test]
-fn ark436_needs_a_split_system_and_reports_budget_and_blow_up() {
+fn ark436_needs_a_split_system() {
     struct Plain;
     impl OdeSystem for Plain {
         fn dim(&self) -> usize {
@@ -207,53 +149,13 @@ fn ark436_needs_a_split_system_and_reports_budget_and_blow_up() {
             dy[0] = 1.0;
         }
     }
-    let r = Ark436::new(1e-6, 0.1, 1000).integrate(&mut Plain, 0.0, 1.0, &mut [0.0], &mut |_| {});
+    let mut ark = Ark436::new(1e-6, 0.1, 1000);
+    let r = ark.integrate(&mut Plain, 0.0, 1.0, &mut [0.0], &mut |_| {});
     match r {
         Err(Error::Integration { reason, .. }) => assert!(reason.contains("split"), "{reason}"),
         other => panic!("expected an integration error, got {other:?}"),
     }
-    let mut ark = Ark436::new(1e-9, 0.01, 10);
-    let r = ark.integrate(
-        &mut Split { lambda: 1.0 },
-        0.0,
-        1.0,
-        &mut Y0.clone(),
-        &mut |_| {},
-    );
-    match r {
-        Err(Error::Integration { reason, .. }) => assert!(reason.contains("max_steps")),
-        other => panic!("expected the step budget error, got {other:?}"),
-    }
-    assert_eq!(ark.stats().steps + ark.stats().rejected_steps, 10);
-    // A non-finite right-hand side: the step shrinks until it underflows, then an error.
-    struct Nan;
-    impl OdeSystem for Nan {
-        fn dim(&self) -> usize {
-            1
-        }
-        fn rhs(&mut self, t: f64, _y: &[f64], dy: &mut [f64]) {
-            dy[0] = if t > 0.5 { f64::NAN } else { 1.0 };
-        }
-        fn as_split(&mut self) -> Option<&mut dyn SplitSystem> {
-            Some(self)
-        }
-    }
-    impl SplitSystem for Nan {
-        fn rhs_split(&mut self, t: f64, y: &[f64], fe: &mut [f64], fi: &mut [f64]) {
-            self.rhs(t, y, fe);
-            fi[0] = 0.0;
-        }
-        fn solve_implicit(&mut self, _t: f64, _a: f64, _z: &mut [f64]) {}
-    }
-    let r =
-        Ark436::new(1e-6, 0.1, 1_000_000).integrate(&mut Nan, 0.0, 1.0, &mut [0.0], &mut |_| {});
-    match r {
-        Err(Error::Integration { t, reason }) => {
-            assert!(reason.contains("non-finite"), "{reason}");
-            assert!((0.4..=0.5).contains(&t), "{t}");
-        }
-        other => panic!("expected an integration error, got {other:?}"),
-    }
+    assert_eq!(ark.stats().rhs_evaluations, 0);
 }
 
 /// A state of `paper-fig9` with nonzero body motion, rotor speeds and fluxes.

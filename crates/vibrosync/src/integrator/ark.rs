@@ -34,9 +34,11 @@
 //! Dense output: KC's order-3 interpolant y(t_n + theta h) = y_n + h sum_j b*_j(theta) (f_E +
 //! f_I)(Z_j) with b*_j(theta) = sum_k b*_jk theta^k (k = 1..3); it ends on y_{n+1} and is
 //! continuous (not C1) across steps. Step control: as [`super::Dp54`] (same error scale, dopri5's
-//! stabilized controller), with the exponent of the order-3 embedded solution.
+//! stabilized controller), with the exponent of the order-3 embedded solution; the step loop is
+//! the [`super::driver`]'s.
 
-use super::control;
+use super::control::{self, Weights};
+use super::driver::{AdaptiveMethod, Driver, Limits};
 use super::{DenseStep, Integrator, OdeSystem, Stats};
 use crate::error::{Error, Result};
 
@@ -189,8 +191,15 @@ pub struct Ark436 {
     /// solve is exact; the solve's value is the one the stage equation implies (Shampine's
     /// remedy for inexact solves). Default: false (measured alike on `paper-fig9`).
     pub implicit_from_solve: bool,
-    stats: Stats,
-    h: f64,
+    /// The step loop with dopri5's stabilized controller (order-3 estimate).
+    driver: Driver<Stages, control::Stabilized>,
+}
+
+/// The stage storage of [`Ark436`].
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Stages {
+    /// Copy of [`Ark436::implicit_from_solve`] for the current call.
+    implicit_from_solve: bool,
     /// f_E, f_I and f = f_E + f_I at the stages, S blocks of length n each.
     fe: Vec<f64>,
     fi: Vec<f64>,
@@ -202,10 +211,6 @@ pub struct Ark436 {
     ynew: Vec<f64>,
     /// Dense output: y_n and the coefficients of theta, theta^2, theta^3 (4 blocks of n).
     cont: Vec<f64>,
-    /// Error weights of the current call.
-    weights: control::Weights,
-    /// dopri5's stabilized controller (order-3 estimate).
-    control: control::Stabilized,
 }
 
 impl Ark436 {
@@ -216,36 +221,15 @@ impl Ark436 {
             max_step,
             max_steps,
             implicit_from_solve: false,
-            stats: Stats::default(),
-            h: 0.0,
-            fe: Vec::new(),
-            fi: Vec::new(),
-            k: Vec::new(),
-            r: Vec::new(),
-            z: Vec::new(),
-            ynew: Vec::new(),
-            cont: Vec::new(),
-            weights: control::Weights::default(),
-            control: control::Stabilized::for_order(3),
+            driver: Driver::new(Stages::default(), control::Stabilized::for_order(3)),
         }
-    }
-
-    fn prepare(&mut self, sys: &dyn SplitSystem, n: usize) {
-        if self.ynew.len() != n {
-            self.fe = vec![0.0; S * n];
-            self.fi = vec![0.0; S * n];
-            self.k = vec![0.0; S * n];
-            self.r = vec![0.0; n];
-            self.z = vec![0.0; n];
-            self.ynew = vec![0.0; n];
-            self.cont = vec![0.0; 4 * n];
-        }
-        self.weights.prepare(sys, self.rtol, n);
     }
 }
 
-struct ArkDense<'a> {
+/// The interpolant of one ark436 step.
+pub(crate) struct ArkDense<'a> {
     t0: f64,
+    t1: f64,
     h: f64,
     cont: &'a [f64],
 }
@@ -255,7 +239,7 @@ impl DenseStep for ArkDense<'_> {
         self.t0
     }
     fn t_end(&self) -> f64 {
-        self.t0 + self.h
+        self.t1
     }
     fn eval(&self, t: f64, out: &mut [f64]) {
         let n = out.len();
@@ -322,13 +306,160 @@ fn sum_stage(k: &mut [f64], fe: &[f64], fi: &[f64], i: usize, n: usize) {
     }
 }
 
+impl AdaptiveMethod for Stages {
+    type System<'s> = dyn SplitSystem + 's;
+    type Dense<'a> = ArkDense<'a>;
+    /// The explicit tableau is not stiffly accurate: f(y_{n+1}) is one more evaluation.
+    const FSAL: bool = false;
+
+    fn resize(&mut self, n: usize) {
+        if self.ynew.len() != n {
+            self.fe = vec![0.0; S * n];
+            self.fi = vec![0.0; S * n];
+            self.k = vec![0.0; S * n];
+            self.r = vec![0.0; n];
+            self.z = vec![0.0; n];
+            self.ynew = vec![0.0; n];
+            self.cont = vec![0.0; 4 * n];
+        }
+    }
+
+    #[inline]
+    fn first_stage(
+        &mut self,
+        sys: &mut (dyn SplitSystem + '_),
+        t: f64,
+        y: &[f64],
+        evals: &mut u64,
+    ) {
+        let n = y.len();
+        sys.rhs_split(t, y, &mut self.fe[..n], &mut self.fi[..n]);
+        *evals += 1;
+        sum_stage(&mut self.k, &self.fe, &self.fi, 0, n);
+    }
+
+    #[inline]
+    fn try_step(
+        &mut self,
+        sys: &mut (dyn SplitSystem + '_),
+        weights: &Weights,
+        t: f64,
+        h: f64,
+        y: &[f64],
+        evals: &mut u64,
+    ) -> f64 {
+        let n = y.len();
+        // Stages 2..6: R_i from the earlier stages, the implicit solve, f at Z_i.
+        let hg = h * GAMMA;
+        for (i, ci) in C.iter().enumerate().skip(1) {
+            let ti = t + ci * h;
+            let z = &mut self.z[..n];
+            let (fe_done, fe_i) = self.fe.split_at_mut(i * n);
+            let (fi_done, fi_i) = self.fi.split_at_mut(i * n);
+            let (fe_i, fi_i) = (&mut fe_i[..n], &mut fi_i[..n]);
+            match i {
+                1 => stage_value::<2>(z, y, h, fe_done, fi_done),
+                2 => stage_value::<4>(z, y, h, fe_done, fi_done),
+                3 => stage_value::<6>(z, y, h, fe_done, fi_done),
+                4 => stage_value::<8>(z, y, h, fe_done, fi_done),
+                _ => stage_value::<10>(z, y, h, fe_done, fi_done),
+            }
+            if self.implicit_from_solve {
+                self.r[..n].copy_from_slice(z);
+            }
+            sys.solve_implicit(ti, hg, z);
+            sys.rhs_split(ti, z, fe_i, fi_i);
+            if self.implicit_from_solve {
+                let inv = 1.0 / hg;
+                for ((f, zk), rk) in fi_i.iter_mut().zip(z.iter()).zip(&self.r[..n]) {
+                    *f = (zk - rk) * inv;
+                }
+            }
+            sum_stage(&mut self.k, &self.fe, &self.fi, i, n);
+        }
+        *evals += (S - 1) as u64;
+        // Solution y_n + h sum b_j k_j, error estimate h sum (b_j - bhat_j) k_j and its
+        // scaled norm, in one pass.
+        let yn = &mut self.ynew[..n];
+        let ks = blocks(&self.k, n);
+        let cb: [f64; S] = B.map(|b| h * b);
+        let mut ce = [0.0; S];
+        for j in 0..S {
+            ce[j] = h * (B[j] - BHAT[j]);
+        }
+        let y0 = &y[..n];
+        let mut err = 0.0;
+        for m in 0..n {
+            let (mut s, mut e) = (0.0, 0.0);
+            for j in 0..S {
+                s += cb[j] * ks[j][m];
+                e += ce[j] * ks[j][m];
+            }
+            yn[m] = y0[m] + s;
+            let sc = weights.scale(m, y0[m], yn[m]);
+            err += (e / sc) * (e / sc);
+        }
+        (err / n as f64).sqrt()
+    }
+
+    #[inline]
+    fn accept(
+        &mut self,
+        _sys: &mut (dyn SplitSystem + '_),
+        _t: f64,
+        _t_new: f64,
+        h: f64,
+        y: &mut [f64],
+        _evals: &mut u64,
+    ) -> Result<()> {
+        let n = y.len();
+        let ks = blocks(&self.k, n);
+        // Dense output: y_n, then h sum_j b*_jm k_j for m = 1..3.
+        {
+            let (c0, rest) = self.cont.split_at_mut(n);
+            let (q1, rest) = rest.split_at_mut(n);
+            let (q2, q3) = rest.split_at_mut(n);
+            let q3 = &mut q3[..n];
+            c0.copy_from_slice(y);
+            let mut bs = [[0.0; S]; 3];
+            for j in 0..S {
+                for m in 0..3 {
+                    bs[m][j] = h * BSTAR[j][m];
+                }
+            }
+            for m in 0..n {
+                let (mut a1, mut a2, mut a3) = (0.0, 0.0, 0.0);
+                for j in 0..S {
+                    a1 += bs[0][j] * ks[j][m];
+                    a2 += bs[1][j] * ks[j][m];
+                    a3 += bs[2][j] * ks[j][m];
+                }
+                q1[m] = a1;
+                q2[m] = a2;
+                q3[m] = a3;
+            }
+        }
+        y.copy_from_slice(&self.ynew[..n]);
+        Ok(())
+    }
+
+    fn dense(&self, t: f64, t_new: f64, h: f64) -> ArkDense<'_> {
+        ArkDense {
+            t0: t,
+            t1: t_new,
+            h,
+            cont: &self.cont,
+        }
+    }
+}
+
 impl Integrator for Ark436 {
     fn name(&self) -> &'static str {
         "ark436 (Kennedy-Carpenter ARK4(3)6L[2]SA IMEX, order-3 dense output)"
     }
 
     fn stats(&self) -> Stats {
-        self.stats
+        self.driver.stats
     }
 
     fn integrate(
@@ -347,141 +478,13 @@ impl Integrator for Ark436 {
                     .into(),
             });
         };
-        let n = sys.dim();
-        self.prepare(sys, n);
-        if t1 <= t0 {
-            return Ok(());
-        }
-        let y = &mut y[..n];
-        let mut t = t0;
-        sys.rhs_split(t, y, &mut self.fe[..n], &mut self.fi[..n]);
-        self.stats.rhs_evaluations += 1;
-        sum_stage(&mut self.k, &self.fe, &self.fi, 0, n);
-        let mut h = if self.h > 0.0 { self.h } else { 1e-5 };
-        h = h.min(self.max_step);
-        let mut rejected = false;
-        loop {
-            let last = t + h >= t1 - 1e-12 * t1.abs().max(1.0);
-            if last {
-                h = t1 - t;
-            }
-            control::check_budget(&self.stats, self.max_steps, t)?;
-            // Stages 2..6: R_i from the earlier stages, the implicit solve, f at Z_i.
-            let hg = h * GAMMA;
-            for (i, ci) in C.iter().enumerate().skip(1) {
-                let ti = t + ci * h;
-                let z = &mut self.z[..n];
-                let (fe_done, fe_i) = self.fe.split_at_mut(i * n);
-                let (fi_done, fi_i) = self.fi.split_at_mut(i * n);
-                let (fe_i, fi_i) = (&mut fe_i[..n], &mut fi_i[..n]);
-                match i {
-                    1 => stage_value::<2>(z, y, h, fe_done, fi_done),
-                    2 => stage_value::<4>(z, y, h, fe_done, fi_done),
-                    3 => stage_value::<6>(z, y, h, fe_done, fi_done),
-                    4 => stage_value::<8>(z, y, h, fe_done, fi_done),
-                    _ => stage_value::<10>(z, y, h, fe_done, fi_done),
-                }
-                if self.implicit_from_solve {
-                    self.r[..n].copy_from_slice(z);
-                }
-                sys.solve_implicit(ti, hg, z);
-                sys.rhs_split(ti, z, fe_i, fi_i);
-                if self.implicit_from_solve {
-                    let inv = 1.0 / hg;
-                    for ((f, zk), rk) in fi_i.iter_mut().zip(z.iter()).zip(&self.r[..n]) {
-                        *f = (zk - rk) * inv;
-                    }
-                }
-                sum_stage(&mut self.k, &self.fe, &self.fi, i, n);
-            }
-            self.stats.rhs_evaluations += (S - 1) as u64;
-            // Solution y_n + h sum b_j k_j, error estimate h sum (b_j - bhat_j) k_j and its
-            // scaled norm, in one pass.
-            let yn = &mut self.ynew[..n];
-            let ks = blocks(&self.k, n);
-            let cb: [f64; S] = B.map(|b| h * b);
-            let mut ce = [0.0; S];
-            for j in 0..S {
-                ce[j] = h * (B[j] - BHAT[j]);
-            }
-            let y0 = &y[..n];
-            let mut err = 0.0;
-            for m in 0..n {
-                let (mut s, mut e) = (0.0, 0.0);
-                for j in 0..S {
-                    s += cb[j] * ks[j][m];
-                    e += ce[j] * ks[j][m];
-                }
-                yn[m] = y0[m] + s;
-                let sc = self.weights.scale(m, y0[m], yn[m]);
-                err += (e / sc) * (e / sc);
-            }
-            let err = (err / n as f64).sqrt();
-            if !err.is_finite() {
-                rejected = true;
-                control::after_non_finite(&mut self.stats, &mut h, t)?;
-                continue;
-            }
-            let fac11 = self.control.fac11(err);
-            if err <= 1.0 {
-                let h_next = self.control.accept(err, fac11, h);
-                // Dense output: y_n, then h sum_j b*_jm k_j for m = 1..3.
-                {
-                    let (c0, rest) = self.cont.split_at_mut(n);
-                    let (q1, rest) = rest.split_at_mut(n);
-                    let (q2, q3) = rest.split_at_mut(n);
-                    let q3 = &mut q3[..n];
-                    c0.copy_from_slice(y);
-                    let mut bs = [[0.0; S]; 3];
-                    for j in 0..S {
-                        for m in 0..3 {
-                            bs[m][j] = h * BSTAR[j][m];
-                        }
-                    }
-                    for m in 0..n {
-                        let (mut a1, mut a2, mut a3) = (0.0, 0.0, 0.0);
-                        for j in 0..S {
-                            a1 += bs[0][j] * ks[j][m];
-                            a2 += bs[1][j] * ks[j][m];
-                            a3 += bs[2][j] * ks[j][m];
-                        }
-                        q1[m] = a1;
-                        q2[m] = a2;
-                        q3[m] = a3;
-                    }
-                }
-                y.copy_from_slice(yn);
-                self.stats.steps += 1;
-                observer(&ArkDense {
-                    t0: t,
-                    h,
-                    cont: &self.cont,
-                });
-                sys.after_step(t + h, y);
-                if last {
-                    // Keep the step size that the controller wanted, not the clipped one.
-                    self.h = self.h.max(h);
-                    return Ok(());
-                }
-                t += h;
-                // The first stage of the next step (the explicit part is not stiffly accurate).
-                sys.rhs_split(t, y, &mut self.fe[..n], &mut self.fi[..n]);
-                self.stats.rhs_evaluations += 1;
-                sum_stage(&mut self.k, &self.fe, &self.fi, 0, n);
-                let mut hn = h_next.min(self.max_step);
-                if rejected {
-                    hn = hn.min(h);
-                }
-                rejected = false;
-                self.h = hn;
-                h = hn;
-            } else {
-                self.stats.rejected_steps += 1;
-                rejected = true;
-                h = self.control.reject(fac11, h);
-                control::check_underflow(h, t)?;
-            }
-        }
+        let lim = Limits {
+            rtol: self.rtol,
+            max_step: self.max_step,
+            max_steps: self.max_steps,
+        };
+        self.driver.method.implicit_from_solve = self.implicit_from_solve;
+        self.driver.integrate(lim, sys, t0, t1, y, observer)
     }
 }
 

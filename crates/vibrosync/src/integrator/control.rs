@@ -1,6 +1,8 @@
-//! What the adaptive integrators share: the error weights, dopri5's stabilized step-size
-//! controller, the step budget, and the handling of non-finite estimates and step underflow.
+//! What the integrators share: the error weights, the step-size controllers (dopri5's
+//! stabilized one and dop853's), the step budget, and the handling of non-finite estimates and
+//! step underflow.
 
+use super::driver::StepControl;
 use super::{OdeSystem, Stats};
 use crate::error::{Error, Result};
 
@@ -15,7 +17,7 @@ pub(crate) struct Weights {
 
 impl Weights {
     /// The weights of `sys` at relative tolerance `rtol`.
-    pub(crate) fn prepare(&mut self, sys: &dyn OdeSystem, rtol: f64, n: usize) {
+    pub(crate) fn prepare<S: OdeSystem + ?Sized>(&mut self, sys: &S, rtol: f64, n: usize) {
         self.rel = (0..n)
             .map(|i| if sys.relative(i) { rtol } else { 0.0 })
             .collect();
@@ -69,25 +71,55 @@ impl Stabilized {
         }
     }
 
-    /// err^expo1, computed once per step for [`Stabilized::accept`] or [`Stabilized::reject`].
+    /// err^expo1.
     #[inline]
-    pub(crate) fn fac11(&self, err: f64) -> f64 {
+    fn fac11(&self, err: f64) -> f64 {
         err.powf(self.expo1)
     }
+}
 
-    /// The next step after an accepted step `h` with error `err` (before the largest-step and
-    /// no-increase-after-rejection limits).
+impl StepControl for Stabilized {
+    /// h / clamp(err^expo1 / err_old^beta / 0.9, 1/10, 5); the error becomes `err_old`
+    /// (at least 1e-4).
     #[inline]
-    pub(crate) fn accept(&mut self, err: f64, fac11: f64, h: f64) -> f64 {
-        let fac = (fac11 / self.err_old.powf(BETA) / SAFE).clamp(FACC2, FACC1);
+    fn accept(&mut self, err: f64, h: f64) -> f64 {
+        let fac = (self.fac11(err) / self.err_old.powf(BETA) / SAFE).clamp(FACC2, FACC1);
         self.err_old = err.max(1e-4);
         h / fac
     }
 
-    /// The retried step after a rejected step `h`.
+    /// h / min(5, err^expo1 / 0.9).
     #[inline]
-    pub(crate) fn reject(&self, fac11: f64, h: f64) -> f64 {
-        h / FACC1.min(fac11 / SAFE)
+    fn reject(&mut self, err: f64, h: f64) -> f64 {
+        h / FACC1.min(self.fac11(err) / SAFE)
+    }
+}
+
+/// The step-size controller of `dop853.f` with its defaults: factor 0.9 err^(-1/8) within
+/// [1/3, 6] (no stabilization, beta = 0); never an increase on a rejected step.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Dop853Control;
+
+impl Dop853Control {
+    const SAFETY: f64 = 0.9;
+    const FAC_MIN: f64 = 1.0 / 3.0;
+    const FAC_MAX: f64 = 6.0;
+
+    #[inline]
+    fn factor(err: f64) -> f64 {
+        (Self::SAFETY * err.powf(-1.0 / 8.0)).clamp(Self::FAC_MIN, Self::FAC_MAX)
+    }
+}
+
+impl StepControl for Dop853Control {
+    #[inline]
+    fn accept(&mut self, err: f64, h: f64) -> f64 {
+        h * Self::factor(err)
+    }
+
+    #[inline]
+    fn reject(&mut self, err: f64, h: f64) -> f64 {
+        h * Self::factor(err).min(1.0)
     }
 }
 

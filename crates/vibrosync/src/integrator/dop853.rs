@@ -9,11 +9,13 @@
 //! `dop853_coefficients.py`), written as (stage, coefficient) lists of their nonzero entries.
 //!
 //! No stiffness detection: the problem is not stiff (electrical poles near -270 1/s against
-//! steps of milliseconds, docs/model.md §3), so the test of `dop853.f` is left out.
+//! steps of milliseconds, docs/model.md §3), so the test of `dop853.f` is left out. The step
+//! loop is the [`super::driver`]'s, with `dop853.f`'s step-size controller.
 
-use super::control;
+use super::control::{self, Weights};
+use super::driver::{AdaptiveMethod, Driver, Limits};
 use super::{DenseStep, Integrator, OdeSystem, Stats};
-use crate::error::{Error, Result};
+use crate::error::Result;
 
 /// Nonzero coefficients of one row: (stage index from 0, coefficient).
 type Row = &'static [(usize, f64)];
@@ -246,13 +248,9 @@ mod tableau {
 
 use tableau::{A, A_DENSE, B, BHH, C, D, ER};
 
-// Step controller of `dop853.f` with its defaults: safety 0.9, step ratio within [1/3, 6],
-// exponent 1/8, no step increase right after a rejection (beta = 0, no PI part).
-const SAFETY: f64 = 0.9;
-const FAC_MIN: f64 = 1.0 / 3.0;
-const FAC_MAX: f64 = 6.0;
-
-/// out_i = sum_j a_j k_j,i over the nonzero entries of `row`.
+/// out_i = sum_j a_j k_j,i over the nonzero entries of `row` (inlined into each caller, where
+/// `row` is a constant).
+#[inline(always)]
 fn combine(out: &mut [f64], k: &[Vec<f64>], row: Row) {
     let (j0, a0) = row[0];
     for (o, kj) in out.iter_mut().zip(&k[j0]) {
@@ -266,6 +264,7 @@ fn combine(out: &mut [f64], k: &[Vec<f64>], row: Row) {
 }
 
 /// out_i = y_i + h sum_j a_j k_j,i (a stage argument).
+#[inline(always)]
 fn stage_argument(out: &mut [f64], y: &[f64], h: f64, k: &[Vec<f64>], row: Row) {
     combine(out, k, row);
     for (o, yi) in out.iter_mut().zip(y) {
@@ -273,7 +272,51 @@ fn stage_argument(out: &mut [f64], y: &[f64], h: f64, k: &[Vec<f64>], row: Row) 
     }
 }
 
+/// sum_j a_j k_j[i] over the nonzero entries of `row`, in the order of [`combine`].
+#[inline(always)]
+fn weighted(row: Row, k: &[&[f64]; 16], i: usize) -> f64 {
+    let (j0, a0) = row[0];
+    let mut s = a0 * k[j0][i];
+    for &(j, a) in &row[1..] {
+        s += a * k[j][i];
+    }
+    s
+}
+
+/// The dense-output coefficients rcont5..rcont8 of `dop853.f`, c_m = h sum_j d_mj k_j over the
+/// four rows of D, state by state (the operations and their order of [`combine`]). A function
+/// of its own that is not inlined: its outputs are distinct arguments, which the compiler
+/// knows not to overlap the stages, so the loop over the states does all four rows at once.
+/// Returns whether they are finite (they are not when a dense-output stage is not).
+#[inline(never)]
+fn dense_weights(
+    c4: &mut [f64],
+    c5: &mut [f64],
+    c6: &mut [f64],
+    c7: &mut [f64],
+    k: &[Vec<f64>; 16],
+    h: f64,
+) -> bool {
+    let n = c4.len();
+    let k: [&[f64]; 16] = std::array::from_fn(|j| &k[j][..n]);
+    let (c5, c6, c7) = (&mut c5[..n], &mut c6[..n], &mut c7[..n]);
+    let mut finite = true;
+    for i in 0..n {
+        c4[i] = weighted(D[0], &k, i) * h;
+        c5[i] = weighted(D[1], &k, i) * h;
+        c6[i] = weighted(D[2], &k, i) * h;
+        c7[i] = weighted(D[3], &k, i) * h;
+        // Row 4 weighs all three dense-output stages (nonzero d_4,14..d_4,16): it is not
+        // finite where one of them is not.
+        finite &= c4[i].is_finite();
+    }
+    finite
+}
+
 /// Dormand–Prince 8(5,3) with step-size control and 7th-order dense output.
+///
+/// Step control is that of `dop853.f` with its defaults: safety 0.9, step ratio within
+/// [1/3, 6], exponent 1/8, no step increase right after a rejection (beta = 0, no PI part).
 #[derive(Debug, Clone)]
 pub struct Dop853 {
     /// Relative tolerance.
@@ -282,9 +325,13 @@ pub struct Dop853 {
     pub max_step: f64,
     /// Step budget over all calls.
     pub max_steps: u64,
-    stats: Stats,
-    /// Trial step of the next call (0: start with 1e-5 s).
-    pub(super) h: f64,
+    /// The step loop with `dop853.f`'s controller.
+    driver: Driver<Stages, control::Dop853Control>,
+}
+
+/// The stage storage of [`Dop853`].
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Stages {
     /// Stages k_1..k_16 (k_13 = f(t + h, y_new), the next step's k_1).
     k: [Vec<f64>; 16],
     ytmp: Vec<f64>,
@@ -292,8 +339,6 @@ pub struct Dop853 {
     /// sum_j b_j k_j.
     kb: Vec<f64>,
     cont: [Vec<f64>; 8],
-    /// Error weights of the current call.
-    weights: control::Weights,
 }
 
 impl Dop853 {
@@ -303,30 +348,13 @@ impl Dop853 {
             rtol,
             max_step,
             max_steps,
-            stats: Stats::default(),
-            h: 0.0,
-            k: Default::default(),
-            ytmp: Vec::new(),
-            ynew: Vec::new(),
-            kb: Vec::new(),
-            cont: Default::default(),
-            weights: control::Weights::default(),
-        }
-    }
-
-    fn resize(&mut self, n: usize) {
-        if self.ytmp.len() != n {
-            for v in self.k.iter_mut().chain(self.cont.iter_mut()) {
-                *v = vec![0.0; n];
-            }
-            self.ytmp = vec![0.0; n];
-            self.ynew = vec![0.0; n];
-            self.kb = vec![0.0; n];
+            driver: Driver::new(Stages::default(), control::Dop853Control),
         }
     }
 }
 
-struct Dop853Dense<'a> {
+/// The interpolant of one dop853 step (`contd8`).
+pub(crate) struct Dop853Dense<'a> {
     t0: f64,
     t1: f64,
     h: f64,
@@ -352,13 +380,131 @@ impl DenseStep for Dop853Dense<'_> {
     }
 }
 
+impl AdaptiveMethod for Stages {
+    type System<'s> = dyn OdeSystem + 's;
+    type Dense<'a> = Dop853Dense<'a>;
+    const FSAL: bool = true;
+
+    fn resize(&mut self, n: usize) {
+        if self.ytmp.len() != n {
+            for v in self.k.iter_mut().chain(self.cont.iter_mut()) {
+                *v = vec![0.0; n];
+            }
+            self.ytmp = vec![0.0; n];
+            self.ynew = vec![0.0; n];
+            self.kb = vec![0.0; n];
+        }
+    }
+
+    #[inline]
+    fn first_stage(&mut self, sys: &mut (dyn OdeSystem + '_), t: f64, y: &[f64], evals: &mut u64) {
+        sys.rhs(t, y, &mut self.k[0]);
+        *evals += 1;
+    }
+
+    #[inline(never)]
+    fn try_step(
+        &mut self,
+        sys: &mut (dyn OdeSystem + '_),
+        weights: &Weights,
+        t: f64,
+        h: f64,
+        y: &[f64],
+        evals: &mut u64,
+    ) -> f64 {
+        let n = y.len();
+        // Stages 2..12.
+        for (s, row) in A.iter().enumerate() {
+            let s = s + 1;
+            let (done, rest) = self.k.split_at_mut(s);
+            stage_argument(&mut self.ytmp, y, h, done, row);
+            sys.rhs(t + C[s] * h, &self.ytmp, &mut rest[0]);
+        }
+        *evals += 11;
+        combine(&mut self.kb, &self.k, B);
+        for ((yn, yi), kb) in self.ynew.iter_mut().zip(y.iter()).zip(&self.kb) {
+            *yn = yi + h * kb;
+        }
+        // Error estimate of dop853.f: the 5th-order estimate, corrected by the 3rd-order one.
+        let (mut err5, mut err3) = (0.0, 0.0);
+        combine(&mut self.ytmp, &self.k, ER);
+        for (i, yi) in y.iter().enumerate() {
+            let sk = weights.scale(i, *yi, self.ynew[i]);
+            let e3 = self.kb[i] - BHH.iter().map(|&(j, b)| b * self.k[j][i]).sum::<f64>();
+            err5 += (self.ytmp[i] / sk) * (self.ytmp[i] / sk);
+            err3 += (e3 / sk) * (e3 / sk);
+        }
+        let mut deno = err5 + 0.01 * err3;
+        if deno <= 0.0 {
+            deno = 1.0;
+        }
+        h.abs() * err5 * (1.0 / (n as f64 * deno)).sqrt()
+    }
+
+    #[inline(never)]
+    fn accept(
+        &mut self,
+        sys: &mut (dyn OdeSystem + '_),
+        t: f64,
+        t_new: f64,
+        h: f64,
+        y: &mut [f64],
+        evals: &mut u64,
+    ) -> Result<()> {
+        let n = y.len();
+        // Stage 13: f(t + h, y_new), the next step's first stage.
+        sys.rhs(t_new, &self.ynew, &mut self.k[12]);
+        *evals += 1;
+        if self.k[12].iter().any(|v| !v.is_finite()) {
+            return Err(control::non_finite_error(t_new));
+        }
+        // Stages 14..16 of the dense output.
+        for (s, row) in A_DENSE.iter().enumerate() {
+            let s = s + 13;
+            let (done, rest) = self.k.split_at_mut(s);
+            stage_argument(&mut self.ytmp, y, h, done, row);
+            sys.rhs(t + C[s] * h, &self.ytmp, &mut rest[0]);
+        }
+        *evals += 3;
+        // Dense output coefficients (dop853.f, rcont1..rcont8).
+        {
+            let [c0, c1, c2, c3, rest @ ..] = &mut self.cont;
+            let (k1, k13) = (&self.k[0], &self.k[12]);
+            for i in 0..n {
+                let ydiff = self.ynew[i] - y[i];
+                let bspl = h * k1[i] - ydiff;
+                c0[i] = y[i];
+                c1[i] = ydiff;
+                c2[i] = bspl;
+                c3[i] = ydiff - h * k13[i] - bspl;
+            }
+            let [c4, c5, c6, c7] = rest;
+            if !dense_weights(c4, c5, c6, c7, &self.k, h) {
+                return Err(control::non_finite_error(t_new));
+            }
+        }
+        y.copy_from_slice(&self.ynew);
+        self.k.swap(0, 12);
+        Ok(())
+    }
+
+    fn dense(&self, t: f64, t_new: f64, h: f64) -> Dop853Dense<'_> {
+        Dop853Dense {
+            t0: t,
+            t1: t_new,
+            h,
+            cont: &self.cont,
+        }
+    }
+}
+
 impl Integrator for Dop853 {
     fn name(&self) -> &'static str {
         "dop853 (Dormand-Prince 8(5,3), dense output)"
     }
 
     fn stats(&self) -> Stats {
-        self.stats
+        self.driver.stats
     }
 
     fn integrate(
@@ -369,127 +515,12 @@ impl Integrator for Dop853 {
         y: &mut [f64],
         observer: &mut dyn FnMut(&dyn DenseStep),
     ) -> Result<()> {
-        let n = sys.dim();
-        self.resize(n);
-        self.weights.prepare(sys, self.rtol, n);
-        if t1 <= t0 {
-            return Ok(());
-        }
-        let mut t = t0;
-        sys.rhs(t, y, &mut self.k[0]);
-        self.stats.rhs_evaluations += 1;
-        let mut h = if self.h > 0.0 { self.h } else { 1e-5 };
-        h = h.min(self.max_step);
-        let mut rejected = false;
-        loop {
-            let last = t + h >= t1 - 1e-12 * t1.abs().max(1.0);
-            if last {
-                h = t1 - t;
-            }
-            control::check_budget(&self.stats, self.max_steps, t)?;
-            // Stages 2..12.
-            for (s, row) in A.iter().enumerate() {
-                let s = s + 1;
-                let (done, rest) = self.k.split_at_mut(s);
-                stage_argument(&mut self.ytmp, y, h, done, row);
-                sys.rhs(t + C[s] * h, &self.ytmp, &mut rest[0]);
-            }
-            self.stats.rhs_evaluations += 11;
-            combine(&mut self.kb, &self.k, B);
-            for ((yn, yi), kb) in self.ynew.iter_mut().zip(y.iter()).zip(&self.kb) {
-                *yn = yi + h * kb;
-            }
-            // Error estimate of dop853.f: the 5th-order estimate, corrected by the 3rd-order one.
-            let (mut err5, mut err3) = (0.0, 0.0);
-            combine(&mut self.ytmp, &self.k, ER);
-            for (i, yi) in y.iter().enumerate() {
-                let sk = self.weights.scale(i, *yi, self.ynew[i]);
-                let e3 = self.kb[i] - BHH.iter().map(|&(j, b)| b * self.k[j][i]).sum::<f64>();
-                err5 += (self.ytmp[i] / sk) * (self.ytmp[i] / sk);
-                err3 += (e3 / sk) * (e3 / sk);
-            }
-            let mut deno = err5 + 0.01 * err3;
-            if deno <= 0.0 {
-                deno = 1.0;
-            }
-            let err = h.abs() * err5 * (1.0 / (n as f64 * deno)).sqrt();
-            if !err.is_finite() {
-                rejected = true;
-                control::after_non_finite(&mut self.stats, &mut h, t)?;
-                continue;
-            }
-            let fac = (SAFETY * err.powf(-1.0 / 8.0)).clamp(FAC_MIN, FAC_MAX);
-            if err <= 1.0 {
-                let t_new = if last { t1 } else { t + h };
-                // Stage 13: f(t + h, y_new), the next step's first stage.
-                sys.rhs(t_new, &self.ynew, &mut self.k[12]);
-                self.stats.rhs_evaluations += 1;
-                if self.k[12].iter().any(|v| !v.is_finite()) {
-                    return Err(Error::Integration {
-                        t: t_new,
-                        reason: "non-finite state (NaN or infinity in the right-hand side)".into(),
-                    });
-                }
-                // Stages 14..16 of the dense output.
-                for (s, row) in A_DENSE.iter().enumerate() {
-                    let s = s + 13;
-                    let (done, rest) = self.k.split_at_mut(s);
-                    stage_argument(&mut self.ytmp, y, h, done, row);
-                    sys.rhs(t + C[s] * h, &self.ytmp, &mut rest[0]);
-                }
-                self.stats.rhs_evaluations += 3;
-                // Dense output coefficients (dop853.f, rcont1..rcont8).
-                {
-                    let [c0, c1, c2, c3, rest @ ..] = &mut self.cont;
-                    let (k1, k13) = (&self.k[0], &self.k[12]);
-                    for i in 0..n {
-                        let ydiff = self.ynew[i] - y[i];
-                        let bspl = h * k1[i] - ydiff;
-                        c0[i] = y[i];
-                        c1[i] = ydiff;
-                        c2[i] = bspl;
-                        c3[i] = ydiff - h * k13[i] - bspl;
-                    }
-                    for (c, row) in rest.iter_mut().zip(D) {
-                        combine(c, &self.k, row);
-                        for v in c.iter_mut() {
-                            *v *= h;
-                        }
-                    }
-                }
-                y.copy_from_slice(&self.ynew);
-                self.k.swap(0, 12);
-                self.stats.steps += 1;
-                observer(&Dop853Dense {
-                    t0: t,
-                    t1: t_new,
-                    h,
-                    cont: &self.cont,
-                });
-                if sys.after_step(t_new, y) {
-                    sys.rhs(t_new, y, &mut self.k[0]);
-                    self.stats.rhs_evaluations += 1;
-                }
-                if last {
-                    // Keep the step size that the controller wanted, not the clipped one.
-                    self.h = self.h.max(h);
-                    return Ok(());
-                }
-                t = t_new;
-                let mut hn = (h * fac).min(self.max_step);
-                if rejected {
-                    hn = hn.min(h);
-                }
-                rejected = false;
-                self.h = hn;
-                h = hn;
-            } else {
-                self.stats.rejected_steps += 1;
-                rejected = true;
-                h *= fac.min(1.0);
-                control::check_underflow(h, t)?;
-            }
-        }
+        let lim = Limits {
+            rtol: self.rtol,
+            max_step: self.max_step,
+            max_steps: self.max_steps,
+        };
+        self.driver.integrate(lim, sys, t0, t1, y, observer)
     }
 }
 
@@ -520,6 +551,15 @@ mod tests {
         assert!((sum(B) - 1.0).abs() < 1e-14);
         assert!((sum(BHH) - 1.0).abs() < 1e-14);
         assert!(sum(ER).abs() < 1e-14);
+        // The dense output's finiteness check looks at row 4 of D, which weighs all three
+        // dense-output stages.
+        for s in 13..16 {
+            assert!(
+                D[0].iter().any(|&(j, d)| j == s && d != 0.0),
+                "d_4,{}",
+                s + 1
+            );
+        }
         // Second-order condition of the 8th-order weights: sum_j b_j c_j = 1/2.
         let bc: f64 = B.iter().map(|&(j, b)| b * C[j]).sum();
         assert!((bc - 0.5).abs() < 1e-14, "{bc}");
