@@ -125,7 +125,7 @@ fn rhs(c: &mut Criterion) {
         rec.t[last],
         rpm(0),
         rpm(1),
-        l.flux[0].map(|o| &state[o..o + 4])
+        &state[l.motor_states[0].clone()]
     );
 
     let model = validate(fig9());

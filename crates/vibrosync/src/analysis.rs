@@ -42,7 +42,7 @@ pub struct WindowSummary {
     pub amplitudes: BTreeMap<String, f64>,
     /// Mean electromagnetic torque per motor, N m.
     pub torque_nm: Vec<f64>,
-    /// Mean stator RMS current per motor, A.
+    /// Mean current per motor (induction: stator RMS current; DC: |armature current|), A.
     pub current_rms_a: Vec<f64>,
 }
 
@@ -338,8 +338,8 @@ pub fn derived_quantities(model: &Model) -> BTreeMap<String, f64> {
     );
     for (k, mo) in model.motors.iter().enumerate() {
         m.insert(
-            format!("motor[{k}].synchronous_speed_rpm"),
-            rpm(mo.params.synchronous_speed()),
+            format!("motor[{k}].{}_rpm", mo.params.no_load_speed_key()),
+            rpm(mo.params.no_load_speed()),
         );
     }
     m

@@ -34,8 +34,9 @@
 //! matrix; a test checks it against the Cholesky solve of the assembled matrix
 //! ([`Dynamics::mass_matrix`], [`cholesky_solve`]).
 
-use crate::induction_motor::{MotorModel, MotorOutput};
 use crate::model::Model;
+use crate::motor::{MotorOutput, PreparedMotor};
+use std::ops::Range;
 
 /// Where each part of the state lives in the state vector.
 #[derive(Debug, Clone)]
@@ -46,8 +47,9 @@ pub struct Layout {
     pub nr: usize,
     /// Full-coordinate index (0..4) of each active body DOF.
     pub dof_index: Vec<usize>,
-    /// Offset of the flux block of each motor (`None` for quasi-static motors).
-    pub flux: Vec<Option<usize>>,
+    /// The electrical states of each motor (empty for a motor without states: quasi-static),
+    /// as many as its kind's dynamic model has ([`crate::motor::Kind::STATES`]).
+    pub motor_states: Vec<Range<usize>>,
     /// Rotor driven by each motor.
     pub motor_rotor: Vec<usize>,
     /// Offset of the energy accumulators (equal to `len` when they are not integrated).
@@ -75,21 +77,18 @@ impl Layout {
     }
 
     /// Layout of a model's state; `with_energy = false` leaves the accumulators out (the
-    /// physical state only: 2 n_b + 2 N + 4 per dynamic motor).
+    /// physical state only: 2 n_b + 2 N + the electrical states of the motors).
     pub fn with_energy(model: &Model, with_energy: bool) -> Layout {
         let nb = model.body.dofs.len();
         let nr = model.rotors.len();
         let mut off = 2 * nb + 2 * nr;
-        let flux = model
+        let motor_states = model
             .motors
             .iter()
-            .map(|m| match m.model {
-                MotorModel::Dynamic => {
-                    let o = off;
-                    off += 4;
-                    Some(o)
-                }
-                MotorModel::QuasiStatic => None,
+            .map(|m| {
+                let o = off;
+                off += m.params.states(m.model).len();
+                o..off
             })
             .collect();
         let energy = off;
@@ -105,7 +104,7 @@ impl Layout {
             nb,
             nr,
             dof_index: model.body.dofs.iter().map(|d| d.index()).collect(),
-            flux,
+            motor_states,
             motor_rotor,
             energy,
             with_energy,
@@ -174,33 +173,6 @@ struct RotorConst {
     motor: usize,
 }
 
-/// Per-motor constants of the flux equations, computed once (model-notes §5 conventions; the
-/// same equations as [`crate::induction_motor::MotorParams::flux_derivative`]).
-#[derive(Debug, Clone, Copy)]
-struct MotorConst {
-    /// Offset of the four flux states (`None`: quasi-static, eq. 18).
-    flux: Option<usize>,
-    /// Offset of the driving rotor's speed in the state.
-    omega: usize,
-    /// L_r / D, L_m / D, L_s / D.
-    a_s: f64,
-    a_m: f64,
-    a_r: f64,
-    rs: f64,
-    rr: f64,
-    /// sqrt(2) U.
-    usd: f64,
-    /// omega_s.
-    ws: f64,
-    /// n_p.
-    np: f64,
-    /// 1.5 n_p L_m / D: T_e = this * (psi_sq psi_rd - psi_sd psi_rq).
-    tk: f64,
-    /// L_m / L_r and 1 / L_r (open stator).
-    k_open: f64,
-    inv_lr: f64,
-}
-
 /// The equations of motion of a model, ready to evaluate.
 #[derive(Debug, Clone)]
 pub struct Dynamics<'m> {
@@ -222,7 +194,8 @@ pub struct Dynamics<'m> {
     /// State offset of each full coordinate's position (`usize::MAX`: inactive).
     dof_slot: [usize; 4],
     rotors: Vec<RotorConst>,
-    motors: Vec<MotorConst>,
+    /// The motors, prepared by their kinds.
+    motors: Vec<PreparedMotor>,
 }
 
 impl<'m> Dynamics<'m> {
@@ -270,23 +243,9 @@ impl<'m> Dynamics<'m> {
             .iter()
             .enumerate()
             .map(|(k, m)| {
-                let p = &m.params;
-                let d = p.ls * p.lr - p.lm * p.lm;
-                MotorConst {
-                    flux: layout.flux[k],
-                    omega: layout.omega(layout.motor_rotor[k]),
-                    a_s: p.lr / d,
-                    a_m: p.lm / d,
-                    a_r: p.ls / d,
-                    rs: p.rs,
-                    rr: p.rr,
-                    usd: std::f64::consts::SQRT_2 * p.voltage_rms,
-                    ws: p.omega_s,
-                    np: p.pole_pairs,
-                    tk: 1.5 * p.pole_pairs * p.lm / d,
-                    k_open: p.lm / p.lr,
-                    inv_lr: 1.0 / p.lr,
-                }
+                let omega = layout.omega(layout.motor_rotor[k]);
+                m.params
+                    .prepare(m.model, layout.motor_states[k].start, omega)
             })
             .collect();
         let minv_blocks = is_two_block(&minv);
@@ -337,7 +296,7 @@ impl<'m> Dynamics<'m> {
     }
 
     /// Initial state: body at rest in its static equilibrium, rotors at their initial angles and
-    /// speeds, fluxes zero, accumulators zero.
+    /// speeds, motor states zero, accumulators zero.
     pub fn initial_state(&self) -> Vec<f64> {
         let mut y = vec![0.0; self.layout.len];
         for (i, r) in self.model.rotors.iter().enumerate() {
@@ -348,7 +307,8 @@ impl<'m> Dynamics<'m> {
     }
 
     /// Nominal magnitude of each state component, used as the absolute floor of the error
-    /// scale: 1e-3 m or rad for the body, 1 rad, 100 rad/s, 1 Wb, 1 J.
+    /// scale: 1e-3 m or rad for the body, 1 rad, 100 rad/s, the motor kind's scales
+    /// ([`crate::motor::StateInfo`]: 1 Wb, 1 A), 1 J.
     pub fn nominal_scales(&self) -> Vec<f64> {
         let l = &self.layout;
         let mut s = vec![1.0; l.len];
@@ -360,83 +320,29 @@ impl<'m> Dynamics<'m> {
             s[l.phi(i)] = 1.0;
             s[l.omega(i)] = 100.0;
         }
+        for (m, states) in self.model.motors.iter().zip(&l.motor_states) {
+            for (info, slot) in m.params.states(m.model).iter().zip(states.clone()) {
+                s[slot] = info.scale;
+            }
+        }
         s
     }
 
-    /// Torque, current and powers of every motor at state `y` into `ws.motor_out` (the flux
+    /// Torque, current and powers of every motor at state `y` into `ws.motor_out` (the state
     /// derivatives are not needed here and not written).
     pub fn motor_outputs(&self, on: &[bool], y: &[f64], ws: &mut Workspace) {
-        for (k, m) in self.model.motors.iter().enumerate() {
-            let w = y[self.motors[k].omega];
-            ws.motor_out[k] = match self.layout.flux[k] {
-                Some(o) => {
-                    let psi = [y[o], y[o + 1], y[o + 2], y[o + 3]];
-                    m.params.flux_derivative(on[k], w, &psi, &mut [0.0; 4])
-                }
-                None if on[k] => MotorOutput {
-                    torque: m.params.torque_eq18(w),
-                    ..m.params.steady_state(w)
-                },
-                None => MotorOutput::default(),
-            };
+        for (k, m) in self.motors.iter().enumerate() {
+            ws.motor_out[k] = m.outputs(on[k], y);
         }
     }
 
-    /// Flux derivatives into `dy` and torques into `ws.torque` (the hot path of
-    /// [`MotorParams::flux_derivative`](crate::induction_motor::MotorParams::flux_derivative),
-    /// with the constants folded; a test checks that both agree).
+    /// Motor state derivatives into `dy` and torques into `ws.torque` (and, with the energy
+    /// accumulators, the powers into `ws.power`), each by its kind ([`PreparedMotor::rhs`]).
     #[inline]
     fn motor_torques(&self, on: &[bool], y: &[f64], dy: &mut [f64], ws: &mut Workspace) {
         let energy = self.layout.with_energy;
-        for (k, mc) in self.motors.iter().enumerate() {
-            let w = y[mc.omega];
-            ws.torque[k] = match mc.flux {
-                Some(o) => {
-                    let (psd, psq, prd, prq) = (y[o], y[o + 1], y[o + 2], y[o + 3]);
-                    let slip = mc.ws - mc.np * w;
-                    let d = &mut dy[o..o + 4];
-                    if on[k] {
-                        let isd = mc.a_s * psd - mc.a_m * prd;
-                        let isq = mc.a_s * psq - mc.a_m * prq;
-                        let ird = mc.a_r * prd - mc.a_m * psd;
-                        let irq = mc.a_r * prq - mc.a_m * psq;
-                        d[0] = mc.usd - mc.rs * isd + mc.ws * psq;
-                        d[1] = -mc.rs * isq - mc.ws * psd;
-                        d[2] = -mc.rr * ird + slip * prq;
-                        d[3] = -mc.rr * irq - slip * prd;
-                        if energy {
-                            let copper =
-                                mc.rs * (isd * isd + isq * isq) + mc.rr * (ird * ird + irq * irq);
-                            ws.power[k] = (1.5 * mc.usd * isd, 1.5 * copper);
-                        }
-                        mc.tk * (psq * prd - psd * prq)
-                    } else {
-                        let drd = -mc.rr * mc.inv_lr * prd + slip * prq;
-                        let drq = -mc.rr * mc.inv_lr * prq - slip * prd;
-                        d[0] = mc.k_open * drd;
-                        d[1] = mc.k_open * drq;
-                        d[2] = drd;
-                        d[3] = drq;
-                        if energy {
-                            let (ird, irq) = (prd * mc.inv_lr, prq * mc.inv_lr);
-                            ws.power[k] = (0.0, 1.5 * mc.rr * (ird * ird + irq * irq));
-                        }
-                        0.0
-                    }
-                }
-                None if on[k] => {
-                    let p = &self.model.motors[k].params;
-                    if energy {
-                        let ss = p.steady_state(w);
-                        ws.power[k] = (ss.power_in, ss.copper_loss);
-                    }
-                    p.torque_eq18(w)
-                }
-                None => {
-                    ws.power[k] = (0.0, 0.0);
-                    0.0
-                }
-            };
+        for (k, m) in self.motors.iter().enumerate() {
+            ws.torque[k] = m.rhs(on[k], y, dy, energy, &mut ws.power[k]);
         }
     }
 
@@ -491,7 +397,7 @@ impl<'m> Dynamics<'m> {
             for (k, &(power_in, copper)) in ws.power.iter().enumerate() {
                 dy[e + acc::PER_MOTOR + 3 * k] = power_in;
                 dy[e + acc::PER_MOTOR + 3 * k + 1] = copper;
-                dy[e + acc::PER_MOTOR + 3 * k + 2] = ws.torque[k] * y[self.motors[k].omega];
+                dy[e + acc::PER_MOTOR + 3 * k + 2] = ws.torque[k] * y[self.motors[k].omega()];
             }
         }
     }
@@ -513,9 +419,10 @@ impl<'m> Dynamics<'m> {
     }
 
     /// The right-hand side split for an IMEX method ([`crate::integrator::Ark436`]): `fi`
-    /// gets the flux equations of the dynamic motors (zero elsewhere), which for the rotor
-    /// speed in `y` are linear in the four fluxes; `fe` gets everything else, with zero flux
-    /// rows (body, rotors and energy accumulators are explicit). fe + fi = [`Dynamics::rhs`].
+    /// gets the equations of the motors' electrical states (zero elsewhere), which for the
+    /// rotor speed in `y` are affine in those states ([`crate::motor::Prepared::solve_implicit`]);
+    /// `fe` gets everything else, with zero rows for the motor states (body, rotors and energy
+    /// accumulators are explicit). fe + fi = [`Dynamics::rhs`].
     pub fn rhs_split(
         &self,
         on: &[bool],
@@ -526,57 +433,32 @@ impl<'m> Dynamics<'m> {
     ) {
         self.rhs(on, y, fe, ws);
         fi.fill(0.0);
-        for o in self.layout.flux.iter().flatten() {
-            fi[*o..*o + 4].copy_from_slice(&fe[*o..*o + 4]);
-            fe[*o..*o + 4].fill(0.0);
+        for r in &self.layout.motor_states {
+            fi[r.clone()].copy_from_slice(&fe[r.clone()]);
+            fe[r.clone()].fill(0.0);
         }
     }
 
-    /// Solves the implicit stage equation psi - a f_I(psi) = r of every dynamic motor in
-    /// place: `z` holds r on entry and the fluxes on return; its other components (the rotor
-    /// speed among them) are read, not changed. Quasi-static motors have no flux states.
-    ///
-    /// In complex form (psi_s = psi_sd + j psi_sq, psi_r likewise; model-notes §5, the
-    /// equations of [`Dynamics::rhs`]) the supplied motor is d psi / dt = L(omega) psi + u with
-    ///
-    /// ```text
-    /// L = [ -R_s L_r/D - j omega_s      R_s L_m/D                     ]    u = (sqrt(2) U, 0)
-    ///     [  R_r L_m/D                 -R_r L_s/D - j (omega_s - n_p omega) ]
-    /// ```
-    ///
-    /// so (I - a L) psi = r + a u is one 2 x 2 complex solve (Cramer's rule). With the stator
-    /// open, d psi_r / dt = lambda psi_r with lambda = -R_r / L_r - j (omega_s - n_p omega) and
-    /// d psi_s / dt = (L_m / L_r) d psi_r / dt: psi_r = r_r / (1 - a lambda), psi_s = r_s +
-    /// a (L_m / L_r) lambda psi_r.
-    pub fn solve_flux(&self, on: &[bool], a: f64, z: &mut [f64]) {
-        for (k, mc) in self.motors.iter().enumerate() {
-            let Some(o) = mc.flux else { continue };
-            let slip = mc.ws - mc.np * z[mc.omega];
-            let (rs, rr) = ((z[o], z[o + 1]), (z[o + 2], z[o + 3]));
-            let (ps, pr) = if on[k] {
-                // M = I - a L; right-hand side b = r + a u.
-                let m11 = (1.0 + a * mc.rs * mc.a_s, a * mc.ws);
-                let m12 = -a * mc.rs * mc.a_m;
-                let m21 = -a * mc.rr * mc.a_m;
-                let m22 = (1.0 + a * mc.rr * mc.a_r, a * slip);
-                let b1 = (rs.0 + a * mc.usd, rs.1);
-                let b2 = rr;
-                let det = cmul(m11, m22);
-                let inv = cinv((det.0 - m12 * m21, det.1));
-                let ps = cmul(csub(cmul(b1, m22), cscale(b2, m12)), inv);
-                let pr = cmul(csub(cmul(m11, b2), cscale(b1, m21)), inv);
-                (ps, pr)
-            } else {
-                let lambda = (-mc.rr * mc.inv_lr, -slip);
-                let pr = cmul(rr, cinv((1.0 - a * lambda.0, -a * lambda.1)));
-                let d = cscale(cmul(lambda, pr), a * mc.k_open);
-                ((rs.0 + d.0, rs.1 + d.1), pr)
-            };
-            z[o] = ps.0;
-            z[o + 1] = ps.1;
-            z[o + 2] = pr.0;
-            z[o + 3] = pr.1;
+    /// Solves the implicit stage equation z - a f_I(z) = r of every motor's electrical states in
+    /// place: `z` holds r on entry and the states on return; its other components (the rotor
+    /// speeds among them) are read, not changed. Each kind solves its own block
+    /// ([`crate::motor::Prepared::solve_implicit`]: for the induction motor one 2 x 2 complex
+    /// solve); motors without states have nothing to solve.
+    pub fn solve_motor_states(&self, on: &[bool], a: f64, z: &mut [f64]) {
+        for (k, m) in self.motors.iter().enumerate() {
+            m.solve_implicit(on[k], a, z);
         }
+    }
+
+    /// After an accepted step: lets each motor reset decayed states to exact zeros (the flux
+    /// floor of a switched-off induction motor, [`crate::motor::induction::FLUX_FLOOR`]);
+    /// returns whether `y` changed.
+    pub fn after_step(&self, on: &[bool], y: &mut [f64]) -> bool {
+        let mut changed = false;
+        for (k, m) in self.motors.iter().enumerate() {
+            changed |= m.after_step(on[k], y);
+        }
+        changed
     }
 
     /// [`Dynamics::mechanics`] with stack scratch of compile-time size N.
@@ -731,40 +613,22 @@ impl<'m> Dynamics<'m> {
         v
     }
 
-    /// Magnetic energy of all dynamic motors, J.
+    /// Magnetic energy of all motors, J.
     pub fn magnetic_energy(&self, y: &[f64]) -> f64 {
-        self.model
-            .motors
-            .iter()
-            .zip(&self.layout.flux)
-            .filter_map(|(m, o)| {
-                o.map(|o| {
-                    m.params
-                        .magnetic_energy(&[y[o], y[o + 1], y[o + 2], y[o + 3]])
-                })
-            })
-            .sum()
+        self.motors.iter().map(|m| m.magnetic_energy(y)).sum()
     }
 
-    /// Applies a switching event to the state: switching a dynamic motor off disables the
-    /// inverter output, so the stator current drops to zero at once (open stator, model-notes
-    /// §4). Returns the magnetic energy released by the jump (J), which the energy balance
-    /// books as switching loss.
+    /// Applies a switching event to the state: switching a motor off disconnects its supply,
+    /// which its kind turns into a jump of its states ([`crate::motor::Prepared::switch_off`]:
+    /// the induction motor's stator current, a DC motor's armature current drop to zero at
+    /// once, model-notes §4). Returns the magnetic energy released by the jump (J), which the
+    /// energy balance books as switching loss. Switching on applies the supply to the present
+    /// states (no jump).
     pub fn apply_switch(&self, motor: usize, on: bool, y: &mut [f64]) -> f64 {
         if on {
             return 0.0;
         }
-        match self.layout.flux[motor] {
-            Some(o) => {
-                let p = &self.model.motors[motor].params;
-                let psi = [y[o], y[o + 1], y[o + 2], y[o + 3]];
-                let before = p.magnetic_energy(&psi);
-                let after_psi = p.open_stator_flux(&psi);
-                y[o..o + 4].copy_from_slice(&after_psi);
-                before - p.magnetic_energy(&after_psi)
-            }
-            None => 0.0,
-        }
+        self.motors[motor].switch_off(y)
     }
 
     /// Full body coordinates (x, y, psi, theta) from the state (inactive DOFs are zero).
@@ -795,25 +659,6 @@ fn is_two_block(m: &[[f64; 4]; 4]) -> bool {
     outside
         .iter()
         .all(|&(r, c)| m[r][c] == 0.0 && m[c][r] == 0.0)
-}
-
-/// Complex product, difference, real scaling and reciprocal on (re, im) pairs.
-#[inline]
-fn cmul(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
-    (a.0 * b.0 - a.1 * b.1, a.0 * b.1 + a.1 * b.0)
-}
-#[inline]
-fn csub(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
-    (a.0 - b.0, a.1 - b.1)
-}
-#[inline]
-fn cscale(a: (f64, f64), s: f64) -> (f64, f64) {
-    (a.0 * s, a.1 * s)
-}
-#[inline]
-fn cinv(b: (f64, f64)) -> (f64, f64) {
-    let d = 1.0 / (b.0 * b.0 + b.1 * b.1);
-    (b.0 * d, -b.1 * d)
 }
 
 #[inline]

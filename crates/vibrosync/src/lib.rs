@@ -1,6 +1,6 @@
 //! # vibrosync
 //!
-//! Self-synchronization of eccentric rotors driven by induction motors on an elastically
+//! Self-synchronization of eccentric rotors driven by motors (induction or DC) on an elastically
 //! supported rigid body, after Chen, Kong, Zhang, Li and Wen, "On the Synchronization of Two
 //! Eccentric Rotors with Common Rotational Axis: Theory and Experiment", Shock and Vibration
 //! (2016). Equation numbers in the documentation are the paper's.
@@ -16,9 +16,15 @@ pub mod design;
 pub mod dynamics;
 pub mod error;
 pub mod fastmath;
-pub mod induction_motor;
+/// The induction motor under its former path: the kind is [`motor::induction`], the types
+/// shared by all kinds are in [`motor`].
+pub mod induction_motor {
+    pub use crate::motor::induction::*;
+    pub use crate::motor::{MotorModel, MotorOutput};
+}
 pub mod integrator;
 pub mod model;
+pub mod motor;
 pub mod scenarios;
 pub mod simulate;
 pub mod spec;

@@ -2,7 +2,7 @@
 //! once. Built from a [`Spec`] by [`Spec::validate`].
 
 use crate::error::{Error, FieldError, Result};
-use crate::induction_motor::{MotorModel, MotorParams};
+use crate::motor::{MotorModel, MotorParams};
 use crate::spec::{PerDof, Spec};
 use serde::Serialize;
 
@@ -128,14 +128,14 @@ impl Rotor {
     }
 }
 
-/// One induction motor.
+/// One motor, of any kind ([`crate::motor`]).
 #[derive(Debug, Clone, Serialize)]
 pub struct Motor {
     /// Name from the scenario.
     pub name: String,
     /// Time-domain model.
     pub model: MotorModel,
-    /// Electrical parameters.
+    /// Kind and electrical parameters.
     pub params: MotorParams,
 }
 
@@ -611,39 +611,13 @@ impl Spec {
             damping,
         };
 
-        // Motors.
+        // Motors: the kind-specific rules are the kind's (crate::motor).
         let mut motors = Vec::new();
         for (i, m) in self.motors.iter().enumerate() {
             let p = |f: &str| format!("motor[{i}].{f}");
-            for (f, v) in [
-                ("rs", m.rs),
-                ("rr", m.rr),
-                ("ls", m.ls),
-                ("lr", m.lr),
-                ("lm", m.lm),
-                ("frequency", m.frequency),
-            ] {
-                c.positive(&p(f), v);
-            }
-            c.non_negative(&p("voltage_rms"), m.voltage_rms);
-            // Only when ls, lr and lm are themselves valid (else their own error says it).
-            if m.lm.is_finite()
-                && m.ls.is_finite()
-                && m.lr.is_finite()
-                && m.ls > 0.0
-                && m.lr > 0.0
-                && m.lm >= m.ls.min(m.lr)
-                && m.lm > 0.0
-            {
-                c.err(
-                    p("lm"),
-                    m.lm,
-                    format!("must be < min(ls, lr) = {}", m.ls.min(m.lr)),
-                );
-            }
-            if m.pole_pairs == 0 {
-                c.err(p("pole_pairs"), 0, "must be >= 1");
-            }
+            let mut fields = crate::motor::Check::default();
+            let params = crate::motor::params_from_spec(m, &p, &mut fields);
+            c.errors.append(&mut fields.errors);
             if m.name.trim().is_empty() {
                 c.err(p("name"), "\"\"", "must not be empty");
             } else if m.name.contains([',', '"', ' ']) {
@@ -660,67 +634,32 @@ impl Spec {
                     "must be unique among motors",
                 );
             }
-            let model = match m.model.as_deref() {
-                None | Some("dynamic") => MotorModel::Dynamic,
-                Some("quasi-static") => MotorModel::QuasiStatic,
-                Some(other) => {
-                    c.err(
-                        p("model"),
-                        format!("\"{other}\""),
-                        "must be \"dynamic\" or \"quasi-static\"",
-                    );
-                    MotorModel::Dynamic
-                }
-            };
-            if m.model.is_none() {
-                note(
-                    &p("model"),
-                    0.0,
-                    "dynamic",
-                    Source::Default,
-                    "dq model with flux states",
-                );
-            }
-            for (f, v, unit) in [
-                ("rs", m.rs, "ohm"),
-                ("rr", m.rr, "ohm"),
-                ("ls", m.ls, "H"),
-                ("lr", m.lr, "H"),
-                ("lm", m.lm, "H"),
-                ("pole_pairs", m.pole_pairs as f64, ""),
-                ("voltage_rms", m.voltage_rms, "V"),
-                ("frequency", m.frequency, "Hz"),
-            ] {
-                note(&p(f), v, unit, Source::Scenario, "");
+            let mut how = crate::motor::Check::default();
+            let model = crate::motor::model_from_spec(m, &params, &p, &mut how);
+            c.errors.append(&mut how.errors);
+            for r in how.notes.iter().chain(&fields.notes) {
+                note(&r.name, r.value, &r.unit, r.source, &r.note);
             }
             motors.push(Motor {
                 name: m.name.clone(),
                 model,
-                params: MotorParams {
-                    rs: m.rs,
-                    rr: m.rr,
-                    ls: m.ls,
-                    lr: m.lr,
-                    lm: m.lm,
-                    pole_pairs: m.pole_pairs as f64,
-                    voltage_rms: m.voltage_rms,
-                    omega_s: 2.0 * std::f64::consts::PI * m.frequency,
-                },
+                params,
             });
         }
         let motor_index = |name: &str| self.motors.iter().position(|m| m.name == name);
 
         // The output must resolve a revolution: at least 20 samples per revolution at the
-        // fastest synchronous speed.
-        if let Some((name, f_rev)) = motors
+        // fastest no-load speed (an induction motor's synchronous speed).
+        if let Some((name, f_rev, speed)) = motors
             .iter()
             .map(|m| {
                 (
                     m.name.clone(),
-                    m.params.synchronous_speed() / (2.0 * std::f64::consts::PI),
+                    m.params.no_load_speed() / (2.0 * std::f64::consts::PI),
+                    m.params.no_load_speed_name(),
                 )
             })
-            .filter(|(_, f)| f.is_finite())
+            .filter(|(_, f, _)| f.is_finite())
             .max_by(|a, b| a.1.total_cmp(&b.1))
         {
             if sample_rate.is_finite() && sample_rate > 0.0 && sample_rate < 20.0 * f_rev {
@@ -728,7 +667,7 @@ impl Spec {
                     "sample_rate",
                     sample_rate,
                     format!(
-                        "must be >= 20 samples per revolution at the fastest synchronous speed ({:.1} Hz for motor \"{name}\" at {:.0} r/min)",
+                        "must be >= 20 samples per revolution at the fastest {speed} ({:.1} Hz for motor \"{name}\" at {:.0} r/min)",
                         20.0 * f_rev,
                         60.0 * f_rev
                     ),

@@ -21,7 +21,8 @@ pub struct Trajectory {
     pub omega: Vec<f64>,
     /// Motor torques per sample (sample * nm + k), N m.
     pub torque: Vec<f64>,
-    /// Stator RMS currents per sample (sample * nm + k), A.
+    /// Motor currents per sample (sample * nm + k): stator RMS current of an induction motor,
+    /// |armature current| of a DC motor, A.
     pub current: Vec<f64>,
     /// Number of rotors.
     pub nr: usize,
@@ -61,7 +62,7 @@ impl Trajectory {
 pub struct EnergyBalance {
     /// Electrical input of all motors (quasi-static motors: steady-state input power).
     pub electrical_input_j: f64,
-    /// Stator and rotor copper losses.
+    /// Copper losses (stator and rotor windings, armatures).
     pub copper_loss_j: f64,
     /// Mechanical work of the motor torques on the shafts.
     pub motor_shaft_work_j: f64,
@@ -69,13 +70,13 @@ pub struct EnergyBalance {
     pub shaft_damping_j: f64,
     /// Dissipation in the support damping.
     pub support_damping_j: f64,
-    /// Magnetic energy released when stators were opened (switch-off).
+    /// Magnetic energy released at switch-off (stators or armature circuits opened).
     pub switching_loss_j: f64,
     /// Change of kinetic energy (body and rotors).
     pub delta_kinetic_j: f64,
     /// Change of potential energy (springs, and gravity when on).
     pub delta_potential_j: f64,
-    /// Change of magnetic energy of the dynamic motors.
+    /// Change of magnetic energy of the motors.
     pub delta_magnetic_j: f64,
     /// input - (all losses + all changes of stored energy).
     pub closure_error_j: f64,
@@ -100,10 +101,6 @@ pub struct SimulationResult {
     pub final_state: Vec<f64>,
 }
 
-/// Flux linkage below which the fluxes of a switched-off motor are set to zero, Wb (about 200
-/// rotor time constants after switch-off for O(1) Wb fluxes).
-pub const FLUX_FLOOR: f64 = 1e-100;
-
 /// The model as an [`OdeSystem`] with a fixed set of supply switches.
 struct System<'a, 'm> {
     dynamics: &'a Dynamics<'m>,
@@ -123,26 +120,9 @@ impl OdeSystem for System<'_, '_> {
         self.scales[i]
     }
     fn after_step(&mut self, _t: f64, y: &mut [f64]) -> bool {
-        // The rotor flux of an open-stator motor decays as exp(-t R_r / L_r) and would reach
-        // subnormal numbers ~50 s after switch-off (each evaluation then costs ~3x more):
-        // below FLUX_FLOOR the fluxes are physically zero and are set to exactly zero, where
-        // they stay (zero is a fixed point of the open-stator equations).
-        let mut changed = false;
-        for (k, &on) in self.on.iter().enumerate() {
-            if let (false, Some(o)) = (on, self.dynamics.layout.flux[k]) {
-                let psi = &mut y[o..o + 4];
-                // The open stator holds psi_s = (L_m / L_r) psi_r: the rotor flux decides
-                // (the stator flux keeps the rounding residue of that constraint, ~1e-16).
-                if psi.iter().any(|v| *v != 0.0)
-                    && psi[2].abs() < FLUX_FLOOR
-                    && psi[3].abs() < FLUX_FLOOR
-                {
-                    psi.fill(0.0);
-                    changed = true;
-                }
-            }
-        }
-        changed
+        // E.g. the flux floor of a switched-off induction motor (its rotor flux would decay
+        // into subnormal numbers that make every evaluation ~3x slower): the motor kinds decide.
+        self.dynamics.after_step(&self.on, y)
     }
     fn relative(&self, i: usize) -> bool {
         // Rotor angles: absolute accuracy (the phase must not loosen as phi grows).
@@ -154,14 +134,15 @@ impl OdeSystem for System<'_, '_> {
     }
 }
 
-/// The flux equations of the dynamic motors are the implicit part (linear in the fluxes for a
-/// given rotor speed), everything else is explicit.
+/// The equations of the motors' electrical states are the implicit part (affine in those
+/// states for a given rotor speed, e.g. the flux equations of an induction motor), everything
+/// else is explicit.
 impl SplitSystem for System<'_, '_> {
     fn rhs_split(&mut self, _t: f64, y: &[f64], fe: &mut [f64], fi: &mut [f64]) {
         self.dynamics.rhs_split(&self.on, y, fe, fi, &mut self.ws);
     }
     fn solve_implicit(&mut self, _t: f64, a: f64, z: &mut [f64]) {
-        self.dynamics.solve_flux(&self.on, a, z);
+        self.dynamics.solve_motor_states(&self.on, a, z);
     }
 }
 

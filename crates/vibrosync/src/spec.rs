@@ -29,7 +29,7 @@ pub struct Spec {
     /// The eccentric rotors.
     #[serde(default, rename = "rotor")]
     pub rotors: Vec<RotorSpec>,
-    /// The induction motors.
+    /// The motors.
     #[serde(default, rename = "motor")]
     pub motors: Vec<MotorSpec>,
     /// Switching events: motor on/off at a time.
@@ -135,31 +135,118 @@ pub struct RotorSpec {
     pub initial_speed: Option<f64>,
 }
 
-/// One three-phase induction motor.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+/// One motor: `kind = "induction"` (the default and, for now, the only kind: a three-phase
+/// induction motor). Each kind has its own fields (`crate::motor`); the fields of another kind
+/// must not be given. A table that lacks a field of its kind is
+/// refused when it is parsed (`missing field`), like any other required field.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(remote = "Self", deny_unknown_fields)]
 pub struct MotorSpec {
     /// Name referred to by rotors and the schedule.
     pub name: String,
-    /// `dynamic` (dq model with flux states, default) or `quasi-static` (eq. 18).
+    /// `induction` (default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kind: Option<String>,
+    /// `dynamic` (electrical states integrated; default) or `quasi-static` (steady electrical
+    /// state at the instantaneous speed: eq. 18 for the induction motor).
     #[serde(default)]
     pub model: Option<String>,
-    /// R_s: stator resistance, ohm.
-    pub rs: f64,
-    /// R_r: rotor resistance referred to the stator, ohm.
-    pub rr: f64,
-    /// L_s: stator inductance, H.
-    pub ls: f64,
-    /// L_r: rotor inductance, H.
-    pub lr: f64,
-    /// L_m: mutual inductance, H.
-    pub lm: f64,
-    /// n_p: number of pole pairs.
-    pub pole_pairs: u32,
-    /// U: RMS phase voltage of the supply, V.
-    pub voltage_rms: f64,
-    /// Supply frequency, Hz.
-    pub frequency: f64,
+    /// Induction: R_s, stator resistance, ohm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rs: Option<f64>,
+    /// Induction: R_r, rotor resistance referred to the stator, ohm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rr: Option<f64>,
+    /// Induction: L_s, stator inductance, H.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ls: Option<f64>,
+    /// Induction: L_r, rotor inductance, H.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lr: Option<f64>,
+    /// Induction: L_m, mutual inductance, H.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lm: Option<f64>,
+    /// Induction: n_p, number of pole pairs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pole_pairs: Option<u32>,
+    /// Induction: U, RMS phase voltage of the supply, V.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub voltage_rms: Option<f64>,
+    /// Induction: supply frequency, Hz.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frequency: Option<f64>,
+}
+
+/// The fields of [`MotorSpec`] (as written in scenarios).
+const MOTOR_FIELDS: &[&str] = &[
+    "name",
+    "kind",
+    "model",
+    "rs",
+    "rr",
+    "ls",
+    "lr",
+    "lm",
+    "pole_pairs",
+    "voltage_rms",
+    "frequency",
+];
+
+impl MotorSpec {
+    /// Every kind-specific field with its value (`None`: not given); which kind owns which
+    /// field is [`crate::motor::Kind::SPEC_FIELDS`].
+    pub fn kind_fields(&self) -> [(&'static str, Option<f64>); 8] {
+        [
+            ("rs", self.rs),
+            ("rr", self.rr),
+            ("ls", self.ls),
+            ("lr", self.lr),
+            ("lm", self.lm),
+            ("pole_pairs", self.pole_pairs.map(f64::from)),
+            ("voltage_rms", self.voltage_rms),
+            ("frequency", self.frequency),
+        ]
+    }
+}
+
+impl Serialize for MotorSpec {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        MotorSpec::serialize(self, s)
+    }
+}
+
+/// Reads the table with the derived (field-by-field) deserializer, then requires the fields of
+/// its kind. Both happen inside the table's visitor, so a missing field is reported at the
+/// table, with the same message serde gives a missing required field.
+impl<'de> Deserialize<'de> for MotorSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Table;
+        impl<'de> serde::de::Visitor<'de> for Table {
+            type Value = MotorSpec;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("struct MotorSpec")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                map: A,
+            ) -> Result<MotorSpec, A::Error> {
+                let spec =
+                    MotorSpec::deserialize(serde::de::value::MapAccessDeserializer::new(map))?;
+                let kind = spec.kind.as_deref().unwrap_or(crate::motor::DEFAULT_KIND);
+                // An unknown kind is a validation error (it names the allowed kinds).
+                if let Some(required) = crate::motor::MotorParams::spec_fields(kind) {
+                    let given = spec.kind_fields();
+                    for f in required {
+                        if given.iter().any(|(g, v)| g == f && v.is_none()) {
+                            return Err(serde::de::Error::missing_field(f));
+                        }
+                    }
+                }
+                Ok(spec)
+            }
+        }
+        d.deserialize_struct("MotorSpec", MOTOR_FIELDS, Table)
+    }
 }
 
 /// One switching event.

@@ -266,9 +266,9 @@ fn fig9_state(d: &Dynamics<'_>) -> Vec<f64> {
     for i in 0..l.nr {
         y[l.omega(i)] = 90.0 + 3.0 * i as f64;
     }
-    for o in l.flux.iter().flatten() {
-        for (c, v) in [0.9, -0.4, 0.7, -0.5].iter().enumerate() {
-            y[o + c] = *v;
+    for states in &l.motor_states {
+        for (slot, v) in states.clone().zip([0.9, -0.4, 0.7, -0.5]) {
+            y[slot] = v;
         }
     }
     y
@@ -288,7 +288,8 @@ fn motor_equations_split_into_explicit_and_linear_implicit_parts() {
             let (mut fe, mut fi) = (vec![7.0; n], vec![7.0; n]);
             d.rhs(&on, &y, &mut f, &mut ws);
             d.rhs_split(&on, &y, &mut fe, &mut fi, &mut ws);
-            let flux: Vec<usize> = l.flux.iter().flatten().flat_map(|o| *o..*o + 4).collect();
+            let flux: Vec<usize> = l.motor_states.iter().flat_map(|r| r.clone()).collect();
+            assert_eq!(flux.len(), 8, "two dynamic motors, four fluxes each");
             for i in 0..n {
                 assert_eq!(fe[i] + fi[i], f[i], "component {i}");
                 if flux.contains(&i) {
@@ -302,7 +303,7 @@ fn motor_equations_split_into_explicit_and_linear_implicit_parts() {
             for a in [1e-4, 2.5e-3, 0.05, 10.0] {
                 let r = y.clone();
                 let mut z = r.clone();
-                d.solve_flux(&on, a, &mut z);
+                d.solve_motor_states(&on, a, &mut z);
                 d.rhs_split(&on, &z, &mut fe, &mut fi, &mut ws);
                 for i in 0..n {
                     if flux.contains(&i) {

@@ -1,7 +1,8 @@
 //! The fast path of the right-hand side and of `bench`: the block-eliminated mass-matrix solve
-//! against a Cholesky solve of the assembled matrix, the folded motor kernel against the
-//! reference dq equations, machines of 1..10 rotors (compile-time and run-time scratch), the
-//! fast setting's accuracy against a tight reference, and the benchmark's determinism.
+//! against a Cholesky solve of the assembled matrix, machines of 1..10 rotors (compile-time and
+//! run-time scratch), the fast setting's accuracy against a tight reference, and the
+//! benchmark's determinism. (The folded motor kernel against the reference dq equations is
+//! tested with the motor, in `motor::induction`.)
 
 use vibrosync::bench::{self, BenchSettings, FAST_MAX_STEP, FAST_METHOD, FAST_RTOL};
 use vibrosync::dynamics::{cholesky_solve, Dynamics};
@@ -130,45 +131,6 @@ fn block_elimination_equals_the_cholesky_solve_of_the_assembled_matrix() {
                         a_fast[k]
                     );
                 }
-            }
-        }
-    }
-}
-
-#[test]
-fn folded_motor_kernel_equals_the_reference_dq_equations() {
-    let model = machine(2, "[\"x\", \"y\", \"psi\", \"theta\"]");
-    let d = Dynamics::with_energy(&model, false);
-    let l = &d.layout;
-    let mut ws = d.workspace();
-    let mut rng = Lcg(11);
-    for on in [[true, true], [false, true], [true, false], [false, false]] {
-        for _ in 0..50 {
-            let mut y: Vec<f64> = (0..l.len).map(|_| rng.next()).collect();
-            for i in 0..2 {
-                y[l.omega(i)] = 100.0 * rng.next();
-            }
-            let mut dy = vec![0.0; l.len];
-            d.rhs(&on, &y, &mut dy, &mut ws);
-            d.motor_outputs(&on, &y, &mut ws);
-            for k in 0..2 {
-                let o = l.flux[k].unwrap();
-                let psi = [y[o], y[o + 1], y[o + 2], y[o + 3]];
-                let mut dpsi = [0.0; 4];
-                let w = y[l.omega(l.motor_rotor[k])];
-                let out = model.motors[k]
-                    .params
-                    .flux_derivative(on[k], w, &psi, &mut dpsi);
-                for c in 0..4 {
-                    assert!(
-                        (dy[o + c] - dpsi[c]).abs() <= 1e-12 * dpsi[c].abs().max(1.0),
-                        "motor {k} on={} flux {c}: {} vs {}",
-                        on[k],
-                        dy[o + c],
-                        dpsi[c]
-                    );
-                }
-                assert!((ws.motor_out[k].torque - out.torque).abs() <= 1e-12);
             }
         }
     }

@@ -133,9 +133,8 @@ fn check_against_eq9(eta: f64) {
         for i in 0..2 {
             y[l.phi(i)] = phi[i];
             y[l.omega(i)] = w[i];
-            let o = l.flux[i].unwrap();
-            for k in 0..4 {
-                y[o + k] = rng.next();
+            for slot in l.motor_states[i].clone() {
+                y[slot] = rng.next();
             }
         }
         let mut dy = vec![0.0; y.len()];

@@ -75,9 +75,12 @@ values = [2.0]
     assert_eq!(p.len(), 1);
     let m = p.model(&p.values(0)).expect("valid machine");
     assert_eq!(m.body.stiffness[0], 1.5e5);
-    assert_eq!(m.motors[1].params.voltage_rms, 180.0);
-    assert_eq!(m.motors[0].params.voltage_rms, 198.0);
-    assert_eq!(m.motors[0].params.pole_pairs, 2.0);
+    let induction = |k: usize| match m.motors[k].params {
+        vibrosync::motor::MotorParams::Induction(p) => p,
+    };
+    assert_eq!(induction(1).voltage_rms, 180.0);
+    assert_eq!(induction(0).voltage_rms, 198.0);
+    assert_eq!(induction(0).pole_pairs, 2.0);
     assert_eq!(m.rotors[0].mass, 8.0);
     // eta is applied after the plain paths: m2 = eta * the point's m1.
     assert_eq!(m.rotors[1].mass, 0.75 * 8.0);

@@ -54,7 +54,7 @@ fn every_violation_is_collected() {
     let mut s = fig9();
     s.duration = f64::NAN;
     s.body.stiffness.theta = Some(-1.0);
-    s.motors[0].ls = 0.0;
+    s.motors[0].ls = Some(0.0);
     s.rotors[0].direction = Some(0);
     s.schedule[2].motor = "motor9".into();
     let paths: Vec<String> = errors(&s).into_iter().map(|e| e.path).collect();
@@ -120,9 +120,9 @@ fn non_finite_numbers_are_refused_wherever_they_are() {
 #[test]
 fn mutual_inductance_must_stay_below_the_smaller_self_inductance() {
     let mut s = fig9();
-    s.motors[1].ls = 0.9;
-    s.motors[1].lr = 0.85;
-    s.motors[1].lm = 0.86;
+    s.motors[1].ls = Some(0.9);
+    s.motors[1].lr = Some(0.85);
+    s.motors[1].lm = Some(0.86);
     assert_eq!(
         single(&s),
         (
@@ -131,7 +131,7 @@ fn mutual_inductance_must_stay_below_the_smaller_self_inductance() {
             "must be < min(ls, lr) = 0.85".into()
         )
     );
-    s.motors[1].lm = 0.849;
+    s.motors[1].lm = Some(0.849);
     assert!(s.validate().is_ok());
 }
 

@@ -14,8 +14,8 @@ pub mod figures;
 pub mod poly;
 
 use crate::error::{Error, Result};
-use crate::induction_motor::MotorParams;
 use crate::model::{Dof, Model};
+use crate::motor::MotorParams;
 use poly::Complex;
 use serde::Serialize;
 use std::f64::consts::PI;
@@ -79,7 +79,8 @@ pub struct Machine {
     /// Coulomb friction torques T_f1, T_f2, N m (constant at speed: they add to the residual
     /// torques of eq. (21) and leave the slopes of eq. (20) unchanged).
     pub friction_torque: [f64; 2],
-    /// The motors driving ER 1 and ER 2.
+    /// The motors driving ER 1 and ER 2 (any kind: the theory uses only their steady
+    /// torque-speed curves, [`MotorParams::steady_torque`]).
     pub motors: [MotorParams; 2],
 }
 
@@ -354,11 +355,13 @@ fn coefficients_with(m: &Machine, omega: f64, formulas: Formulas, details: bool)
     }
 }
 
-/// T_e0i and k_e0i of eqs. (17)-(18) at omega_m0 (zero for a motor that is off).
+/// T_e0i and k_e0i of eq. (17) at omega_m0 (zero for a motor that is off): the steady
+/// torque-speed curve of the motor's kind and its stiffness -omega dT/domega (eq. 18 for an
+/// induction motor, k (U - k omega) / R for a DC motor).
 pub fn motor_torque(m: &Machine, i: usize, on: bool, omega: f64) -> (f64, f64) {
     if on {
         let p = &m.motors[i];
-        (p.torque_eq18(omega), p.torque_slope_eq18(omega))
+        (p.steady_torque(omega), p.steady_torque_slope(omega))
     } else {
         (0.0, 0.0)
     }
@@ -415,9 +418,9 @@ pub struct Quantities {
     /// Eq. (14) and Appendix B.
     #[serde(flatten)]
     pub coefficients: Coefficients,
-    /// T_e0i of eq. (18), N m.
+    /// T_e0i of eq. (17): the motor's steady torque (eq. 18 for an induction motor), N m.
     pub T_e0: [f64; 2],
-    /// k_e0i of eq. (18), N m.
+    /// k_e0i of eq. (17): its stiffness -omega dT_e0/domega (eq. 18 for an induction motor), N m.
     pub k_e0: [f64; 2],
     /// T_C = m0 r^2 omega^2 W_c (eq. 21), N m.
     pub T_C: f64,
@@ -714,11 +717,12 @@ impl Configuration {
 }
 
 /// The operating range searched for a motor configuration: from `min_speed_ratio` times the
-/// highest natural frequency to the highest synchronous speed of the motors that are on.
+/// highest natural frequency to the highest no-load speed of the motors that are on (an
+/// induction motor's synchronous speed).
 pub fn operating_range(m: &Machine, on: [bool; 2], opts: &Options) -> Option<[f64; 2]> {
     let hi = (0..2)
         .filter(|&i| on[i])
-        .map(|i| m.motors[i].synchronous_speed())
+        .map(|i| m.motors[i].no_load_speed())
         .fold(f64::NAN, f64::max);
     if !hi.is_finite() {
         return None;
