@@ -135,16 +135,16 @@ pub struct RotorSpec {
     pub initial_speed: Option<f64>,
 }
 
-/// One motor: `kind = "induction"` (the default and, for now, the only kind: a three-phase
-/// induction motor). Each kind has its own fields (`crate::motor`); the fields of another kind
-/// must not be given. A table that lacks a field of its kind is
+/// One motor: `kind = "induction"` (the default; a three-phase induction motor) or `"dc"` (a
+/// DC motor with constant excitation). Each kind has its own fields (`crate::motor`); the
+/// fields of the other kind must not be given. A table that lacks a field of its kind is
 /// refused when it is parsed (`missing field`), like any other required field.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(remote = "Self", deny_unknown_fields)]
 pub struct MotorSpec {
     /// Name referred to by rotors and the schedule.
     pub name: String,
-    /// `induction` (default).
+    /// `induction` (default) or `dc`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kind: Option<String>,
     /// `dynamic` (electrical states integrated; default) or `quasi-static` (steady electrical
@@ -175,6 +175,18 @@ pub struct MotorSpec {
     /// Induction: supply frequency, Hz.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub frequency: Option<f64>,
+    /// DC: R, armature resistance, ohm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub armature_resistance: Option<f64>,
+    /// DC: L, armature inductance, H (0: no current state, quasi-static).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub armature_inductance: Option<f64>,
+    /// DC: k, torque constant = back-emf constant, N m/A = V s/rad.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub torque_constant: Option<f64>,
+    /// DC: U, supply voltage, V.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub voltage: Option<f64>,
 }
 
 /// The fields of [`MotorSpec`] (as written in scenarios).
@@ -190,12 +202,16 @@ const MOTOR_FIELDS: &[&str] = &[
     "pole_pairs",
     "voltage_rms",
     "frequency",
+    "armature_resistance",
+    "armature_inductance",
+    "torque_constant",
+    "voltage",
 ];
 
 impl MotorSpec {
     /// Every kind-specific field with its value (`None`: not given); which kind owns which
     /// field is [`crate::motor::Kind::SPEC_FIELDS`].
-    pub fn kind_fields(&self) -> [(&'static str, Option<f64>); 8] {
+    pub fn kind_fields(&self) -> [(&'static str, Option<f64>); 12] {
         [
             ("rs", self.rs),
             ("rr", self.rr),
@@ -205,6 +221,10 @@ impl MotorSpec {
             ("pole_pairs", self.pole_pairs.map(f64::from)),
             ("voltage_rms", self.voltage_rms),
             ("frequency", self.frequency),
+            ("armature_resistance", self.armature_resistance),
+            ("armature_inductance", self.armature_inductance),
+            ("torque_constant", self.torque_constant),
+            ("voltage", self.voltage),
         ]
     }
 }

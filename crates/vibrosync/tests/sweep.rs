@@ -77,6 +77,7 @@ values = [2.0]
     assert_eq!(m.body.stiffness[0], 1.5e5);
     let induction = |k: usize| match m.motors[k].params {
         vibrosync::motor::MotorParams::Induction(p) => p,
+        other => panic!("motor {k} is not an induction motor: {other:?}"),
     };
     assert_eq!(induction(1).voltage_rms, 180.0);
     assert_eq!(induction(0).voltage_rms, 198.0);

@@ -171,7 +171,7 @@ impl InductionParams {
 
 impl Kind for InductionParams {
     const NAME: &'static str = "induction";
-    const ADJECTIVE: &'static str = "induction-motor";
+    const ADJECTIVE: &'static str = "an induction-motor";
     const SPEC_FIELDS: &'static [&'static str] = &[
         "rs",
         "rr",

@@ -18,6 +18,7 @@
 //! two are one kind with two variants, not two kinds, because they share the parameters, the
 //! scenario fields, the steady curve and the theory; only the number of states differs.
 
+pub mod dc;
 pub mod induction;
 
 use crate::error::FieldError;
@@ -26,6 +27,7 @@ use crate::spec::MotorSpec;
 use serde::Serialize;
 use std::fmt::Debug;
 
+pub use dc::DcParams;
 pub use induction::InductionParams;
 
 /// How a motor's electrical part is modelled in the time domain (every kind has both).
@@ -68,7 +70,7 @@ pub struct StateInfo {
 pub trait Kind: Copy + PartialEq + Debug + Serialize {
     /// The kind in scenarios: `kind = "<NAME>"`.
     const NAME: &'static str;
-    /// The kind in error messages: `is an <ADJECTIVE> field`.
+    /// The kind in error messages, with its article: `is <ADJECTIVE> field` ("an induction-motor").
     const ADJECTIVE: &'static str;
     /// Its scenario fields (all required), in the order they are checked.
     const SPEC_FIELDS: &'static [&'static str];
@@ -239,11 +241,11 @@ pub fn params_from_spec(
         let owner = MotorParams::KINDS
             .iter()
             .find(|k| k.2.contains(&field))
-            .map_or("other", |k| k.1);
+            .map_or("another kind's", |k| k.1);
         check.err(
             path(field),
             value,
-            format!("is an {owner} field, not allowed for {of_kind}"),
+            format!("is {owner} field, not allowed for {of_kind}"),
         );
     }
     params
@@ -441,6 +443,8 @@ macro_rules! kinds {
 kinds! {
     /// Three-phase induction motor (dq model; quasi-static: eq. 18).
     Induction(InductionParams),
+    /// DC motor with constant excitation (separately excited or permanent magnet).
+    Dc(DcParams),
 }
 
 impl MotorParams {
