@@ -341,8 +341,9 @@ impl<'m> Dynamics<'m> {
     #[inline]
     fn motor_torques(&self, on: &[bool], y: &[f64], dy: &mut [f64], ws: &mut Workspace) {
         let energy = self.layout.with_energy;
-        for (k, m) in self.motors.iter().enumerate() {
-            ws.torque[k] = m.rhs(on[k], y, dy, energy, &mut ws.power[k]);
+        let each = self.motors.iter().zip(on).zip(&mut ws.torque);
+        for (((m, &on), torque), power) in each.zip(&mut ws.power) {
+            *torque = m.rhs(on, y, dy, energy, power);
         }
     }
 

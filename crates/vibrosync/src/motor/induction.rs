@@ -362,17 +362,6 @@ pub struct InductionPrepared {
     params: InductionParams,
 }
 
-/// The dq quantities at one state: flux derivatives, torque and currents.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Dq {
-    /// d(psi_sd, psi_sq, psi_rd, psi_rq)/dt, V.
-    pub dpsi: [f64; 4],
-    /// T_e, N m.
-    pub torque: f64,
-    /// (i_sd, i_sq, i_rd, i_rq), A (stator current zero with the stator open).
-    pub i: [f64; 4],
-}
-
 impl InductionPrepared {
     /// The dq equations in the synchronous frame, with the rotor turning at mechanical speed
     /// `omega_m` (slip frequency omega_s - n_p omega_m):
@@ -388,8 +377,18 @@ impl InductionPrepared {
     /// `on = false` is the open stator (model-notes §4): the stator current is held at zero,
     /// so psi_s = (L_m / L_r) psi_r, the rotor flux decays with T_r = L_r / R_r
     /// (dpsi_r/dt = -(R_r / L_r) psi_r - j (omega_s - n_p omega_m) psi_r), the torque is zero.
+    ///
+    /// Writes d(psi_sd, psi_sq, psi_rd, psi_rq)/dt (V) into `dpsi` and returns the torque T_e
+    /// (N m) and the currents (i_sd, i_sq, i_rd, i_rq) (A; stator current zero with the stator
+    /// open).
     #[inline(always)]
-    pub fn dq(&self, on: bool, omega_m: f64, psi: [f64; 4]) -> Dq {
+    pub fn dq(
+        &self,
+        on: bool,
+        omega_m: f64,
+        psi: [f64; 4],
+        dpsi: &mut [f64; 4],
+    ) -> (f64, [f64; 4]) {
         let [psd, psq, prd, prq] = psi;
         let slip = self.ws - self.np * omega_m;
         if on {
@@ -397,24 +396,20 @@ impl InductionPrepared {
             let isq = self.a_s * psq - self.a_m * prq;
             let ird = self.a_r * prd - self.a_m * psd;
             let irq = self.a_r * prq - self.a_m * psq;
-            Dq {
-                dpsi: [
-                    self.usd - self.rs * isd + self.ws * psq,
-                    -self.rs * isq - self.ws * psd,
-                    -self.rr * ird + slip * prq,
-                    -self.rr * irq - slip * prd,
-                ],
-                torque: self.tk * (psq * prd - psd * prq),
-                i: [isd, isq, ird, irq],
-            }
+            dpsi[0] = self.usd - self.rs * isd + self.ws * psq;
+            dpsi[1] = -self.rs * isq - self.ws * psd;
+            dpsi[2] = -self.rr * ird + slip * prq;
+            dpsi[3] = -self.rr * irq - slip * prd;
+            let torque = self.tk * (psq * prd - psd * prq);
+            (torque, [isd, isq, ird, irq])
         } else {
             let drd = -self.rr * self.inv_lr * prd + slip * prq;
             let drq = -self.rr * self.inv_lr * prq - slip * prd;
-            Dq {
-                dpsi: [self.k_open * drd, self.k_open * drq, drd, drq],
-                torque: 0.0,
-                i: [0.0, 0.0, prd * self.inv_lr, prq * self.inv_lr],
-            }
+            dpsi[0] = self.k_open * drd;
+            dpsi[1] = self.k_open * drq;
+            dpsi[2] = drd;
+            dpsi[3] = drq;
+            (0.0, [0.0, 0.0, prd * self.inv_lr, prq * self.inv_lr])
         }
     }
 
@@ -431,10 +426,11 @@ impl InductionPrepared {
         }
     }
 
-    /// The four fluxes at `o` in `y`.
+    /// The four fluxes at `o` in `y` (one bounds check).
     #[inline(always)]
     fn fluxes(y: &[f64], o: usize) -> [f64; 4] {
-        [y[o], y[o + 1], y[o + 2], y[o + 3]]
+        let psi: &[f64; 4] = y[o..o + 4].try_into().expect("four fluxes");
+        *psi
     }
 }
 
@@ -456,12 +452,13 @@ impl Prepared for InductionPrepared {
         let w = y[self.omega];
         match self.flux {
             Some(o) => {
-                let q = self.dq(on, w, Self::fluxes(y, o));
-                dy[o..o + 4].copy_from_slice(&q.dpsi);
+                let psi = Self::fluxes(y, o);
+                let dpsi: &mut [f64; 4] = (&mut dy[o..o + 4]).try_into().expect("four fluxes");
+                let (torque, i) = self.dq(on, w, psi, dpsi);
                 if energy {
-                    *power = self.powers(on, &q.i);
+                    *power = self.powers(on, &i);
                 }
-                q.torque
+                torque
             }
             None if on => {
                 let p = &self.params;
@@ -483,10 +480,10 @@ impl Prepared for InductionPrepared {
         match self.flux {
             Some(o) if on => self.params.stator_outputs(&Self::fluxes(y, o)),
             Some(o) => {
-                let q = self.dq(false, w, Self::fluxes(y, o));
-                let (power_in, copper_loss) = self.powers(false, &q.i);
+                let (torque, i) = self.dq(false, w, Self::fluxes(y, o), &mut [0.0; 4]);
+                let (power_in, copper_loss) = self.powers(false, &i);
                 MotorOutput {
-                    torque: q.torque,
+                    torque,
                     current_rms: 0.0,
                     power_in,
                     copper_loss,
@@ -635,8 +632,9 @@ mod tests {
 
     /// Flux derivatives and torque of [`InductionPrepared::dq`] at (psi, omega_m).
     fn derivative(p: &InductionPrepared, on: bool, w: f64, psi: &[f64; 4]) -> ([f64; 4], f64) {
-        let q = p.dq(on, w, *psi);
-        (q.dpsi, q.torque)
+        let mut dpsi = [0.0; 4];
+        let (torque, _) = p.dq(on, w, *psi, &mut dpsi);
+        (dpsi, torque)
     }
 
     /// Deterministic pseudo-random numbers in [-1, 1).
@@ -883,22 +881,22 @@ mod tests {
         let p = prepared(&m);
         let psi = [0.3, -0.7, 0.25, -0.6];
         let w = 80.0;
-        let q = p.dq(true, w, psi);
-        let (power_in, copper) = p.powers(true, &q.i);
-        let d = q.dpsi;
+        let mut d = [0.0; 4];
+        let (torque, currents) = p.dq(true, w, psi, &mut d);
+        let (power_in, copper) = p.powers(true, &currents);
         let i = m.currents(&psi);
         let dw = 1.5 * (i[0] * d[0] + i[1] * d[1] + i[2] * d[2] + i[3] * d[3]);
-        let rhs = power_in - copper - q.torque * w;
+        let rhs = power_in - copper - torque * w;
         assert!(
             (dw - rhs).abs() < 1e-9 * power_in.abs().max(1.0),
             "{dw} vs {rhs}"
         );
         // Open stator: no input, no torque, the energy only decays.
         let psi_off = m.open_stator_flux(&psi);
-        let q = p.dq(false, w, psi_off);
-        let (power_in, copper) = p.powers(false, &q.i);
-        assert_eq!((power_in, q.torque), (0.0, 0.0));
-        let d = q.dpsi;
+        let mut d = [0.0; 4];
+        let (torque, currents) = p.dq(false, w, psi_off, &mut d);
+        let (power_in, copper) = p.powers(false, &currents);
+        assert_eq!((power_in, torque), (0.0, 0.0));
         let i = m.currents(&psi_off);
         assert!(i[0].abs() < 1e-12 && i[1].abs() < 1e-12);
         let dw = 1.5 * (i[0] * d[0] + i[1] * d[1] + i[2] * d[2] + i[3] * d[3]);
