@@ -412,3 +412,22 @@ fn the_dc_scenario_round_trips_through_toml() {
     );
     assert_eq!(Spec::from_toml(&text).unwrap(), spec);
 }
+
+#[test]
+fn the_documented_dc_motor_tables_are_the_dc_scenario_s() {
+    // docs/scenario-format.md shows the [[motor]] tables of tests/data/dc-motors.toml.
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/scenario-format.md");
+    let doc = std::fs::read_to_string(path).expect("docs/scenario-format.md");
+    let block = doc
+        .split("```toml\n")
+        .skip(1)
+        .map(|b| &b[..b.find("```").expect("end of a toml block")])
+        .find(|b| b.contains("kind = \"dc\""))
+        .expect("a toml block with a DC motor");
+    #[derive(serde::Deserialize)]
+    struct Tables {
+        motor: Vec<vibrosync::spec::MotorSpec>,
+    }
+    let tables: Tables = toml::from_str(block).expect("the documented tables parse");
+    assert_eq!(tables.motor, rig().motors);
+}
