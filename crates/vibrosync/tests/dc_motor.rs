@@ -431,3 +431,38 @@ fn the_documented_dc_motor_tables_are_the_dc_scenario_s() {
     let tables: Tables = toml::from_str(block).expect("the documented tables parse");
     assert_eq!(tables.motor, rig().motors);
 }
+
+#[test]
+fn ark436_with_the_armature_currents_implicit_reproduces_the_dop853_run() {
+    // The implicit part of ark436 is the motors' state equations (for a DC motor the armature
+    // current, solved in closed form); its default tolerance keeps the induction rigs' window
+    // speeds and phases within 1e-3 of dop853, and so it must here.
+    let reference = rig().validate().unwrap();
+    let mut spec = rig();
+    spec.solver = Some(vibrosync::spec::SolverSpec {
+        method: Some("ark436".into()),
+        ..Default::default()
+    });
+    let model = spec.validate().unwrap();
+    let a = analyze_windows(&reference, &simulate(&reference).unwrap().trajectory);
+    let run = simulate(&model).unwrap();
+    assert!(run.method.starts_with("ark436"), "{}", run.method);
+    let b = analyze_windows(&model, &run.trajectory);
+    for k in [1, 2] {
+        assert!(
+            (a[k].speed_rpm[0] - b[k].speed_rpm[0]).abs() < 1e-3,
+            "window {k}"
+        );
+        assert!(
+            wrap_pm180(a[k].phase_deg[0] - b[k].phase_deg[0]).abs() < 1e-3,
+            "window {k}"
+        );
+    }
+    // At ark436's rtol 2e-5 the balance closes to its accuracy: about 0.03 J here as for
+    // paper-fig9 with ark436 (1.0e-5 and 5.8e-6 of the inputs).
+    assert!(
+        run.energy.relative_closure_error < 3e-5,
+        "{:e}",
+        run.energy.relative_closure_error
+    );
+}
