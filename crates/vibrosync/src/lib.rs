@@ -1,6 +1,6 @@
 //! # vibrosync
 //!
-//! Self-synchronization of eccentric rotors driven by induction motors on an elastically
+//! Self-synchronization of eccentric rotors driven by motors (induction or DC) on an elastically
 //! supported rigid body, after Chen, Kong, Zhang, Li and Wen, "On the Synchronization of Two
 //! Eccentric Rotors with Common Rotational Axis: Theory and Experiment", Shock and Vibration
 //! (2016). Equation numbers in the documentation are the paper's.
@@ -53,19 +53,20 @@
 //!
 //! | layer | modules | may use |
 //! |---|---|---|
-//! | bottom | [`units`], [`error`], `fastmath` (internal: sin and cos of the rotor angles) | nothing |
+//! | bottom | [`units`], [`error`], `fastmath` (internal: sin and cos of the rotor angles), [`provenance`] | nothing (provenance: units) |
 //! | format | [`spec`] | error |
-//! | motors | [`induction_motor`] | units, error, spec, fastmath |
-//! | machine | [`model`] (machine, run, validation, provenance) | the above |
+//! | motors | [`motor`] (one file per kind) | units, error, provenance, spec, fastmath |
+//! | machine | [`model`] (machine, run, validation, variants) | the above |
 //! | | [`scenarios`] | error, spec, model |
 //! | numerics | [`integrator`] | error only: it knows nothing of the machine |
-//! | equations | [`dynamics`] | model, motors, integrator (its traits), units, fastmath |
-//! | theory | [`theory`] | model, motors, spec, scenarios, units: never the simulator |
-//! | time domain | [`simulate`], then [`analysis`] and [`trajectory_table`] | dynamics, integrator, model, units |
+//! | equations | [`dynamics`] | model, motor, integrator (its traits), units, fastmath |
+//! | theory | [`theory`] | model, motor, spec, scenarios, units: never the simulator |
+//! | time domain | [`simulate`], then [`analysis`] and [`trajectory_table`] | dynamics, integrator, model, motor, units |
 //! | applications | [`bench`](mod@bench), [`check`], [`design`], [`sweep`] | everything below |
 //!
-//! The motor kinds sit below the model because the machine holds their parameters; the
-//! theory sits beside the equations of motion and shares only the machine with them.
+//! The motor kinds sit below the model because the machine holds their parameters (the
+//! scenario format lists each kind's fields, [`spec::MOTOR_KIND_FIELDS`]); the theory sits
+//! beside the equations of motion and shares only the machine with them.
 
 pub mod analysis;
 pub mod bench;
@@ -74,9 +75,10 @@ pub mod design;
 pub mod dynamics;
 pub mod error;
 pub(crate) mod fastmath;
-pub mod induction_motor;
 pub mod integrator;
 pub mod model;
+pub mod motor;
+pub mod provenance;
 pub mod scenarios;
 pub mod simulate;
 pub mod spec;

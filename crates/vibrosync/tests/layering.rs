@@ -11,54 +11,46 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("units", &[]),
     ("error", &[]),
     ("fastmath", &[]),
+    // Where each resolved parameter came from (plain data).
+    ("provenance", &["units"]),
     // The scenario format.
     ("spec", &["error"]),
     // The motor kinds: their parameters, equations and validation.
-    ("induction_motor", &["units", "error", "spec", "fastmath"]),
+    (
+        "motor",
+        &["units", "error", "fastmath", "provenance", "spec"],
+    ),
     // The validated machine and run.
-    ("model", &["units", "error", "spec", "induction_motor"]),
+    ("model", &["units", "error", "provenance", "spec", "motor"]),
     ("scenarios", &["error", "spec", "model"]),
     // Numerical integration knows nothing of the machine.
     ("integrator", &["error"]),
     // Equations of motion.
     (
         "dynamics",
-        &[
-            "units",
-            "error",
-            "fastmath",
-            "model",
-            "induction_motor",
-            "integrator",
-        ],
+        &["units", "error", "fastmath", "model", "motor", "integrator"],
     ),
     // The averaged theory: the machine, never the simulator.
     (
         "theory",
-        &[
-            "units",
-            "error",
-            "spec",
-            "model",
-            "induction_motor",
-            "scenarios",
-        ],
+        &["units", "error", "spec", "model", "motor", "scenarios"],
     ),
     // Time-domain simulation and its analysis.
     (
         "simulate",
-        &[
-            "units",
-            "error",
-            "model",
-            "induction_motor",
-            "integrator",
-            "dynamics",
-        ],
+        &["units", "error", "model", "motor", "integrator", "dynamics"],
     ),
     (
         "analysis",
-        &["units", "error", "model", "dynamics", "simulate"],
+        &[
+            "units",
+            "error",
+            "provenance",
+            "model",
+            "motor",
+            "dynamics",
+            "simulate",
+        ],
     ),
     // The sampled run as a table of named columns with units (CSV).
     (
@@ -82,7 +74,14 @@ const ALLOWED: &[(&str, &[&str])] = &[
     (
         "check",
         &[
-            "units", "error", "spec", "model", "simulate", "analysis", "theory",
+            "units",
+            "error",
+            "provenance",
+            "spec",
+            "model",
+            "simulate",
+            "analysis",
+            "theory",
         ],
     ),
     (

@@ -54,7 +54,7 @@ fn every_violation_is_collected() {
     let mut s = fig9();
     s.duration = f64::NAN;
     s.body.stiffness.theta = Some(-1.0);
-    s.motors[0].ls = 0.0;
+    s.motors[0].ls = Some(0.0);
     s.rotors[0].direction = Some(0);
     s.schedule[2].motor = "motor9".into();
     let paths: Vec<String> = errors(&s).into_iter().map(|e| e.path).collect();
@@ -120,9 +120,9 @@ fn non_finite_numbers_are_refused_wherever_they_are() {
 #[test]
 fn mutual_inductance_must_stay_below_the_smaller_self_inductance() {
     let mut s = fig9();
-    s.motors[1].ls = 0.9;
-    s.motors[1].lr = 0.85;
-    s.motors[1].lm = 0.86;
+    s.motors[1].ls = Some(0.9);
+    s.motors[1].lr = Some(0.85);
+    s.motors[1].lm = Some(0.86);
     assert_eq!(
         single(&s),
         (
@@ -131,7 +131,7 @@ fn mutual_inductance_must_stay_below_the_smaller_self_inductance() {
             "must be < min(ls, lr) = 0.85".into()
         )
     );
-    s.motors[1].lm = 0.849;
+    s.motors[1].lm = Some(0.849);
     assert!(s.validate().is_ok());
 }
 
@@ -470,11 +470,15 @@ fn integers_are_accepted_where_numbers_are_expected() {
 fn a_variant_is_validated_again_and_records_what_changed() {
     let model = fig9().validate().unwrap();
     let v = model
-        .variant("motor2 weaker", |s| s.motors[1].voltage_rms = 150.0)
+        .variant("motor2 weaker", |s| s.motors[1].voltage_rms = Some(150.0))
         .unwrap();
     // The change is in the new model, with its provenance; the original is untouched.
-    assert_eq!(v.machine().motors()[1].params.voltage_rms, 150.0);
-    assert_eq!(model.machine().motors()[1].params.voltage_rms, 198.0);
+    let voltage = |m: &Model| match m.machine().motors()[1].params {
+        vibrosync::motor::MotorParams::Induction(p) => p.voltage_rms,
+        other => panic!("not an induction motor: {other:?}"),
+    };
+    assert_eq!(voltage(&v), 150.0);
+    assert_eq!(voltage(&model), 198.0);
     assert_eq!(
         resolved(&v, "motor[1].voltage_rms"),
         (150.0, Source::Override, "motor2 weaker".to_string())

@@ -3,7 +3,7 @@
 //! private and read through accessors; a changed machine is a new one
 //! ([`crate::model::Model::variant`]).
 
-use crate::induction_motor::{MotorModel, MotorParams};
+use crate::motor::{MotorModel, MotorParams};
 use serde::Serialize;
 
 /// A body degree of freedom. The paper uses all four.
@@ -128,14 +128,14 @@ impl Rotor {
     }
 }
 
-/// One induction motor.
+/// One motor, of any kind ([`crate::motor`]).
 #[derive(Debug, Clone, Serialize)]
 pub struct Motor {
     /// Name from the scenario.
     pub name: String,
     /// Time-domain model.
     pub model: MotorModel,
-    /// Electrical parameters.
+    /// Kind and electrical parameters.
     pub params: MotorParams,
 }
 

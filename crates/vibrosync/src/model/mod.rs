@@ -13,12 +13,11 @@
 //! checks.
 
 mod machine;
-mod provenance;
 mod run;
 mod validate;
 
+pub use crate::provenance::{Resolved, Source};
 pub use machine::{Body, BodyPoint, Dof, Machine, Motor, Rotor, FRICTION_SPEED};
-pub use provenance::{Resolved, Source};
 pub use run::{
     AnalysisOptions, Method, Run, SolverOptions, SwitchEvent, DEFAULT_MAX_DRIFT_DEG,
     DEFAULT_MAX_SPREAD_DEG, DEFAULT_MAX_STEP, DEFAULT_MAX_STEPS, DEFAULT_RK4_STEP,

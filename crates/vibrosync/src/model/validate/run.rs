@@ -47,16 +47,17 @@ pub(super) fn gravity(c: &mut Checker, spec: &Spec) -> f64 {
 /// The output must resolve a revolution of the fastest motor.
 pub(super) fn sampling_resolves_motors(c: &mut Checker, sample_rate: f64, motors: &[Motor]) {
     // The output must resolve a revolution: at least 20 samples per revolution at the
-    // fastest synchronous speed.
-    if let Some((name, f_rev)) = motors
+    // fastest no-load speed (an induction motor's synchronous speed).
+    if let Some((name, f_rev, speed)) = motors
         .iter()
         .map(|m| {
             (
                 m.name.clone(),
-                m.params.synchronous_speed() / (2.0 * std::f64::consts::PI),
+                m.params.no_load_speed() / (2.0 * std::f64::consts::PI),
+                m.params.no_load_speed_name(),
             )
         })
-        .filter(|(_, f)| f.is_finite())
+        .filter(|(_, f, _)| f.is_finite())
         .max_by(|a, b| a.1.total_cmp(&b.1))
     {
         if sample_rate.is_finite() && sample_rate > 0.0 && sample_rate < 20.0 * f_rev {
@@ -64,7 +65,7 @@ pub(super) fn sampling_resolves_motors(c: &mut Checker, sample_rate: f64, motors
                 "sample_rate",
                 sample_rate,
                 format!(
-                    "must be >= 20 samples per revolution at the fastest synchronous speed ({:.1} Hz for motor \"{name}\" at {:.0} r/min)",
+                    "must be >= 20 samples per revolution at the fastest {speed} ({:.1} Hz for motor \"{name}\" at {:.0} r/min)",
                     20.0 * f_rev,
                     60.0 * f_rev
                 ),

@@ -1,5 +1,7 @@
 //! Provenance of every resolved parameter: its value, unit and where it came from (the
-//! scenario, a default, a convenience input, or an explicit variant), for the summaries.
+//! scenario, a default, a convenience input, or an explicit variant), for the summaries. Plain
+//! data at the bottom of the library, so that every part that resolves parameters (the model's
+//! validation, each motor kind) can record them; re-exported as `model::{Resolved, Source}`.
 
 use serde::Serialize;
 
