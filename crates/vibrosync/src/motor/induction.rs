@@ -77,25 +77,6 @@ impl InductionParams {
         [k * psi[2], k * psi[3], psi[2], psi[3]]
     }
 
-    /// Torque, stator RMS current and powers with the supply on, from the flux linkages: the
-    /// currents from the inverted flux-linkage relation (division by D), T_e = 1.5 n_p (psi_sd
-    /// i_sq - psi_sq i_sd), P_in = 1.5 u_s . i_s, P_cu = 1.5 (R_s |i_s|^2 + R_r |i_r|^2). These
-    /// are the reported outputs; the right-hand side evaluates the same relations with 1/D folded
-    /// into its constants ([`InductionPrepared`]; a test pins their agreement).
-    pub fn stator_outputs(&self, psi: &[f64; 4]) -> MotorOutput {
-        let i = self.currents(psi);
-        let usd = std::f64::consts::SQRT_2 * self.voltage_rms;
-        let torque = 1.5 * self.pole_pairs * (psi[0] * i[1] - psi[1] * i[0]);
-        let is2 = i[0] * i[0] + i[1] * i[1];
-        let ir2 = i[2] * i[2] + i[3] * i[3];
-        MotorOutput {
-            torque,
-            current_rms: (is2 / 2.0).sqrt(),
-            power_in: 1.5 * usd * i[0],
-            copper_loss: 1.5 * (self.rs * is2 + self.rr * ir2),
-        }
-    }
-
     /// Steady state of the dq model at constant mechanical speed `omega_m` (complex phasor
     /// solution of the flux equations with d/dt = 0): torque and stator RMS current.
     pub fn steady_state(&self, omega_m: f64) -> MotorOutput {
@@ -469,13 +450,13 @@ impl Prepared for InductionPrepared {
     fn outputs(&self, on: bool, y: &[f64]) -> MotorOutput {
         let w = y[self.omega];
         match self.flux {
-            Some(o) if on => self.params.stator_outputs(&Self::fluxes(y, o)),
+            // The reported outputs come from the same dq equations as the right-hand side.
             Some(o) => {
-                let (torque, i) = self.dq(false, w, Self::fluxes(y, o), &mut [0.0; 4]);
-                let (power_in, copper_loss) = self.powers(false, &i);
+                let (torque, i) = self.dq(on, w, Self::fluxes(y, o), &mut [0.0; 4]);
+                let (power_in, copper_loss) = self.powers(on, &i);
                 MotorOutput {
                     torque,
-                    current_rms: 0.0,
+                    current_rms: ((i[0] * i[0] + i[1] * i[1]) / 2.0).sqrt(),
                     power_in,
                     copper_loss,
                 }
@@ -767,13 +748,21 @@ mod tests {
                     );
                 }
                 assert!((t - oref.torque).abs() <= 1e-12, "{t} vs {}", oref.torque);
-                // The reported outputs: exactly the reference's arithmetic with the supply on;
-                // with the stator open torque and current are exactly zero.
+                // The reported outputs come from the same dq function as the right-hand side:
+                // its torque exactly, and the reference's currents and powers to rounding; with
+                // the stator open torque and current are exactly zero.
                 let mut y = psi.to_vec();
                 y.push(w);
                 let out = p.outputs(on, &y);
                 if on {
-                    assert_eq!(out, oref);
+                    assert_eq!(out.torque, t);
+                    for (a, b) in [
+                        (out.current_rms, oref.current_rms),
+                        (out.power_in, oref.power_in),
+                        (out.copper_loss, oref.copper_loss),
+                    ] {
+                        assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{a} vs {b}");
+                    }
                 } else {
                     assert_eq!((out.torque, out.current_rms, out.power_in), (0.0, 0.0, 0.0));
                     let rel = (out.copper_loss - oref.copper_loss).abs() / oref.copper_loss;
