@@ -68,6 +68,7 @@ fn fixed_step(lambda: f64, h: f64, t1: f64) -> ([f64; 3], Ark436) {
 }
 
 fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
     a.iter()
         .zip(b)
         .map(|(x, y)| (x - y).abs())
