@@ -93,6 +93,15 @@ pub fn read(arg: &str, dir: Option<&Path>) -> Result<Spec> {
 /// Loads and validates a scenario given as a built-in name or a path to a TOML file (relative
 /// to the working directory). A file without a `name` is named after its file stem. A
 /// scenario that does not validate is [`Error::InScenario`], naming `arg`.
+///
+/// ```
+/// let (spec, model) = vibrosync::scenarios::load("paper-fig10")?;
+/// assert_eq!(model.name(), "paper-fig10");
+/// assert_eq!(model.spec(), &spec);
+/// let err = vibrosync::scenarios::load("no-such-scenario").unwrap_err();
+/// assert!(err.to_string().contains("paper-fig9"), "{err}"); // it lists the built-ins
+/// # Ok::<(), vibrosync::Error>(())
+/// ```
 pub fn load(arg: &str) -> Result<(Spec, Model)> {
     let mut spec = read(arg, None)?;
     if spec.name.is_none() {

@@ -938,6 +938,20 @@ pub struct Analysis {
 
 /// Runs the theory for each motor configuration of the model's schedule, or says why the
 /// theory does not apply to the model.
+///
+/// ```
+/// use vibrosync::theory::{analyze, Motion, Options};
+/// let model = vibrosync::scenarios::builtin("paper-fig9")?.validate()?;
+/// let a = analyze(&model, &Options::default())?;
+/// // The schedule visits motor1 alone and both motors: with both on, the stable state of
+/// // r_psi = 0.6 is the cone motion at 2alpha = 180 deg, 896 r/min (Section 4).
+/// let both = a.configurations.iter().find(|c| c.motors_on == [true, true]).unwrap();
+/// let s = both.stable().expect("a stable state");
+/// assert_eq!(s.motion, Motion::Cone);
+/// assert!((s.quantities.two_alpha_deg - 180.0).abs() < 0.01);
+/// assert!((s.quantities.speed_rpm - 896.0).abs() < 0.01);
+/// # Ok::<(), vibrosync::Error>(())
+/// ```
 pub fn analyze(model: &Model, opts: &Options) -> Result<Analysis> {
     let machine = Machine::from_model(model)?;
     let motor_of = [

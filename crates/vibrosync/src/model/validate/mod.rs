@@ -75,7 +75,23 @@ pub(super) fn src(given: bool) -> Source {
 }
 
 impl Spec {
-    /// Checks every rule and builds the [`Model`]. All violations are reported together.
+    /// Checks every rule and builds the [`Model`]. All violations are reported together, each
+    /// with its field path, the value found and the rule.
+    ///
+    /// ```
+    /// let mut spec = vibrosync::scenarios::builtin("paper-fig9")?;
+    /// spec.rotors[1].mass = -7.6;
+    /// spec.body.mass = 0.0;
+    /// match spec.validate() {
+    ///     Err(vibrosync::Error::Invalid(errors)) => {
+    ///         let lines: Vec<String> = errors.iter().map(|e| e.to_string()).collect();
+    ///         assert!(lines.contains(&"body.mass: must be > 0, got 0".to_string()));
+    ///         assert!(lines.contains(&"rotor[1].mass: must be > 0, got -7.6".to_string()));
+    ///     }
+    ///     other => panic!("expected the two violations, got {other:?}"),
+    /// }
+    /// # Ok::<(), vibrosync::Error>(())
+    /// ```
     pub fn validate(&self) -> Result<Model> {
         let spec = self;
         let mut c = Checker {
