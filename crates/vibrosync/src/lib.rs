@@ -53,7 +53,7 @@
 //!
 //! | layer | modules | may use |
 //! |---|---|---|
-//! | bottom | [`units`], [`error`], `fastmath` (internal: sin and cos of the rotor angles), [`provenance`] | nothing (provenance: units) |
+//! | bottom | [`units`], [`error`], `fastmath` (internal: sin and cos of the rotor angles), [`provenance`], [`field_check`] | nothing (provenance: units; field_check: error, provenance) |
 //! | format | [`spec`] | error |
 //! | motors | [`motor`] (one file per kind) | units, error, provenance, spec, fastmath |
 //! | machine | [`model`] (machine, run, validation, variants) | the above |
@@ -75,6 +75,7 @@ pub mod design;
 pub mod dynamics;
 pub mod error;
 pub(crate) mod fastmath;
+pub mod field_check;
 pub mod integrator;
 pub mod model;
 pub mod motor;

@@ -13,15 +13,34 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("fastmath", &[]),
     // Where each resolved parameter came from (plain data).
     ("provenance", &["units"]),
+    // Collecting violations and resolved parameters.
+    ("field_check", &["error", "provenance"]),
     // The scenario format.
     ("spec", &["error"]),
     // The motor kinds: their parameters, equations and validation.
     (
         "motor",
-        &["units", "error", "fastmath", "provenance", "spec"],
+        &[
+            "units",
+            "error",
+            "fastmath",
+            "provenance",
+            "field_check",
+            "spec",
+        ],
     ),
     // The validated machine and run.
-    ("model", &["units", "error", "provenance", "spec", "motor"]),
+    (
+        "model",
+        &[
+            "units",
+            "error",
+            "provenance",
+            "field_check",
+            "spec",
+            "motor",
+        ],
+    ),
     ("scenarios", &["error", "spec", "model"]),
     // Numerical integration knows nothing of the machine.
     ("integrator", &["error"]),

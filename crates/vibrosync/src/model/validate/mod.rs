@@ -11,68 +11,13 @@ mod run;
 mod schedule;
 mod solver;
 
-use super::{Machine, Model, Resolved, Run, Source};
-use crate::error::{Error, FieldError, Result};
+use super::{Machine, Model, Run};
+use crate::error::{Error, Result};
 use crate::spec::Spec;
 
-/// Collects field errors during validation.
-pub(super) struct Checker {
-    pub(super) errors: Vec<FieldError>,
-    /// Every resolved parameter, in the order the sections note them.
-    pub(super) resolved: Vec<Resolved>,
-}
-
-impl Checker {
-    pub(super) fn err(
-        &mut self,
-        path: impl Into<String>,
-        value: impl ToString,
-        rule: impl Into<String>,
-    ) {
-        self.errors.push(FieldError {
-            path: path.into(),
-            value: value.to_string(),
-            rule: rule.into(),
-        });
-    }
-    pub(super) fn finite(&mut self, path: &str, v: f64) -> bool {
-        if !v.is_finite() {
-            self.err(path, v, "must be a finite number");
-            false
-        } else {
-            true
-        }
-    }
-    pub(super) fn positive(&mut self, path: &str, v: f64) {
-        if self.finite(path, v) && v <= 0.0 {
-            self.err(path, v, "must be > 0");
-        }
-    }
-    pub(super) fn non_negative(&mut self, path: &str, v: f64) {
-        if self.finite(path, v) && v < 0.0 {
-            self.err(path, v, "must be >= 0");
-        }
-    }
-    /// Records a resolved parameter for the summary.
-    pub(super) fn note(&mut self, name: &str, value: f64, unit: &str, source: Source, note: &str) {
-        self.resolved.push(Resolved {
-            name: name.to_string(),
-            value,
-            unit: unit.to_string(),
-            source,
-            note: note.to_string(),
-        })
-    }
-}
-
-/// [`Source::Scenario`] when the field was given, else [`Source::Default`].
-pub(super) fn src(given: bool) -> Source {
-    if given {
-        Source::Scenario
-    } else {
-        Source::Default
-    }
-}
+use crate::field_check::src;
+/// The collector of the violations and resolved parameters (shared with the motor kinds).
+use crate::field_check::Check as Checker;
 
 impl Spec {
     /// Checks every rule and builds the [`Model`]. All violations are reported together, each
@@ -94,10 +39,7 @@ impl Spec {
     /// ```
     pub fn validate(&self) -> Result<Model> {
         let spec = self;
-        let mut c = Checker {
-            errors: Vec::new(),
-            resolved: Vec::new(),
-        };
+        let mut c = Checker::default();
         let sample_rate = run::duration_and_sampling(&mut c, spec);
         let gravity = run::gravity(&mut c, spec);
         let body = body::body(&mut c, &spec.body);

@@ -32,7 +32,7 @@ pub(super) fn motors(c: &mut Checker, specs: &[MotorSpec]) -> Vec<Motor> {
         let mut how = crate::motor::Check::default();
         let model = crate::motor::model_from_spec(m, &params, &p, &mut how);
         c.errors.append(&mut how.errors);
-        for r in how.notes.iter().chain(&fields.notes) {
+        for r in how.resolved.iter().chain(&fields.resolved) {
             c.note(&r.name, r.value, &r.unit, r.source, &r.note);
         }
         motors.push(Motor {
