@@ -245,8 +245,20 @@ pub fn simulation_panel(model: &Model, result: &SimulationResult, out: &Path) ->
             })
             .collect()
     };
+    // What the current is depends on the motor kind (the trajectory's current column).
+    let kinds: std::collections::BTreeSet<&str> = model
+        .machine()
+        .motors()
+        .iter()
+        .map(|m| m.params.kind_name())
+        .collect();
+    let current_title = match kinds.into_iter().collect::<Vec<_>>().as_slice() {
+        ["induction"] => "stator current (RMS)",
+        ["dc"] => "armature current",
+        _ => "motor current (induction: stator RMS; dc: armature)",
+    };
     panels.push(Panel {
-        title: "stator current (RMS)".into(),
+        title: current_title.into(),
         x_label: time.clone(),
         y_label: "current I (A)".into(),
         series: per_motor(&|s, k| tr.current(s, k)),
