@@ -1,9 +1,9 @@
 """The paper-fig9 machine of vibrosync, re-implemented in plain Python for the peer benchmarks.
 
 Transcribed from the Rust code (crates/vibrosync/src/): `Dynamics::rhs`, `full_body_mass`,
-`apply_switch` and `initial_state` (dynamics.rs); `MotorParams::flux_derivative`, `currents`
-and `open_stator_flux` (induction_motor.rs); the derived rotor positions and inertias and the
-defaults (model.rs); the scenario scenarios/paper-fig9.toml. The energy accumulators of the
+`apply_switch` and `initial_state` (dynamics.rs); `InductionPrepared::dq`, `currents`
+and `open_stator_flux` (motor/induction.rs); the derived rotor positions and inertias and the
+defaults (model/machine.rs, model/run.rs, model/validate/); the scenario scenarios/paper-fig9.toml. The energy accumulators of the
 Rust state are left out.
 
 State (20 entries, the order of vibrosync's layout without the accumulators):
@@ -26,7 +26,7 @@ PHI = (8, 9)
 OMEGA = (10, 11)
 FLUX = (12, 16)
 
-# vibrosync's `FRICTION_SPEED` (model.rs): friction torque T_f tanh(omega / 0.5 rad/s).
+# vibrosync's `FRICTION_SPEED` (model/machine.rs): friction torque T_f tanh(omega / 0.5 rad/s).
 FRICTION_SPEED = 0.5
 
 # The schedule of paper-fig9: (t, motor index, on).
@@ -39,7 +39,7 @@ def paper_fig9():
     """The parameters of scenarios/paper-fig9.toml with vibrosync's derivations, as a dict."""
     body_mass = 230.0
     j_psi, j_theta = 67.0, 67.0
-    # model.rs: position[2] = axial_r_psi * l_psi, l_psi = sqrt(J_psi / M).
+    # model/validate/rotor.rs: position[2] = axial_r_psi * l_psi, l_psi = sqrt(J_psi / M).
     l_psi = math.sqrt(j_psi / body_mass)
     rotors = []
     for r_psi in (0.6, -0.6):
@@ -133,7 +133,7 @@ def initial_state(p):
 
 def open_stator_flux(p, k, y):
     """dynamics.rs `apply_switch` for an off event: the stator flux that makes the stator
-    current zero for the present rotor flux (induction_motor.rs `open_stator_flux`)."""
+    current zero for the present rotor flux (motor/induction.rs `open_stator_flux`)."""
     m = p["motors"][k]
     o = FLUX[k]
     kk = m["lm"] / m["lr"]
@@ -327,7 +327,7 @@ def rhs_write(y, dy, on1, on2, P):
 
 
 def intervals():
-    """The schedule intervals: [0, 3], [3, 30], [30, 40] (model.rs `event_times`)."""
+    """The schedule intervals: [0, 3], [3, 30], [30, 40] (model/run.rs `event_times`)."""
     ts = sorted({t for t, _, _ in SCHEDULE if 0.0 < t < DURATION})
     b = [0.0] + ts + [DURATION]
     return list(zip(b[:-1], b[1:]))
@@ -359,7 +359,7 @@ def _wrap_360(a):
     return 0.0 if w >= 360.0 else w
 
 
-# model.rs DEFAULT_MAX_DRIFT_DEG and DEFAULT_MAX_SPREAD_DEG (paper-fig9 sets no [analysis]):
+# model/run.rs DEFAULT_MAX_DRIFT_DEG and DEFAULT_MAX_SPREAD_DEG (paper-fig9 sets no [analysis]):
 # a window is synchronized when the phase difference drifts by at most 5 deg over it (least-
 # squares slope times its length) and spans at most 90 deg peak to peak.
 MAX_DRIFT_DEG = 5.0

@@ -156,3 +156,48 @@ fn a_directory_given_as_an_output_file_is_refused_and_nothing_is_left_behind() {
     assert_eq!(left, vec![std::ffi::OsString::from("sub")]);
     let _ = std::fs::remove_dir_all(&base);
 }
+
+#[test]
+fn an_rtol_override_is_recorded_in_the_summary() {
+    let out = temp_dir("rtol");
+    let st = bin()
+        .args([
+            "simulate",
+            "paper-fig9",
+            "--summary-only",
+            "--rtol",
+            "1e-9",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let rtol = v["parameters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == "solver.rtol")
+        .expect("solver.rtol listed")
+        .clone();
+    assert_eq!(rtol["value"], 1e-9);
+    assert_eq!(rtol["source"], "override");
+    assert_eq!(rtol["note"], "set by --rtol");
+    assert_eq!(v["solver"]["rtol"], 1e-9);
+    assert_eq!(v["variants"], serde_json::json!(["set by --rtol"]));
+    // The method is unchanged, and keeps its record.
+    let method = v["parameters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == "solver.method")
+        .unwrap()
+        .clone();
+    assert_eq!(method["source"], "default");
+}

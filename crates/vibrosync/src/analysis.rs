@@ -73,8 +73,12 @@ pub struct Summary {
     pub scenario: String,
     /// Scenario description.
     pub description: String,
-    /// Every parameter as resolved, with its source (scenario, default, derived).
+    /// Every parameter as resolved, with its source (scenario, default, derived, override).
     pub parameters: Vec<Resolved>,
+    /// The variants of the scenario this run used, in order ([`Model::variants`]; absent for a
+    /// scenario as written).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub variants: Vec<String>,
     /// Derived quantities of the machine (natural frequencies, damping ratios, r_psi, ...).
     pub derived: BTreeMap<String, f64>,
     /// One entry per schedule interval.
@@ -306,6 +310,7 @@ pub fn analyze_run(model: &Model, result: &SimulationResult, wall_seconds: f64) 
         scenario: model.name().to_string(),
         description: model.machine().description().to_string(),
         parameters: model.resolved().to_vec(),
+        variants: model.variants().to_vec(),
         derived: derived_quantities(model),
         windows: analyze_windows(model, &result.trajectory),
         energy: result.energy,

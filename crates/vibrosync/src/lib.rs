@@ -51,18 +51,26 @@
 //! Each module uses only the modules of the layers below it (a test, `tests/layering.rs`,
 //! reads the sources and keeps it so):
 //!
-//! | layer | modules | may use |
+//! | layer | module | may use |
 //! |---|---|---|
-//! | bottom | [`units`], [`error`], `fastmath` (internal: sin and cos of the rotor angles), [`provenance`], [`field_check`] | nothing (provenance: units; field_check: error, provenance) |
+//! | bottom | [`units`], [`error`], `fastmath` (internal: sin and cos of the rotor angles) | nothing |
+//! | | [`provenance`] | units |
+//! | | [`field_check`] | error, provenance |
 //! | format | [`spec`] | error |
-//! | motors | [`motor`] (one file per kind) | units, error, provenance, spec, fastmath |
-//! | machine | [`model`] (machine, run, validation, variants) | the above |
+//! | motors | [`motor`] (one file per kind) | provenance, field_check, spec |
+//! | machine | [`model`] (machine, run, validation, variants) | error, provenance, field_check, spec, motor |
 //! | | [`scenarios`] | error, spec, model |
-//! | numerics | [`integrator`] | error only: it knows nothing of the machine |
-//! | equations | [`dynamics`] | model, motor, integrator (its traits), units, fastmath |
-//! | theory | [`theory`] | model, motor, spec, scenarios, units: never the simulator |
-//! | time domain | [`simulate`], then [`analysis`] and [`trajectory_table`] | dynamics, integrator, model, motor, units |
-//! | applications | [`bench`](mod@bench), [`check`], [`design`], [`sweep`] | everything below |
+//! | numerics | [`integrator`] | error: it knows nothing of the machine |
+//! | equations | [`dynamics`] | fastmath, model, motor |
+//! | theory | [`theory`] | units, error, model, motor, scenarios: never the simulator |
+//! | time domain | [`simulate`] | error, model, integrator, dynamics |
+//! | | [`analysis`], [`trajectory_table`] | units, model, dynamics, simulate |
+//! | applications | [`bench`](mod@bench) | units, error, model, integrator, dynamics, simulate, analysis |
+//! | | [`check`] | units, error, spec, model, simulate, analysis, theory |
+//! | | [`design`] | units, model, theory, check |
+//! | | [`sweep`] | units, error, spec, model, scenarios, dynamics, simulate, analysis, theory |
+//!
+//! (Unit tests inside a module may use any module.)
 //!
 //! The motor kinds sit below the model because the machine holds their parameters (the
 //! scenario format lists each kind's fields, [`spec::MOTOR_KIND_FIELDS`]); the theory sits

@@ -147,8 +147,10 @@ pub struct MotorSpec {
     /// `induction` (default) or `dc`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kind: Option<String>,
-    /// `dynamic` (electrical states integrated; default) or `quasi-static` (steady electrical
-    /// state at the instantaneous speed: eq. 18 for the induction motor).
+    /// `dynamic` (electrical states integrated; the default, except for a DC motor with
+    /// `armature_inductance = 0`, which has no current state and defaults to `quasi-static`) or
+    /// `quasi-static` (steady electrical state at the instantaneous speed: eq. 18 for the
+    /// induction motor).
     #[serde(default)]
     pub model: Option<String>,
     /// Induction: R_s, stator resistance, ohm.
@@ -331,7 +333,7 @@ pub struct PointSpec {
 #[serde(deny_unknown_fields)]
 pub struct SolverSpec {
     /// `dop853` (Dormand–Prince 8(5,3), default), `dp54` (Dormand–Prince 5(4)), `ark436`
-    /// (Kennedy & Carpenter's IMEX pair, motor fluxes implicit) or `rk4` (fixed-step oracle).
+    /// (Kennedy & Carpenter's IMEX pair, the motors' electrical states implicit) or `rk4` (fixed-step oracle).
     #[serde(default)]
     pub method: Option<String>,
     /// Relative tolerance; the default depends on the method: 1e-10 for dop853, 1e-9 for dp54,

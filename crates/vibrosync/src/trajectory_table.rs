@@ -3,7 +3,8 @@
 //!
 //! Columns, in order: time; per rotor its angle and speed; the phase differences
 //! phi_1 - phi_k; the active body coordinates; the displacement (x, y, z) of every named point;
-//! per motor its electromagnetic torque and stator RMS current.
+//! per motor its electromagnetic torque and current (induction: stator RMS; DC: |armature
+//! current|).
 
 use crate::dynamics::point_displacement;
 use crate::model::Model;
@@ -128,6 +129,19 @@ impl TrajectoryTable {
     /// Writes the table as CSV: a header line of `name_unit`, then one line per sample, each
     /// column in its [`NumberFormat`], no quoting (no field contains a separator).
     pub fn write_csv<W: Write>(&self, mut w: W) -> io::Result<()> {
+        // A table built by hand may have columns of different lengths: refuse it, naming the
+        // column, rather than index past the end.
+        if let Some(c) = self.columns.iter().find(|c| c.values.len() != self.len()) {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                format!(
+                    "column {} has {} values, the first column {}",
+                    c.header(),
+                    c.values.len(),
+                    self.len()
+                ),
+            ));
+        }
         let head: Vec<String> = self.columns.iter().map(Column::header).collect();
         let mut line = head.join(",");
         line.push('\n');
@@ -210,6 +224,17 @@ mod tests {
         assert_eq!(t.column("p5_y_m").unwrap().values, vec![0.0, -4e-3]);
         assert!(t.column("speed3_rpm").is_none());
         assert!(t.columns.iter().all(|c| c.values.len() == 2));
+    }
+
+    #[test]
+    fn a_table_with_a_short_column_is_refused_not_a_panic() {
+        let mut t = table();
+        t.columns[3].values.pop();
+        let mut out = Vec::new();
+        let e = t.write_csv(&mut out).unwrap_err();
+        assert_eq!(e.kind(), std::io::ErrorKind::InvalidInput);
+        assert!(e.to_string().contains("has 1 values"), "{e}");
+        assert!(out.is_empty(), "nothing written");
     }
 }
 

@@ -18,63 +18,26 @@ const ALLOWED: &[(&str, &[&str])] = &[
     // The scenario format.
     ("spec", &["error"]),
     // The motor kinds: their parameters, equations and validation.
-    (
-        "motor",
-        &[
-            "units",
-            "error",
-            "fastmath",
-            "provenance",
-            "field_check",
-            "spec",
-        ],
-    ),
+    ("motor", &["provenance", "field_check", "spec"]),
     // The validated machine and run.
     (
         "model",
-        &[
-            "units",
-            "error",
-            "provenance",
-            "field_check",
-            "spec",
-            "motor",
-        ],
+        &["error", "provenance", "field_check", "spec", "motor"],
     ),
     ("scenarios", &["error", "spec", "model"]),
     // Numerical integration knows nothing of the machine.
     ("integrator", &["error"]),
     // Equations of motion.
-    (
-        "dynamics",
-        &["units", "error", "fastmath", "model", "motor", "integrator"],
-    ),
+    ("dynamics", &["fastmath", "model", "motor"]),
     // The averaged theory: the machine, never the simulator.
-    (
-        "theory",
-        &["units", "error", "spec", "model", "motor", "scenarios"],
-    ),
+    ("theory", &["units", "error", "model", "motor", "scenarios"]),
     // Time-domain simulation and its analysis.
-    (
-        "simulate",
-        &["units", "error", "model", "motor", "integrator", "dynamics"],
-    ),
-    (
-        "analysis",
-        &[
-            "units",
-            "error",
-            "provenance",
-            "model",
-            "motor",
-            "dynamics",
-            "simulate",
-        ],
-    ),
+    ("simulate", &["error", "model", "integrator", "dynamics"]),
+    ("analysis", &["units", "model", "dynamics", "simulate"]),
     // The sampled run as a table of named columns with units (CSV).
     (
         "trajectory_table",
-        &["units", "error", "model", "dynamics", "simulate"],
+        &["units", "model", "dynamics", "simulate"],
     ),
     // Applications on top.
     (
@@ -83,7 +46,6 @@ const ALLOWED: &[(&str, &[&str])] = &[
             "units",
             "error",
             "model",
-            "scenarios",
             "integrator",
             "dynamics",
             "simulate",
@@ -93,20 +55,10 @@ const ALLOWED: &[(&str, &[&str])] = &[
     (
         "check",
         &[
-            "units",
-            "error",
-            "provenance",
-            "spec",
-            "model",
-            "simulate",
-            "analysis",
-            "theory",
+            "units", "error", "spec", "model", "simulate", "analysis", "theory",
         ],
     ),
-    (
-        "design",
-        &["units", "error", "model", "analysis", "theory", "check"],
-    ),
+    ("design", &["units", "model", "theory", "check"]),
     (
         "sweep",
         &[
@@ -140,7 +92,10 @@ fn crate_uses(text: &str) -> BTreeSet<String> {
                 .chars()
                 .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
                 .collect();
-            if !name.is_empty() {
+            if name.is_empty() {
+                // `use crate::{a, b}` would hide its modules from this test.
+                out.insert("{".to_string());
+            } else {
                 out.insert(name);
             }
             rest = after;
@@ -189,6 +144,13 @@ fn every_module_uses_only_the_layers_below_it() {
         };
         let text = std::fs::read_to_string(f).unwrap();
         for used in crate_uses(&text) {
+            if used == "{" {
+                violations.push(format!(
+                    "{}: `use crate::{{...}}` hides which modules it uses: name each path",
+                    rel.display()
+                ));
+                continue;
+            }
             let is_root_reexport =
                 ["Error", "Result", "FieldError", "Model", "Spec"].contains(&used.as_str());
             let target = match used.as_str() {
@@ -218,6 +180,7 @@ fn the_checker_sees_uses_and_skips_comments() {
     let text = "use crate::model::Model;\n/// [`crate::simulate::simulate`]\nlet x = crate::units::rpm(1.0); // crate::theory\n#[cfg(test)]\nuse crate::sweep;\n";
     let got: Vec<String> = crate_uses(text).into_iter().collect();
     assert_eq!(got, ["model", "units"]);
+    assert!(crate_uses("use crate::{model, spec};").contains("{"));
 }
 
 #[test]
@@ -231,4 +194,48 @@ fn the_table_is_acyclic_and_names_only_known_modules() {
             assert!(j < i, "{m} may use {d}, which is not listed before it");
         }
     }
+}
+
+#[test]
+fn the_crate_docs_show_the_same_layers() {
+    let lib =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("src/lib.rs")).unwrap();
+    let rows: Vec<&str> = lib
+        .lines()
+        .skip_while(|l| !l.starts_with("//! | layer | module | may use |"))
+        .skip(2)
+        .take_while(|l| l.starts_with("//! |"))
+        .collect();
+    assert!(rows.len() > 10, "the layer table of lib.rs was not found");
+    let mut documented: Vec<(String, BTreeSet<String>)> = Vec::new();
+    for row in rows {
+        let cells: Vec<&str> = row.trim_start_matches("//! ").split('|').collect();
+        // | layer | modules | may use |: the module names are the backticked words.
+        let modules: Vec<String> = cells[2]
+            .split('`')
+            .skip(1)
+            .step_by(2)
+            .map(|m| m.to_string())
+            .collect();
+        let uses: BTreeSet<String> = cells[3]
+            .split(':')
+            .next()
+            .unwrap()
+            .split(',')
+            .map(|u| u.trim().to_string())
+            .filter(|u| !u.is_empty() && u != "nothing")
+            .collect();
+        for m in modules {
+            documented.push((m, uses.clone()));
+        }
+    }
+    for (m, allowed) in ALLOWED {
+        let doc = documented
+            .iter()
+            .find(|(d, _)| d == m)
+            .unwrap_or_else(|| panic!("lib.rs's layer table lacks `{m}`"));
+        let allowed: BTreeSet<String> = allowed.iter().map(|a| a.to_string()).collect();
+        assert_eq!(doc.1, allowed, "lib.rs's layer table for `{m}`");
+    }
+    assert_eq!(documented.len(), ALLOWED.len(), "{documented:?}");
 }

@@ -530,3 +530,22 @@ fn the_run_reads_its_intervals_from_the_schedule() {
     assert_eq!(run.motors_on_at(30.0), vec![true, false]);
     assert_eq!(run.n_samples(), 40_001);
 }
+
+#[test]
+fn a_variant_of_a_text_setting_keeps_its_text() {
+    let model = fig9().validate().unwrap();
+    let v = model
+        .variant("faster method", |s| {
+            s.solver.get_or_insert_with(Default::default).method = Some("dp54".into());
+        })
+        .unwrap();
+    let (value, source, note) = resolved(&v, "solver.method");
+    assert!(value.is_nan());
+    assert_eq!(source, Source::Override);
+    assert_eq!(note, "dp54 (faster method)");
+    // The method's default tolerance follows it and is recorded as changed by the variant.
+    assert_eq!(
+        resolved(&v, "solver.rtol"),
+        (1e-9, Source::Override, "faster method".to_string())
+    );
+}

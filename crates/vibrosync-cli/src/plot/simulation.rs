@@ -245,20 +245,17 @@ pub fn simulation_panel(model: &Model, result: &SimulationResult, out: &Path) ->
             })
             .collect()
     };
-    // What the current is depends on the motor kind (the trajectory's current column).
-    let kinds: std::collections::BTreeSet<&str> = model
+    // What the current is depends on the motor kinds (the trajectory's current column).
+    let mut names: Vec<&str> = model
         .machine()
         .motors()
         .iter()
-        .map(|m| m.params.kind_name())
+        .map(|m| m.params.current_name())
         .collect();
-    let current_title = match kinds.into_iter().collect::<Vec<_>>().as_slice() {
-        ["induction"] => "stator current (RMS)",
-        ["dc"] => "armature current",
-        _ => "motor current (induction: stator RMS; dc: armature)",
-    };
+    names.sort_unstable();
+    names.dedup();
     panels.push(Panel {
-        title: current_title.into(),
+        title: names.join("; "),
         x_label: time.clone(),
         y_label: "current I (A)".into(),
         series: per_motor(&|s, k| tr.current(s, k)),

@@ -71,8 +71,11 @@ impl Model {
 
     /// A variant of this model: `edit` changes a copy of the scenario, which is validated again
     /// exactly as a file would be. Every resolved parameter whose value or note the edit
-    /// changed gets [`Source::Override`] with `what` as its note, and `what` is appended to
-    /// [`Model::variants`]. The model itself is unchanged.
+    /// changed gets [`Source::Override`] with `what` as its note (a setting written as text,
+    /// such as `solver.method`, keeps its text and gets `what` appended), and `what` is appended
+    /// to [`Model::variants`], which the run's summary lists: inputs that are not resolved
+    /// parameters (the schedule, initial angles, `solver.step`) are recorded there only. The
+    /// model itself is unchanged.
     ///
     /// ```
     /// let model = vibrosync::scenarios::builtin("paper-fig9")?.validate()?;
@@ -99,7 +102,12 @@ impl Model {
             });
             if !unchanged {
                 p.source = Source::Override;
-                p.note = what.to_string();
+                // A text setting (value NaN) shows its note as its value: keep it.
+                p.note = if p.value.is_nan() {
+                    format!("{} ({what})", p.note)
+                } else {
+                    what.to_string()
+                };
             } else if let Some(o) = self.resolved.iter().find(|o| o.name == p.name) {
                 // Unchanged by this edit: keep the record it had, earlier overrides included.
                 p.source = o.source;

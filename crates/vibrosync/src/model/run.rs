@@ -49,7 +49,7 @@ pub enum Method {
     Dop853,
     /// Classical fixed-step Runge–Kutta 4 (test oracle).
     Rk4,
-    /// Kennedy & Carpenter's IMEX pair `ARK4(3)6L[2]SA` with the motor fluxes implicit, step
+    /// Kennedy & Carpenter's IMEX pair `ARK4(3)6L[2]SA` with the motors' electrical states (induction fluxes, DC armature currents) implicit, step
     /// control and order-3 dense output.
     Ark436,
 }

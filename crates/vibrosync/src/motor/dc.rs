@@ -64,6 +64,7 @@ impl Kind for DcParams {
         scale: 1.0,
     }];
     const NO_LOAD_SPEED_NAME: &'static str = "no-load speed";
+    const CURRENT_NAME: &'static str = "armature current";
     const NO_LOAD_SPEED_KEY: &'static str = "no_load_speed";
     type Prepared = DcPrepared;
 

@@ -177,6 +177,7 @@ impl Kind for InductionParams {
         },
     ];
     const NO_LOAD_SPEED_NAME: &'static str = "synchronous speed";
+    const CURRENT_NAME: &'static str = "stator current (RMS)";
     const NO_LOAD_SPEED_KEY: &'static str = "synchronous_speed";
     type Prepared = InductionPrepared;
 
@@ -660,7 +661,7 @@ mod tests {
         (d, torque, power)
     }
 
-    /// The dq equations as `MotorParams::flux_derivative` wrote them out (currents by division,
+    /// The dq equations as the former `MotorParams::flux_derivative` wrote them out (currents by division,
     /// T_e = 1.5 n_p psi_s x i_s), verbatim: the reference the folded constants must agree with.
     fn reference_dq(
         m: &InductionParams,

@@ -9,8 +9,11 @@
 //! rest of the library ([`crate::dynamics`], [`crate::simulate`], [`crate::theory`],
 //! [`crate::model`]) uses only these two enums and never branches on the kind.
 //!
-//! Adding a kind: its file (an implementation of both traits), one line in `kinds!`, and its
-//! fields in [`crate::spec::MotorSpec`] (the scenario's `[[motor]]` table is one flat table).
+//! Adding a kind: its file (an implementation of both traits), one line in `kinds!`, and, in
+//! the scenario format ([`crate::spec`]), its fields in [`crate::spec::MotorSpec`] and in
+//! [`crate::spec::MotorSpec::kind_fields`], its field list (`*_MOTOR_FIELDS`) and one entry
+//! in [`crate::spec::MOTOR_KIND_FIELDS`] (the `[[motor]]` table is one flat table; a test keeps
+//! the format's list of kinds and `kinds!` equal).
 //!
 //! Every kind has the two time-domain models of [`MotorModel`]: `Dynamic` integrates its
 //! electrical states ([`Kind::STATES`]); `QuasiStatic` has none and uses the steady state of
@@ -77,6 +80,8 @@ pub trait Kind: Copy + PartialEq + Debug + Serialize {
     const STATES: &'static [StateInfo];
     /// What [`Kind::no_load_speed`] is called in messages ("synchronous speed").
     const NO_LOAD_SPEED_NAME: &'static str;
+    /// What the reported current of the kind is ("stator current (RMS)").
+    const CURRENT_NAME: &'static str;
     /// Its key in the summary's derived values ("synchronous_speed": `motor[k].<key>_rpm`).
     const NO_LOAD_SPEED_KEY: &'static str;
     /// Constants folded for the right-hand side.
@@ -277,6 +282,12 @@ macro_rules! kinds {
                     $((MotorModel::Dynamic, MotorParams::$variant(_)) => {
                         <$params as Kind>::STATES
                     })+
+                }
+            }
+            /// [`Kind::CURRENT_NAME`].
+            pub fn current_name(&self) -> &'static str {
+                match self {
+                    $(MotorParams::$variant(_) => <$params as Kind>::CURRENT_NAME,)+
                 }
             }
             /// [`Kind::NO_LOAD_SPEED_NAME`].
