@@ -191,7 +191,7 @@ pub fn simulated_check(model: &Model) -> Result<(SimulatedCheck, CheckRuns)> {
             reason: "no window".into(),
         })?;
     // Motion types (circle, cone) mean something for the paper's geometry only.
-    let paper_geometry = crate::theory::Machine::from_model(model).is_ok();
+    let paper_geometry = crate::theory::TwoRotorMachine::from_model(model).is_ok();
     let motion_of = |w: &WindowSummary| {
         if paper_geometry && w.synchronized == Some(true) {
             w.phase_deg.first().map(|&p| Motion::of(p))

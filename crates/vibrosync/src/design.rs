@@ -5,7 +5,7 @@
 
 use crate::check::SimulatedCheck;
 use crate::model::Model;
-use crate::theory::{self, Configuration, Machine, Motion, Options};
+use crate::theory::{self, Configuration, Motion, Options, TwoRotorMachine};
 use serde::Serialize;
 
 /// A boundary of the design space found along one design parameter.
@@ -87,7 +87,7 @@ fn motion_name(m: Motion) -> &'static str {
 }
 
 /// The stable motion along r_psi (or eta) for a machine: `None` where no stable state exists.
-fn stable_motion(m: &Machine, on: [bool; 2], opts: &Options) -> Option<(Motion, f64)> {
+fn stable_motion(m: &TwoRotorMachine, on: [bool; 2], opts: &Options) -> Option<(Motion, f64)> {
     let c = theory::configuration(m, on, opts);
     c.stable().map(|s| (s.motion, s.quantities.two_alpha_deg))
 }
@@ -139,7 +139,7 @@ fn scan(
 }
 
 fn theory_findings(model: &Model, sim: &SimulatedCheck) -> TheoryFindings {
-    let machine = match Machine::from_model(model) {
+    let machine = match TwoRotorMachine::from_model(model) {
         Ok(m) => m,
         Err(e) => {
             let t = format!("The averaged theory does not apply to this machine ({e}); only the time-domain answers below hold.");

@@ -2,7 +2,7 @@
 //! a computation that does not use the formula it checks.
 
 use std::f64::consts::PI;
-use vibrosync::theory::{self, Branch, Formulas, Machine, Options};
+use vibrosync::theory::{self, Branch, Formulas, Options, TwoRotorMachine};
 
 fn paper_model(r_psi: f64, eta: f64) -> vibrosync::Model {
     let mut spec = vibrosync::scenarios::builtin("paper-fig9").unwrap();
@@ -12,12 +12,12 @@ fn paper_model(r_psi: f64, eta: f64) -> vibrosync::Model {
     spec.validate().unwrap()
 }
 
-fn paper_machine(r_psi: f64, eta: f64) -> Machine {
-    Machine::from_model(&paper_model(r_psi, eta)).unwrap()
+fn paper_machine(r_psi: f64, eta: f64) -> TwoRotorMachine {
+    TwoRotorMachine::from_model(&paper_model(r_psi, eta)).unwrap()
 }
 
 /// A machine with every parameter different, so that no symmetry hides an error.
-fn odd_machine() -> Machine {
+fn odd_machine() -> TwoRotorMachine {
     let mut m = paper_machine(0.7, 0.7);
     m.stiffness = [150e3, 175e3, 41e3, 52e3];
     m.damping = [300.0, 240.0, 95.0, 60.0];
@@ -45,7 +45,7 @@ fn cexp(t: f64) -> C {
 /// frequency omega), put into the load terms of the last two lines and averaged numerically
 /// over one period of phi.
 fn averaged_load(
-    m: &Machine,
+    m: &TwoRotorMachine,
     omega: f64,
     two_alpha: f64,
     eps: [f64; 2],

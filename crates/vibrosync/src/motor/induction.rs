@@ -77,9 +77,9 @@ impl InductionParams {
         [k * psi[2], k * psi[3], psi[2], psi[3]]
     }
 
-    /// Steady state of the dq model at constant mechanical speed `omega_m` (complex phasor
-    /// solution of the flux equations with d/dt = 0): torque and stator RMS current.
-    pub fn steady_state(&self, omega_m: f64) -> MotorOutput {
+    /// The steady-state phasors at constant mechanical speed `omega_m`: the complex solution
+    /// of the flux equations with d/dt = 0, as (u_s, i_s, i_r) with u_s = (sqrt(2) U, 0).
+    fn steady_phasors(&self, omega_m: f64) -> (Complex, Complex, Complex) {
         // Complex arithmetic by hand: (re, im).
         let ws = self.omega_s;
         let wsl = ws - self.pole_pairs * omega_m;
@@ -90,6 +90,13 @@ impl InductionParams {
         let u = (std::f64::consts::SQRT_2 * self.voltage_rms, 0.0);
         let is = cdiv(u, z);
         let ir = cmul(g, is);
+        (u, is, ir)
+    }
+
+    /// Steady state of the dq model at constant mechanical speed `omega_m`
+    /// (the phasor solution with d/dt = 0): torque, stator RMS current and powers.
+    pub fn steady_state(&self, omega_m: f64) -> MotorOutput {
+        let (u, is, ir) = self.steady_phasors(omega_m);
         let psis = cadd(cmul((self.ls, 0.0), is), cmul((self.lm, 0.0), ir));
         let torque = 1.5 * self.pole_pairs * (psis.0 * is.1 - psis.1 * is.0);
         let is2 = is.0 * is.0 + is.1 * is.1;
@@ -105,12 +112,7 @@ impl InductionParams {
     /// Steady-state flux linkages at constant speed (the initial state of a motor switched on
     /// at that speed is not this; it is used by tests and by the theory).
     pub fn steady_fluxes(&self, omega_m: f64) -> [f64; 4] {
-        let ws = self.omega_s;
-        let wsl = ws - self.pole_pairs * omega_m;
-        let g = cdiv((0.0, -wsl * self.lm), (self.rr, wsl * self.lr));
-        let z = cadd((self.rs, ws * self.ls), cmul((0.0, ws * self.lm), g));
-        let is = cdiv((std::f64::consts::SQRT_2 * self.voltage_rms, 0.0), z);
-        let ir = cmul(g, is);
+        let (_, is, ir) = self.steady_phasors(omega_m);
         let psis = cadd(cmul((self.ls, 0.0), is), cmul((self.lm, 0.0), ir));
         let psir = cadd(cmul((self.lm, 0.0), is), cmul((self.lr, 0.0), ir));
         [psis.0, psis.1, psir.0, psir.1]
@@ -548,6 +550,9 @@ impl Prepared for InductionPrepared {
         }
     }
 }
+
+/// A complex number as (re, im).
+type Complex = (f64, f64);
 
 /// Complex product, sum, quotient, difference, real scaling and reciprocal on (re, im) pairs.
 #[inline]

@@ -98,7 +98,7 @@ impl Region {
 /// at the stable state (or, without one, the first steady state); with no steady state at all it
 /// is the best over the operating range, 1 / min |T_D / T_C|.
 pub fn evaluate(model: &Model, on: &[bool]) -> Result<TheoryPoint, String> {
-    let machine = theory::Machine::from_model(model).map_err(|e| e.to_string())?;
+    let machine = theory::TwoRotorMachine::from_model(model).map_err(|e| e.to_string())?;
     let er_on = [
         on.get(model.machine().rotors()[0].motor)
             .copied()

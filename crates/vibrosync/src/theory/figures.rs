@@ -4,10 +4,10 @@
 //! speed) with both motors on, so that it depends on the dimensionless parameters r_m, eta
 //! and r_psi only through W_c, W_s, W_c0, W_s0 and the motor stiffness, as in the paper's
 //! Section 4 (which treats mu_i as constant). A machine for (r_m, eta, r_psi) is the paper's
-//! rig with m0 = r_m M, m_2 = eta m0 and l0 = r_psi l_psi ([`Machine::with_dimensionless`]).
+//! rig with m0 = r_m M, m_2 = eta m0 and l0 = r_psi l_psi ([`TwoRotorMachine::with_dimensionless`]).
 //! Points beyond r_psi_max (eq. 35) are kept and flagged as not buildable.
 
-use super::{quantities, r_psi_max, residual_torques, Formulas, Machine};
+use super::{quantities, r_psi_max, residual_torques, Formulas, TwoRotorMachine};
 use serde::Serialize;
 use std::f64::consts::PI;
 
@@ -147,7 +147,13 @@ pub struct PointEval {
 }
 
 /// Evaluates the theory for the figures at one point.
-pub fn evaluate(base: &Machine, r_m: f64, eta: f64, r_psi: f64, opts: &FigureOptions) -> PointEval {
+pub fn evaluate(
+    base: &TwoRotorMachine,
+    r_m: f64,
+    eta: f64,
+    r_psi: f64,
+    opts: &FigureOptions,
+) -> PointEval {
     let m = base.with_dimensionless(r_m, eta, r_psi);
     let omega = opts.speed_rpm * 2.0 * PI / 60.0;
     let on = [true, true];
@@ -216,7 +222,7 @@ fn shades(r_m: f64, etas: &[f64], end: f64, formulas: Formulas) -> Vec<(f64, f64
 
 /// A panel of some per-point quantity over r_psi for each eta.
 fn sweep_panel(
-    base: &Machine,
+    base: &TwoRotorMachine,
     r_m: f64,
     opts: &FigureOptions,
     title: String,
@@ -301,7 +307,7 @@ pub fn fig2(opts: &FigureOptions) -> FigureData {
 }
 
 /// Fig. 3: regions of synchronization in the (r_psi, eta) plane at r_m = `opts.r_m`.
-pub fn fig3(base: &Machine, opts: &FigureOptions) -> RegionMap {
+pub fn fig3(base: &TwoRotorMachine, opts: &FigureOptions) -> RegionMap {
     // Fine in r_psi: Region III is a thin wedge around W_c = 0.
     let r_psi = grid(0.0, opts.r_psi_end, 8 * opts.points.max(3));
     let eta = grid(0.02, 1.0, 50);
@@ -350,7 +356,7 @@ pub fn fig3(base: &Machine, opts: &FigureOptions) -> RegionMap {
 }
 
 /// Fig. 4: T_C versus r_psi, panels (a) and (b) for the two r_m.
-pub fn fig4(base: &Machine, opts: &FigureOptions) -> FigureData {
+pub fn fig4(base: &TwoRotorMachine, opts: &FigureOptions) -> FigureData {
     FigureData {
         id: "fig4".into(),
         title: format!(
@@ -376,7 +382,7 @@ pub fn fig4(base: &Machine, opts: &FigureOptions) -> FigureData {
 }
 
 /// Fig. 5: the coefficient of synchronization ability zeta versus r_psi.
-pub fn fig5(base: &Machine, opts: &FigureOptions) -> FigureData {
+pub fn fig5(base: &TwoRotorMachine, opts: &FigureOptions) -> FigureData {
     let mut p = sweep_panel(
         base,
         opts.r_m,
@@ -397,7 +403,7 @@ pub fn fig5(base: &Machine, opts: &FigureOptions) -> FigureData {
 }
 
 /// Fig. 6: the stable 2alpha0 versus r_psi (NaN where there is no synchronized state).
-pub fn fig6(base: &Machine, opts: &FigureOptions) -> FigureData {
+pub fn fig6(base: &TwoRotorMachine, opts: &FigureOptions) -> FigureData {
     let mut p = sweep_panel(
         base,
         opts.r_m,
@@ -418,7 +424,7 @@ pub fn fig6(base: &Machine, opts: &FigureOptions) -> FigureData {
 }
 
 /// Fig. 7: H0', H1', H3' (eq. 28) versus r_psi at the stable state, for the two r_m.
-pub fn fig7(base: &Machine, opts: &FigureOptions) -> FigureData {
+pub fn fig7(base: &TwoRotorMachine, opts: &FigureOptions) -> FigureData {
     let mut panels = vec![];
     type Pick = fn(&PointEval) -> f64;
     let picks: [(&str, Pick); 3] = [("H0'", |e| e.h0p), ("H1'", |e| e.h1p), ("H3'", |e| e.h3p)];
@@ -445,13 +451,13 @@ pub fn fig7(base: &Machine, opts: &FigureOptions) -> FigureData {
 }
 
 /// The paper's rig (built-in scenario `paper-fig9`) as the base machine of the figures.
-pub fn paper_machine() -> crate::Result<Machine> {
+pub fn paper_machine() -> crate::Result<TwoRotorMachine> {
     let model = crate::scenarios::builtin("paper-fig9")?.validate()?;
-    Machine::from_model(&model)
+    TwoRotorMachine::from_model(&model)
 }
 
 /// All line-chart figures (2, 4, 5, 6, 7) in order.
-pub fn line_figures(base: &Machine, opts: &FigureOptions) -> Vec<FigureData> {
+pub fn line_figures(base: &TwoRotorMachine, opts: &FigureOptions) -> Vec<FigureData> {
     vec![
         fig2(opts),
         fig4(base, opts),

@@ -53,9 +53,11 @@ impl Default for Options {
     }
 }
 
-/// The parameters of a machine of the paper's geometry, in the paper's notation.
+/// The parameters of a machine of the paper's geometry (two rotors on the body's z axis), in the
+/// paper's notation: what the averaged theory works on ([`crate::model::Machine`] is the
+/// general validated machine).
 #[derive(Debug, Clone, Serialize)]
-pub struct Machine {
+pub struct TwoRotorMachine {
     /// M: body mass including the eccentric masses, kg.
     pub mass: f64,
     /// J_psi, J_theta: tilt inertias including m_i l0^2, kg m^2.
@@ -88,11 +90,11 @@ fn not_applicable(reason: impl Into<String>) -> Error {
     Error::TheoryNotApplicable(reason.into())
 }
 
-impl Machine {
+impl TwoRotorMachine {
     /// Reads the paper's parameters from a model, or says why the model is not of the paper's
     /// geometry: two co-rotating rotors of equal radius on the body's z axis at z = +l0 and
     /// -l0, each driven by its own motor, with all four body DOFs x, y, psi, theta active.
-    pub fn from_model(model: &Model) -> Result<Machine> {
+    pub fn from_model(model: &Model) -> Result<TwoRotorMachine> {
         if model.machine().rotors().len() != 2 {
             return Err(not_applicable(format!(
                 "it needs exactly two rotors, the model has {}",
@@ -144,7 +146,7 @@ impl Machine {
                 r1.radius, r2.radius
             )));
         }
-        Ok(Machine {
+        Ok(TwoRotorMachine {
             mass: model.machine().body().mass,
             inertia: model.machine().body().inertia,
             stiffness: model.machine().body().stiffness,
@@ -165,8 +167,8 @@ impl Machine {
 
     /// The same machine with other dimensionless parameters: m0 = r_m M (the body mass M,
     /// hence the natural frequencies, kept), m_2 = eta m0 and l0 = r_psi l_psi (eq. 14). The
-    /// result may not be buildable (see [`Machine::buildable`]).
-    pub fn with_dimensionless(&self, r_m: f64, eta: f64, r_psi: f64) -> Machine {
+    /// result may not be buildable (see [`TwoRotorMachine::buildable`]).
+    pub fn with_dimensionless(&self, r_m: f64, eta: f64, r_psi: f64) -> TwoRotorMachine {
         let mut m = self.clone();
         m.m0 = r_m * self.mass;
         m.eta = eta;
@@ -287,14 +289,19 @@ pub struct Coefficients {
 /// W_c0 = -r_m sum_i w_i c_i, W_c = -r_m eta sum_i s_i w_i c_i, W_s0 = r_m sum_i w_i s'_i,
 /// W_s = r_m eta sum_i s_i w_i s'_i, with weights w = (1, 1, r_psi^2, r_theta^2), signs
 /// s = (+, +, -, -), and c_i, s'_i the [`DofResponse`] cos and sin terms.
-pub fn coefficients(m: &Machine, omega: f64, formulas: Formulas) -> Coefficients {
+pub fn coefficients(m: &TwoRotorMachine, omega: f64, formulas: Formulas) -> Coefficients {
     coefficients_with(m, omega, formulas, true)
 }
 
 /// [`coefficients`] with or without the per-DOF details (`dofs`: natural frequency, xi, mu,
 /// gamma = atan2): the speed scans need only the sums W_c0, W_c, W_s0, W_s, and the details
 /// (an allocation and an atan2 per DOF) were most of a theory point's cost.
-fn coefficients_with(m: &Machine, omega: f64, formulas: Formulas, details: bool) -> Coefficients {
+fn coefficients_with(
+    m: &TwoRotorMachine,
+    omega: f64,
+    formulas: Formulas,
+    details: bool,
+) -> Coefficients {
     let names = ["x", "y", "psi", "theta"];
     let r_psi = m.r_psi();
     let r_theta = m.r_theta();
@@ -361,7 +368,7 @@ fn coefficients_with(m: &Machine, omega: f64, formulas: Formulas, details: bool)
 /// T_e0i and k_e0i of eq. (17) at omega_m0 (zero for a motor that is off): the steady
 /// torque-speed curve of the motor's kind and its stiffness -omega dT/domega (eq. 18 for an
 /// induction motor, k (U - k omega) / R for a DC motor).
-pub fn motor_torque(m: &Machine, i: usize, on: bool, omega: f64) -> (f64, f64) {
+pub fn motor_torque(m: &TwoRotorMachine, i: usize, on: bool, omega: f64) -> (f64, f64) {
     if on {
         let p = &m.motors[i];
         (p.steady_torque(omega), p.steady_torque_slope(omega))
@@ -373,7 +380,12 @@ pub fn motor_torque(m: &Machine, i: usize, on: bool, omega: f64) -> (f64, f64) {
 /// The residual torques of eq. (21): (T_R1, T_R2), with
 /// T_R1 = T_e01 - f_1 omega - m0 r^2 omega^2 W_s0 / 2 and
 /// T_R2 = T_e02 - f_2 omega - m0 r^2 omega^2 eta^2 W_s0 / 2.
-pub fn residual_torques(m: &Machine, on: [bool; 2], omega: f64, c: &Coefficients) -> (f64, f64) {
+pub fn residual_torques(
+    m: &TwoRotorMachine,
+    on: [bool; 2],
+    omega: f64,
+    c: &Coefficients,
+) -> (f64, f64) {
     let t = m.m0 * m.radius * m.radius * omega * omega;
     let te1 = motor_torque(m, 0, on[0], omega).0;
     let te2 = motor_torque(m, 1, on[1], omega).0;
@@ -386,7 +398,13 @@ pub fn residual_torques(m: &Machine, on: [bool; 2], omega: f64, c: &Coefficients
 /// u_1 and u_2 of eq. (19)-(20) at (omega_m0, 2alpha):
 /// u_1 = (T_e01 + T_e02)/(m0 r^2 w) - (f_1 + f_2)/(m0 r^2) - w W_s0 (1 + eta^2)/2 - w W_s cos 2alpha,
 /// u_2 = (T_e01 - T_e02)/(m0 r^2 w) - (f_1 - f_2)/(m0 r^2) - w W_s0 (1 - eta^2)/2 - w W_c sin 2alpha.
-pub fn u(m: &Machine, on: [bool; 2], omega: f64, two_alpha: f64, c: &Coefficients) -> [f64; 2] {
+pub fn u(
+    m: &TwoRotorMachine,
+    on: [bool; 2],
+    omega: f64,
+    two_alpha: f64,
+    c: &Coefficients,
+) -> [f64; 2] {
     let mr2 = m.m0 * m.radius * m.radius;
     let te1 = motor_torque(m, 0, on[0], omega).0;
     let te2 = motor_torque(m, 1, on[1], omega).0;
@@ -499,7 +517,7 @@ fn routh(c: [f64; 3]) -> bool {
 /// corrected A and B give (docs/theory.md).
 #[allow(non_snake_case)]
 pub fn quantities(
-    m: &Machine,
+    m: &TwoRotorMachine,
     on: [bool; 2],
     omega: f64,
     two_alpha: f64,
@@ -722,7 +740,7 @@ impl Configuration {
 /// The operating range searched for a motor configuration: from `min_speed_ratio` times the
 /// highest natural frequency to the highest no-load speed of the motors that are on (an
 /// induction motor's synchronous speed).
-pub fn operating_range(m: &Machine, on: [bool; 2], opts: &Options) -> Option<[f64; 2]> {
+pub fn operating_range(m: &TwoRotorMachine, on: [bool; 2], opts: &Options) -> Option<[f64; 2]> {
     let hi = (0..2)
         .filter(|&i| on[i])
         .map(|i| m.motors[i].no_load_speed())
@@ -740,7 +758,7 @@ pub fn operating_range(m: &Machine, on: [bool; 2], opts: &Options) -> Option<[f6
 
 /// 2alpha on a branch at speed omega, or `None` where |T_D / T_C| > 1 (eq. 21).
 fn branch_angle(
-    m: &Machine,
+    m: &TwoRotorMachine,
     on: [bool; 2],
     omega: f64,
     branch: Branch,
@@ -764,7 +782,7 @@ fn branch_angle(
 /// Solves u_1 = 0, u_2 = 0 for (omega_m0*, 2alpha_0) in the operating range: for each branch of
 /// (21), u_1 is scanned over speed and its sign changes refined by bisection. Each solution
 /// carries its stability.
-pub fn configuration(m: &Machine, on: [bool; 2], opts: &Options) -> Configuration {
+pub fn configuration(m: &TwoRotorMachine, on: [bool; 2], opts: &Options) -> Configuration {
     let mut cfg = Configuration {
         motors_on: on,
         motors_on_names: vec![],
@@ -927,7 +945,7 @@ pub struct Analysis {
     /// Formulas used.
     pub formulas: Formulas,
     /// The machine's parameters.
-    pub machine: Machine,
+    pub machine: TwoRotorMachine,
     /// r_psi_max (eq. 35, corrected).
     pub r_psi_max: f64,
     /// r_psi_max as printed in eq. (35).
@@ -953,7 +971,7 @@ pub struct Analysis {
 /// # Ok::<(), vibrosync::Error>(())
 /// ```
 pub fn analyze(model: &Model, opts: &Options) -> Result<Analysis> {
-    let machine = Machine::from_model(model)?;
+    let machine = TwoRotorMachine::from_model(model)?;
     let motor_of = [
         model.machine().rotors()[0].motor,
         model.machine().rotors()[1].motor,
