@@ -287,16 +287,30 @@ impl<'m> Dynamics<'m> {
     }
 
     /// Replaces the body mass matrix (row-major n_b x n_b, symmetric positive definite): for
-    /// studies that change a term of the equations, e.g. drop the (m1 - m2) l0 couplings.
-    pub fn set_body_mass(&mut self, m: Vec<f64>) {
-        assert_eq!(
-            m.len(),
-            self.layout.nb * self.layout.nb,
-            "n_b x n_b entries"
-        );
-        self.minv = embedded_inverse(&self.layout, &m);
+    /// studies that change a term of the equations, e.g. drop the (m1 - m2) l0 couplings. A
+    /// matrix of the wrong size, or one that is not symmetric positive definite, is refused and
+    /// the equations stay as they were.
+    pub fn set_body_mass(&mut self, m: Vec<f64>) -> crate::Result<()> {
+        let nb = self.layout.nb;
+        let bad = |rule: &str| {
+            crate::Error::InvalidSettings(vec![crate::FieldError {
+                path: "body mass matrix".into(),
+                value: format!("{} entries", m.len()),
+                rule: rule.into(),
+            }])
+        };
+        if m.len() != nb * nb {
+            return Err(bad(&format!("must have n_b x n_b = {} entries", nb * nb)));
+        }
+        let symmetric = (0..nb).all(|r| (0..nb).all(|c| m[r * nb + c] == m[c * nb + r]));
+        let minv = embedded_inverse(&self.layout, &m);
+        if !symmetric || !minv.iter().flatten().all(|v| v.is_finite()) {
+            return Err(bad("must be symmetric positive definite"));
+        }
+        self.minv = minv;
         self.minv_blocks = is_two_block(&self.minv);
         self.body_mass = m;
+        Ok(())
     }
 
     /// Scratch space sized for this model.

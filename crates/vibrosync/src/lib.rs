@@ -61,7 +61,7 @@
 //! | machine | [`model`] (machine, run, validation, variants) | error, provenance, field_check, spec, motor |
 //! | | [`scenarios`] | error, spec, model |
 //! | numerics | [`integrator`] | error: it knows nothing of the machine |
-//! | equations | [`dynamics`] | fastmath, model, motor |
+//! | equations | [`dynamics`] | error, fastmath, model, motor |
 //! | theory | [`theory`] | units, error, model, motor, scenarios: never the simulator |
 //! | time domain | [`simulate`] | error, model, integrator, dynamics |
 //! | | [`analysis`], [`trajectory_table`] | units, model, dynamics, simulate |

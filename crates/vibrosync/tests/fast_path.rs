@@ -246,3 +246,31 @@ fn bad_benchmark_settings_are_errors_that_name_the_setting() {
         assert!(e.contains(needle), "{needle:?} not in {e:?}");
     }
 }
+
+#[test]
+fn a_replaced_body_mass_matrix_must_fit_and_be_positive_definite() {
+    let model = machine(2, "[\"x\", \"y\", \"psi\", \"theta\"]");
+    let mut d = Dynamics::new(&model);
+    let before = d.body_mass().to_vec();
+    assert!(d.set_body_mass(vec![1.0; 3]).is_err());
+    // Symmetric but indefinite (a negative mass on the diagonal).
+    let mut m = before.clone();
+    m[0] = -m[0];
+    assert!(d.set_body_mass(m).is_err());
+    // Not symmetric.
+    let mut m = before.clone();
+    m[1] += 1.0;
+    assert!(d.set_body_mass(m).is_err());
+    assert_eq!(
+        d.body_mass(),
+        &before[..],
+        "a refused matrix changes nothing"
+    );
+    // The diagonal part alone is accepted.
+    let nb = d.layout.nb;
+    let diag: Vec<f64> = (0..nb * nb)
+        .map(|k| if k / nb == k % nb { before[k] } else { 0.0 })
+        .collect();
+    d.set_body_mass(diag.clone()).unwrap();
+    assert_eq!(d.body_mass(), &diag[..]);
+}

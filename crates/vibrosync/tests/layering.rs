@@ -28,7 +28,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
     // Numerical integration knows nothing of the machine.
     ("integrator", &["error"]),
     // Equations of motion.
-    ("dynamics", &["fastmath", "model", "motor"]),
+    ("dynamics", &["error", "fastmath", "model", "motor"]),
     // The averaged theory: the machine, never the simulator.
     ("theory", &["units", "error", "model", "motor", "scenarios"]),
     // Time-domain simulation and its analysis.

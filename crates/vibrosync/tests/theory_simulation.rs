@@ -162,7 +162,9 @@ fn the_eta_08_gap_is_the_inertial_coupling_that_eq9_omits() {
         m[a * nb + b] = 0.0;
         m[b * nb + a] = 0.0;
     }
-    printed.set_body_mass(m);
+    printed
+        .set_body_mass(m)
+        .expect("a symmetric positive definite matrix");
     let (g_full, g_printed) = (gap(&full), gap(&printed));
     println!("phase gap to the theory: full model {g_full:.4} deg, eq. (9) as printed {g_printed:.4} deg");
     assert!(g_full > 0.1, "full model: gap {g_full} deg");

@@ -147,7 +147,7 @@ pub const DEFAULT_KIND: &str = crate::spec::DEFAULT_MOTOR_KIND;
 /// ([`Kind::from_spec`]) and that no field of another kind is given. Errors and the fields'
 /// resolved values go into `check`. An unknown kind gives an error and placeholder parameters
 /// (validation fails).
-pub fn params_from_spec(
+pub(crate) fn params_from_spec(
     spec: &MotorSpec,
     path: &dyn Fn(&str) -> String,
     check: &mut Check,
@@ -193,7 +193,7 @@ pub fn params_from_spec(
 /// Resolves `model` of a `[[motor]]` table: `"dynamic"` or `"quasi-static"`, the kind's default
 /// when absent ([`Kind::default_model`]) and the kind's rules ([`Kind::check_model`]). Errors
 /// and the resolved values (`kind` when given, `model` when defaulted) go into `check`.
-pub fn model_from_spec(
+pub(crate) fn model_from_spec(
     spec: &MotorSpec,
     params: &MotorParams,
     path: &dyn Fn(&str) -> String,
