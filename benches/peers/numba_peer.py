@@ -16,7 +16,7 @@ source build needs a Fortran compiler, so this peer carries its own loop; being 
 vibrosync's loop, it also takes the same steps, which isolates the language from the method.
 
 `--method dp54` runs a numba port of vibrosync's Dp54 instead (crates/vibrosync/src/
-integrator.rs, dopri5's method): Dormand-Prince 5(4) with FSAL, error norm
+integrator/dp54.rs and integrator/driver.rs, dopri5's method): Dormand-Prince 5(4) with FSAL, error norm
 sqrt(mean((e_i / sc_i)^2)) with sc_i = w_rel_i max(|y_i|, |y_new_i|) + rtol scale_i (w_rel = rtol,
 0 for the rotor angles), dopri5's stabilized controller (beta 0.04, safety 0.9, h_new / h in
 [0.2, 10], err_old carried across intervals from 1e-4, no growth right after a rejection),
@@ -190,9 +190,9 @@ def integrate(y, t0, t1, on1, on2, P, rtol, scale, relative, h_state, grid, lo, 
 
 
 # ---------------------------------------------------------------------------------------------
-# dp54: a port of vibrosync's Dp54 (crates/vibrosync/src/integrator.rs), dopri5's method.
+# dp54: a port of vibrosync's Dp54 (crates/vibrosync/src/integrator/dp54.rs), dopri5's method.
 
-# Dormand & Prince (1980) coefficients, as in integrator.rs (the RHS is autonomous: no c_i).
+# Dormand & Prince (1980) coefficients, as in integrator/dp54.rs (the RHS is autonomous: no c_i).
 DP_A21 = 1.0 / 5.0
 DP_A31, DP_A32 = 3.0 / 40.0, 9.0 / 40.0
 DP_A41, DP_A42, DP_A43 = 44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0
