@@ -234,6 +234,18 @@ bad_inputs! {
         "\"motor,2\"",
         "must not contain spaces, commas or quotes (it names output columns)",
     )]);
+    tab_and_newline_in_names: "control-in-names" => Invalid(&[
+        (
+            "motor[1].name",
+            "\"motor\\t2\"",
+            "must not contain whitespace or control characters (it names output columns)",
+        ),
+        (
+            "point[0].name",
+            "\"p5\\ntop\"",
+            "must not contain whitespace or control characters (it names output columns)",
+        ),
+    ]);
     conflicting_switch_events_at_one_instant: "conflicting-events" => Invalid(&[(
         "schedule[2].t",
         "0.2",

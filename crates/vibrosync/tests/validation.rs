@@ -291,6 +291,56 @@ fn names_must_be_usable_as_output_columns() {
     );
 }
 
+/// A tab, a newline, a no-break space or a bell in a name would break the CSV header (or
+/// the one-line listing of errors): each is refused, named escaped, for motors and points.
+#[test]
+fn names_with_whitespace_or_control_characters_are_refused() {
+    for (name, shown) in [
+        ("motor\t1", "\"motor\\t1\""),
+        ("motor\n1", "\"motor\\n1\""),
+        ("motor\u{a0}1", "\"motor\\u{a0}1\""),
+        ("motor\u{7}1", "\"motor\\u{7}1\""),
+    ] {
+        let mut s = fig9();
+        s.motors[0].name = name.into();
+        s.rotors[0].motor = name.into();
+        s.schedule[0].motor = name.into();
+        assert_eq!(
+            single(&s),
+            (
+                "motor[0].name".into(),
+                shown.into(),
+                "must not contain whitespace or control characters (it names output columns)"
+                    .into()
+            ),
+            "motor name {name:?}"
+        );
+
+        let mut s = fig9();
+        s.points.push(PointSpec {
+            name: name.replace("motor", "p"),
+            position: [0.0; 3],
+        });
+        assert_eq!(
+            single(&s),
+            (
+                "point[2].name".into(),
+                shown.replace("motor", "p"),
+                "must not contain whitespace or control characters (it names output columns)"
+                    .into()
+            ),
+            "point name {name:?}"
+        );
+    }
+    // The boundary: letters, digits, '_', '-', '.' and non-ASCII letters remain column-safe.
+    let mut s = fig9();
+    s.motors[0].name = "motör_1-a.b".into();
+    s.rotors[0].motor = "motör_1-a.b".into();
+    s.schedule[0].motor = "motör_1-a.b".into();
+    s.validate()
+        .expect("a name without whitespace or control characters");
+}
+
 #[test]
 fn convenience_inputs_resolve_and_say_so() {
     let mut s = fig9();

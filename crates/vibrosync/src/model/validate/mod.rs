@@ -19,6 +19,15 @@ use crate::field_check::src;
 /// The collector of the violations and resolved parameters (shared with the motor kinds).
 use crate::field_check::Check as Checker;
 
+/// Whether a name holds a character that would break a CSV header or a one-line listing:
+/// any Unicode whitespace (tab, newline, no-break space, ...) or control character. The
+/// name rules refuse spaces, commas and quotes first, with their own message; this is the
+/// rule for the rest. The offending value is printed escaped (`"motor\t2"`), so that the
+/// error stays on one line.
+fn has_whitespace_or_control(name: &str) -> bool {
+    name.chars().any(|ch| ch.is_whitespace() || ch.is_control())
+}
+
 impl Spec {
     /// Checks every rule and builds the [`Model`]. All violations are reported together, each
     /// with its field path, the value found and the rule.

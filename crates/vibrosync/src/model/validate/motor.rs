@@ -21,6 +21,12 @@ pub(super) fn motors(c: &mut Checker, specs: &[MotorSpec]) -> Vec<Motor> {
                 format!("\"{}\"", m.name),
                 "must not contain spaces, commas or quotes (it names output columns)",
             );
+        } else if super::has_whitespace_or_control(&m.name) {
+            c.err(
+                p("name"),
+                format!("{:?}", m.name),
+                "must not contain whitespace or control characters (it names output columns)",
+            );
         }
         if specs[..i].iter().any(|o| o.name == m.name) {
             c.err(

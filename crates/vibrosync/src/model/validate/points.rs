@@ -16,6 +16,12 @@ pub(super) fn points(c: &mut Checker, spec: &Spec) -> Vec<BodyPoint> {
                 format!("\"{}\"", pt.name),
                 "must be non-empty without spaces, commas or quotes",
             );
+        } else if super::has_whitespace_or_control(&pt.name) {
+            c.err(
+                format!("point[{i}].name"),
+                format!("{:?}", pt.name),
+                "must not contain whitespace or control characters (it names output columns)",
+            );
         }
         if spec.points[..i].iter().any(|o| o.name == pt.name) {
             c.err(
