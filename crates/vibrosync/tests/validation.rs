@@ -341,6 +341,34 @@ fn names_with_whitespace_or_control_characters_are_refused() {
         .expect("a name without whitespace or control characters");
 }
 
+/// The sample-rate rule (20 samples per revolution at the fastest no-load speed) holds for
+/// huge finite supply frequencies: neither 20 f_rev nor the synchronous speed itself may
+/// overflow to infinity and let the run through. paper-fig9 samples at 1000 Hz with p = 3, so
+/// the boundary is f = 3 * 1000 / 20 = 150 Hz.
+#[test]
+fn a_huge_supply_frequency_fails_the_sample_rate_rule_instead_of_overflowing() {
+    for f in [151.0, 1e300, 1e307, 1e308, f64::MAX] {
+        let mut s = fig9();
+        s.motors[1].frequency = Some(f);
+        let (path, value, rule) = single(&s);
+        assert_eq!(
+            (path.as_str(), value.as_str()),
+            ("sample_rate", "1000"),
+            "f = {f}"
+        );
+        assert!(
+            rule.starts_with(
+                "must be >= 20 samples per revolution at the fastest synchronous speed ("
+            ) && rule.contains("Hz for motor \"motor2\" at "),
+            "f = {f}: {rule}"
+        );
+    }
+    let mut s = fig9();
+    s.motors[1].frequency = Some(149.0);
+    s.validate()
+        .expect("149 Hz: 994 samples per second needed, 1000 given");
+}
+
 #[test]
 fn convenience_inputs_resolve_and_say_so() {
     let mut s = fig9();

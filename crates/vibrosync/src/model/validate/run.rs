@@ -47,28 +47,45 @@ pub(super) fn gravity(c: &mut Checker, spec: &Spec) -> f64 {
 /// The output must resolve a revolution of the fastest motor.
 pub(super) fn sampling_resolves_motors(c: &mut Checker, sample_rate: f64, motors: &[Motor]) {
     // The output must resolve a revolution: at least 20 samples per revolution at the
-    // fastest no-load speed (an induction motor's synchronous speed).
+    // fastest no-load speed (an induction motor's synchronous speed). A motor whose own fields
+    // are already refused is left out (its speed means nothing); for the others a no-load
+    // speed that overflows (valid but huge inputs: `frequency = 1e308`) counts as infinite and
+    // fails the rule. The rule is tested as sample_rate / 20 >= f_rev, which cannot overflow; above 1e12 Hz
+    // the message prints the frequency in exponent form.
     if let Some((name, f_rev, speed)) = motors
         .iter()
-        .map(|m| {
+        .enumerate()
+        .filter(|(i, _)| {
+            let own = format!("motor[{i}].");
+            !c.errors.iter().any(|e| e.path.starts_with(&own))
+        })
+        .map(|(_, m)| {
+            let f = m.params.no_load_speed() / (2.0 * std::f64::consts::PI);
             (
                 m.name.clone(),
-                m.params.no_load_speed() / (2.0 * std::f64::consts::PI),
+                if f.is_nan() { f64::INFINITY } else { f },
                 m.params.no_load_speed_name(),
             )
         })
-        .filter(|(_, f, _)| f.is_finite())
         .max_by(|a, b| a.1.total_cmp(&b.1))
     {
-        if sample_rate.is_finite() && sample_rate > 0.0 && sample_rate < 20.0 * f_rev {
+        if sample_rate.is_finite() && sample_rate > 0.0 && sample_rate / 20.0 < f_rev {
             c.err(
                 "sample_rate",
                 sample_rate,
-                format!(
-                    "must be >= 20 samples per revolution at the fastest {speed} ({:.1} Hz for motor \"{name}\" at {:.0} r/min)",
-                    20.0 * f_rev,
-                    60.0 * f_rev
-                ),
+                if f_rev < 1e12 {
+                    format!(
+                        "must be >= 20 samples per revolution at the fastest {speed} ({:.1} Hz for motor \"{name}\" at {:.0} r/min)",
+                        20.0 * f_rev,
+                        60.0 * f_rev
+                    )
+                } else {
+                    format!(
+                        "must be >= 20 samples per revolution at the fastest {speed} ({:.3e} Hz for motor \"{name}\" at {:.3e} r/min)",
+                        20.0 * f_rev,
+                        60.0 * f_rev
+                    )
+                },
             );
         }
     }
