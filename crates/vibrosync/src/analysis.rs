@@ -21,6 +21,10 @@ pub struct WindowSummary {
     pub motors_on: Vec<String>,
     /// Mean speed of each rotor over the window, r/min.
     pub speed_rpm: Vec<f64>,
+    /// Whether each rotor runs in the window: |mean speed| >= [`running_threshold_rpm`]. A
+    /// rotor at rest or swinging about its lowest point is not running, and a window with a
+    /// rotor that is not running is never synchronized.
+    pub running: Vec<bool>,
     /// Mean phase difference phi_1 - phi_k (k = 2..N) in [0, 360), deg.
     pub phase_deg: Vec<f64>,
     /// The same in (-180, 180], deg.
@@ -30,8 +34,9 @@ pub struct WindowSummary {
     pub phase_drift_deg: Vec<f64>,
     /// Peak-to-peak spread of phi_1 - phi_k over the window, deg.
     pub phase_spread_deg: Vec<f64>,
-    /// Phase locked: no slip (spread below `max_spread_deg`) and bounded drift (below
-    /// `max_drift_deg`) for every pair; `null` with a single rotor.
+    /// Phase locked: every rotor running (`running`), no slip (spread below
+    /// `max_spread_deg`) and bounded drift (below `max_drift_deg`) for every pair; `null` with
+    /// a single rotor.
     pub synchronized: Option<bool>,
     /// Synchronized and settled: the phase difference of every pair stays within
     /// [`SETTLED_SPREAD_DEG`] peak to peak and drifts less than [`SETTLED_DRIFT_DEG`] over the
@@ -152,6 +157,28 @@ pub const SETTLED_SPREAD_DEG: f64 = 2.0;
 /// Largest phase drift over a settled window, deg.
 pub const SETTLED_DRIFT_DEG: f64 = 1.0;
 
+/// Share of the fastest no-load speed below which a rotor is not running.
+pub const RUNNING_SHARE: f64 = 0.01;
+/// Speed below which a rotor is never running, r/min.
+pub const RUNNING_MIN_RPM: f64 = 1.0;
+
+/// The speed a rotor's mean speed must reach (in magnitude) to count as running, r/min:
+/// [`RUNNING_SHARE`] (1 %) of the fastest finite no-load speed of the machine's motors, and
+/// at least [`RUNNING_MIN_RPM`] (1 r/min, which also covers motors whose no-load speed is 0,
+/// such as a DC motor at 0 V). A motor runs within some per cent of its no-load speed (its
+/// slip), so a rotor below 1 % of it is at rest, swinging, or coasting to a stop; the phase
+/// differences of such rotors say nothing about synchronization.
+pub fn running_threshold_rpm(model: &Model) -> f64 {
+    let fastest = model
+        .machine()
+        .motors()
+        .iter()
+        .map(|m| rpm(m.params.no_load_speed()).abs())
+        .filter(|v| v.is_finite())
+        .fold(0.0, f64::max);
+    (RUNNING_SHARE * fastest).max(RUNNING_MIN_RPM)
+}
+
 /// Analyses one window [a, b] of interval [t0, t1].
 pub fn analyze_window(
     model: &Model,
@@ -179,6 +206,7 @@ pub fn analyze_window(
         window,
         motors_on,
         speed_rpm: vec![],
+        running: vec![],
         phase_deg: vec![],
         phase_deg_pm180: vec![],
         phase_drift_deg: vec![],
@@ -199,7 +227,9 @@ pub fn analyze_window(
         let phi: Vec<f64> = idx.iter().map(|&s| traj.phi(s, i)).collect();
         w.speed_rpm.push(rpm(slope(&ts, &phi)));
     }
-    let mut locked = true;
+    let threshold = running_threshold_rpm(model);
+    w.running = w.speed_rpm.iter().map(|v| v.abs() >= threshold).collect();
+    let mut locked = w.running.iter().all(|&r| r);
     let mut settled = true;
     for k in 1..nr {
         let d: Vec<f64> = idx

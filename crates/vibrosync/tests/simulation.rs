@@ -2,7 +2,7 @@
 //! responses, the energy balance, symmetry, the integrator against its oracle, determinism,
 //! convergence, and the paper's experiments (Figs. 9 and 10).
 
-use vibrosync::analysis::{analyze_windows, WindowSummary};
+use vibrosync::analysis::{analyze_windows, running_threshold_rpm, WindowSummary};
 use vibrosync::dynamics::Dynamics;
 use vibrosync::scenarios::builtin;
 use vibrosync::simulate::simulate;
@@ -457,6 +457,7 @@ fn paper_fig9_reproduces_the_experiment() {
     // Both motors on: ~896 r/min, 2alpha ~ 180 deg (cone motion).
     let both = &w[1];
     assert_eq!(both.synchronized, Some(true));
+    assert_eq!(both.running, vec![true, true]);
     assert!(
         (both.speed_rpm[0] - 896.0).abs() < 1.0
             && (both.speed_rpm[1] - both.speed_rpm[0]).abs() < 1e-3
@@ -471,6 +472,7 @@ fn paper_fig9_reproduces_the_experiment() {
     // Motor 2 off: vibratory synchronization transmission, ~892 r/min, 2alpha ~8 deg off 180.
     let off = &w[2];
     assert_eq!(off.synchronized, Some(true));
+    assert_eq!(off.running, vec![true, true]);
     assert!((off.speed_rpm[0] - 892.0).abs() < 1.0);
     let dev = (off.phase_deg[0] - 180.0).abs();
     assert!((4.0..12.0).contains(&dev), "2alpha = {}", off.phase_deg[0]);
@@ -544,5 +546,32 @@ fn gravity_averages_out_and_the_energy_still_closes() {
         let dn = with[k].speed_rpm[0] - without[k].speed_rpm[0];
         assert!((-2.0..0.0).contains(&dn), "window {k}: speed change {dn}");
         assert!((with[k].phase_deg[0] - without[k].phase_deg[0]).abs() < 2.0);
+    }
+}
+
+/// 0 V on every motor: the rotors never turn, so their phase difference stays constant; no
+/// window may call that synchronized, and each says its rotors are not running.
+#[test]
+fn rotors_that_do_not_run_are_never_synchronized() {
+    let mut spec = builtin("paper-fig9").unwrap();
+    for m in &mut spec.motors {
+        m.voltage_rms = Some(0.0);
+    }
+    spec.duration = 6.0;
+    spec.schedule.truncate(2);
+    let model = spec.validate().expect("0 V is accepted: the motors idle");
+    // 1 % of the synchronous speed 60 * 45 / 3 = 900 r/min.
+    assert!((running_threshold_rpm(&model) - 9.0).abs() < 1e-9);
+    let w = windows(&spec);
+    assert_eq!(w.len(), 2);
+    for (k, w) in w.iter().enumerate() {
+        assert!(
+            w.speed_rpm.iter().all(|v| v.abs() < 1.0),
+            "window {k}: {:?}",
+            w.speed_rpm
+        );
+        assert_eq!(w.running, vec![false, false], "window {k}");
+        assert_eq!(w.synchronized, Some(false), "window {k}");
+        assert_eq!(w.settled, Some(false), "window {k}");
     }
 }
