@@ -291,6 +291,84 @@ fn names_must_be_usable_as_output_columns() {
     );
 }
 
+/// A tab, a newline, a no-break space or a bell in a name would break the CSV header (or
+/// the one-line listing of errors): each is refused, named escaped, for motors and points.
+#[test]
+fn names_with_whitespace_or_control_characters_are_refused() {
+    for (name, shown) in [
+        ("motor\t1", "\"motor\\t1\""),
+        ("motor\n1", "\"motor\\n1\""),
+        ("motor\u{a0}1", "\"motor\\u{a0}1\""),
+        ("motor\u{7}1", "\"motor\\u{7}1\""),
+    ] {
+        let mut s = fig9();
+        s.motors[0].name = name.into();
+        s.rotors[0].motor = name.into();
+        s.schedule[0].motor = name.into();
+        assert_eq!(
+            single(&s),
+            (
+                "motor[0].name".into(),
+                shown.into(),
+                "must not contain whitespace or control characters (it names output columns)"
+                    .into()
+            ),
+            "motor name {name:?}"
+        );
+
+        let mut s = fig9();
+        s.points.push(PointSpec {
+            name: name.replace("motor", "p"),
+            position: [0.0; 3],
+        });
+        assert_eq!(
+            single(&s),
+            (
+                "point[2].name".into(),
+                shown.replace("motor", "p"),
+                "must not contain whitespace or control characters (it names output columns)"
+                    .into()
+            ),
+            "point name {name:?}"
+        );
+    }
+    // The boundary: letters, digits, '_', '-', '.' and non-ASCII letters remain column-safe.
+    let mut s = fig9();
+    s.motors[0].name = "motör_1-a.b".into();
+    s.rotors[0].motor = "motör_1-a.b".into();
+    s.schedule[0].motor = "motör_1-a.b".into();
+    s.validate()
+        .expect("a name without whitespace or control characters");
+}
+
+/// The sample-rate rule (20 samples per revolution at the fastest no-load speed) holds for
+/// huge finite supply frequencies: neither 20 f_rev nor the synchronous speed itself may
+/// overflow to infinity and let the run through. paper-fig9 samples at 1000 Hz with p = 3, so
+/// the boundary is f = 3 * 1000 / 20 = 150 Hz.
+#[test]
+fn a_huge_supply_frequency_fails_the_sample_rate_rule_instead_of_overflowing() {
+    for f in [151.0, 1e300, 1e307, 1e308, f64::MAX] {
+        let mut s = fig9();
+        s.motors[1].frequency = Some(f);
+        let (path, value, rule) = single(&s);
+        assert_eq!(
+            (path.as_str(), value.as_str()),
+            ("sample_rate", "1000"),
+            "f = {f}"
+        );
+        assert!(
+            rule.starts_with(
+                "must be >= 20 samples per revolution at the fastest synchronous speed ("
+            ) && rule.contains("Hz for motor \"motor2\" at "),
+            "f = {f}: {rule}"
+        );
+    }
+    let mut s = fig9();
+    s.motors[1].frequency = Some(149.0);
+    s.validate()
+        .expect("149 Hz: 994 samples per second needed, 1000 given");
+}
+
 #[test]
 fn convenience_inputs_resolve_and_say_so() {
     let mut s = fig9();
