@@ -678,3 +678,41 @@ fn a_base_scenario_file_is_found_next_to_the_sweep_file_and_a_broken_one_is_name
     );
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn a_grid_over_the_limit_is_refused_before_its_values_are_made() {
+    let range = |path: &str, count: u64| {
+        format!("[[axis]]\npath = \"{path}\"\nfrom = 0.5\nto = 1.0\ncount = {count}\n")
+    };
+    // One axis of 4e9 values (32 GB of values if they were made).
+    let e = plan_err(&short_with_axes(&range("eta", 4_000_000_000)));
+    assert!(
+        e.contains("axis: the grid must have at most 1000000 points, got 4000000000"),
+        "{e}"
+    );
+    // Three such axes: the product overflows 64 bits and is still a plain refusal.
+    let axes = [
+        range("eta", 4_000_000_000),
+        range("r_psi", 4_000_000_000),
+        range("duration", 4_000_000_000),
+    ]
+    .concat();
+    let e = plan_err(&short_with_axes(&axes));
+    assert!(
+        e.contains("got 4000000000 x 4000000000 x 4000000000") && e.contains("at most 1000000"),
+        "{e}"
+    );
+    // A list counts by its length: 1001 x 1000 is one point too many, 1000 x 1000 is allowed.
+    let list = format!(
+        "[[axis]]\npath = \"duration\"\nvalues = [{}]\n",
+        vec!["1.0"; 1001].join(", ")
+    );
+    let e = plan_err(&short_with_axes(&format!("{list}{}", range("eta", 1000))));
+    assert!(e.contains("got 1001 x 1000"), "{e}");
+    let p = plan(&short_with_axes(&format!(
+        "{}{}",
+        range("r_psi", 1000),
+        range("eta", 1000)
+    )));
+    assert_eq!(p.len(), 1_000_000);
+}

@@ -143,12 +143,28 @@ impl SweepSpec {
         }
     }
 
-    /// Expands and checks the axes. All violations are reported together.
+    /// Expands and checks the axes. All violations are reported together. The size of the grid
+    /// (the product of the counts and list lengths, in overflow-checked arithmetic) is checked
+    /// first, so that no value is made for a grid over [`MAX_POINTS`].
     pub fn expand_axes(&self) -> Result<Vec<Axis>, Vec<FieldError>> {
         let mut errors = Vec::new();
         let mut axes = Vec::new();
         if self.axes.is_empty() {
             errors.push(fe("axis", "[]", "at least one [[axis]] is required"));
+        }
+        let sizes: Vec<u64> = self.axes.iter().map(AxisSpec::size).collect();
+        let total = sizes.iter().try_fold(1u64, |n, &k| n.checked_mul(k));
+        if !matches!(total, Some(n) if n <= MAX_POINTS as u64) {
+            errors.push(fe(
+                "axis",
+                sizes
+                    .iter()
+                    .map(u64::to_string)
+                    .collect::<Vec<_>>()
+                    .join(" x "),
+                format!("the grid must have at most {MAX_POINTS} points"),
+            ));
+            return Err(errors);
         }
         for (i, a) in self.axes.iter().enumerate() {
             match expand_axis(i, a) {
@@ -164,20 +180,6 @@ impl SweepSpec {
                 }
                 Err(mut e) => errors.append(&mut e),
             }
-        }
-        let total = axes
-            .iter()
-            .try_fold(1usize, |n, a| n.checked_mul(a.values.len()));
-        match total {
-            Some(n) if n <= MAX_POINTS => {}
-            _ => errors.push(fe(
-                "axis",
-                axes.iter()
-                    .map(|a| a.values.len().to_string())
-                    .collect::<Vec<_>>()
-                    .join(" x "),
-                format!("the grid must have at most {MAX_POINTS} points"),
-            )),
         }
         if errors.is_empty() {
             Ok(axes)
@@ -242,6 +244,18 @@ fn apply_overrides(v: &mut Value, prefix: &str, table: &toml::Table, errors: &mu
                     errors.push(fe(format!("overrides.{p}"), val, rule));
                 }
             }
+        }
+    }
+}
+
+impl AxisSpec {
+    /// Number of values the axis asks for, before they are made: the length of `values`, else
+    /// `count` (0 when neither is given; such an axis is refused when expanded).
+    pub fn size(&self) -> u64 {
+        match (&self.values, self.count) {
+            (Some(vs), _) => vs.len() as u64,
+            (None, Some(c)) => u64::from(c),
+            (None, None) => 0,
         }
     }
 }
