@@ -15,7 +15,7 @@ pub struct SweepArgs<'a> {
     pub sweep: &'a str,
     /// Output directory (default `out/sweep-<name>`).
     pub out: Option<&'a Path>,
-    /// Worker threads (default: one per core).
+    /// Worker threads, 1 to [`sweep::MAX_THREADS`] (default: one per core).
     pub threads: Option<usize>,
     /// Skip the maps.
     pub no_plots: bool,
@@ -50,8 +50,13 @@ fn progress_bar() -> ProgressBar {
 
 /// Runs the command.
 pub fn run(args: &SweepArgs) -> Result<()> {
-    if args.threads == Some(0) {
-        anyhow::bail!("--threads: must be >= 1, got 0");
+    if let Some(n) = args.threads {
+        if !(1..=sweep::MAX_THREADS).contains(&n) {
+            anyhow::bail!(
+                "--threads: must be between 1 and {}, got {n}",
+                sweep::MAX_THREADS
+            );
+        }
     }
     let plan = Plan::load(args.sweep)?;
     let out: PathBuf = match args.out {

@@ -81,3 +81,28 @@ fn a_bad_sweep_path_is_a_clear_error_and_writes_nothing() {
     assert!(!out.join("points.csv").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+const ONE_POINT: &str =
+    "base = \"paper-fig9\"\ncompute = \"theory\"\n[[axis]]\npath = \"eta\"\nvalues = [1.0]\n";
+
+#[test]
+fn a_thread_count_over_the_cap_is_refused_and_writes_nothing() {
+    let dir = temp_dir("threads");
+    let desc = dir.join("one.toml");
+    std::fs::write(&desc, ONE_POINT).unwrap();
+    let out = dir.join("out");
+    for n in ["10000", "0"] {
+        let st = run(
+            &[desc.to_str().unwrap(), "--threads", n, "--no-plots"],
+            &out,
+        );
+        assert!(!st.status.success(), "--threads {n} ran");
+        let err = String::from_utf8_lossy(&st.stderr);
+        assert!(
+            err.contains(&format!("--threads: must be between 1 and 256, got {n}")),
+            "{err}"
+        );
+        assert!(!out.exists());
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -716,3 +716,41 @@ fn a_grid_over_the_limit_is_refused_before_its_values_are_made() {
     )));
     assert_eq!(p.len(), 1_000_000);
 }
+
+#[test]
+fn thread_counts_out_of_bounds_are_refused_before_the_directory_is_made() {
+    let p = plan(&short_with_axes(
+        "[[axis]]\npath = \"eta\"\nvalues = [0.8, 1.0]\n",
+    ));
+    for n in [0, 257, 10_000] {
+        let d = scratch(&format!("threads-{n}"));
+        let e = sweep::run(
+            &p,
+            &RunOptions {
+                threads: Some(n),
+                dir: Some(&d),
+            },
+            &Silent,
+        )
+        .expect_err("refused")
+        .to_string();
+        assert_eq!(
+            e,
+            format!("threads: must be between 1 and 256, got {n}"),
+            "{e}"
+        );
+        assert!(!d.exists(), "{} was made", d.display());
+    }
+    // More threads than points is allowed (the pool is no larger than the points).
+    let one = sweep::run(&p, &RunOptions::default(), &Silent).expect("runs");
+    let many = sweep::run(
+        &p,
+        &RunOptions {
+            threads: Some(256),
+            dir: None,
+        },
+        &Silent,
+    )
+    .expect("runs");
+    assert_eq!(one.table, many.table);
+}

@@ -318,7 +318,8 @@ impl Observer for Silent {}
 /// How to run a sweep.
 #[derive(Debug, Clone, Default)]
 pub struct RunOptions<'a> {
-    /// Worker threads (default: rayon's choice, one per core).
+    /// Worker threads, 1 to [`MAX_THREADS`] (default: rayon's choice, one per core); never more
+    /// than the points to compute.
     pub threads: Option<usize>,
     /// Sweep directory for the journal and the final table; `None` keeps everything in memory.
     pub dir: Option<&'a Path>,
@@ -335,13 +336,24 @@ pub struct RunReport {
     pub skipped: usize,
 }
 
+/// Largest number of worker threads [`RunOptions::threads`] may ask for.
+pub const MAX_THREADS: usize = 256;
+
 /// Runs a sweep: evaluates every point not yet in the directory's journal, in parallel, and
-/// writes the final table.
+/// writes the final table. A thread count outside 1..=[`MAX_THREADS`] is refused before the
+/// directory is touched; the pool has no more threads than points to compute.
 pub fn run(
     plan: &Plan,
     opts: &RunOptions,
     observer: &dyn Observer,
 ) -> Result<RunReport, SweepError> {
+    if let Some(n) = opts.threads {
+        if !(1..=MAX_THREADS).contains(&n) {
+            return Err(SweepError::Threads(format!(
+                "must be between 1 and {MAX_THREADS}, got {n}"
+            )));
+        }
+    }
     let (store, mut done) = match opts.dir {
         Some(d) => {
             let (s, done) = store::Store::open(d, plan)?;
@@ -354,10 +366,8 @@ pub fn run(
     observer.started(plan.len(), skipped);
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = opts.threads {
-        if n == 0 {
-            return Err(SweepError::Threads("must be >= 1, got 0".into()));
-        }
-        builder = builder.num_threads(n);
+        // No more workers than points to compute (at least one).
+        builder = builder.num_threads(n.min(todo.len()).max(1));
     }
     let pool = builder
         .build()
