@@ -106,3 +106,30 @@ fn a_thread_count_over_the_cap_is_refused_and_writes_nothing() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_name_that_would_leave_the_output_folder_is_refused() {
+    let dir = temp_dir("name-escape");
+    let cwd = dir.join("work");
+    std::fs::create_dir_all(&cwd).unwrap();
+    std::fs::write(
+        cwd.join("esc.toml"),
+        format!("name = \"../../../../x\"\n{ONE_POINT}"),
+    )
+    .unwrap();
+    // No --out: the default out/sweep-NAME would be dir/x.
+    let st = common::vibrosync()
+        .current_dir(&cwd)
+        .args(["sweep", "esc.toml", "--no-plots"])
+        .output()
+        .unwrap();
+    assert!(!st.status.success());
+    let err = String::from_utf8_lossy(&st.stderr);
+    assert!(
+        err.contains("name: must be a plain file name") && err.contains("\"../../../../x\""),
+        "{err}"
+    );
+    assert!(!dir.join("x").exists());
+    assert!(!cwd.join("out").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

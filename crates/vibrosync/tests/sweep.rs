@@ -754,3 +754,32 @@ fn thread_counts_out_of_bounds_are_refused_before_the_directory_is_made() {
     .expect("runs");
     assert_eq!(one.table, many.table);
 }
+
+#[test]
+fn a_name_that_is_not_a_plain_file_name_is_refused() {
+    let text = short_with_axes("[[axis]]\npath = \"eta\"\nvalues = [1.0]\n");
+    let mut spec = SweepSpec::from_toml(&text).expect("parses");
+    for bad in [
+        "../../../../x",
+        "a/b",
+        "a\\b",
+        "..",
+        "x..",
+        "",
+        "a\u{7}b",
+        "a\nb",
+    ] {
+        spec.name = Some(bad.to_string());
+        let e = Plan::new(&spec, None).expect_err(bad).to_string();
+        assert!(
+            e.contains(&format!(
+                "name: must be a plain file name (not empty; no '/', '\\', '..' or control characters), got {bad:?}"
+            )),
+            "{e}"
+        );
+    }
+    for good in ["my-sweep", "near one", "paper-regions.v2", "é"] {
+        spec.name = Some(good.to_string());
+        assert_eq!(Plan::new(&spec, None).expect(good).name, good);
+    }
+}

@@ -188,6 +188,27 @@ impl SweepSpec {
         }
     }
 
+    /// Checks the name, which names the default output folder `out/sweep-NAME`: it must be a
+    /// plain file name (not empty; no `/`, `\`, `..` or control characters), so that the
+    /// folder stays inside `out`.
+    pub fn check_name(&self) -> Result<(), FieldError> {
+        match self.name.as_deref() {
+            Some(n)
+                if n.is_empty()
+                    || n.contains(['/', '\\'])
+                    || n.contains("..")
+                    || n.chars().any(char::is_control) =>
+            {
+                Err(fe(
+                    "name",
+                    format!("{n:?}"),
+                    "must be a plain file name (not empty; no '/', '\\', '..' or control characters)",
+                ))
+            }
+            _ => Ok(()),
+        }
+    }
+
     /// Loads the base scenario (built-in name, or path relative to `dir`) as a TOML value with
     /// the overrides applied.
     pub fn base_value(&self, dir: Option<&Path>) -> Result<Value, SweepError> {

@@ -137,6 +137,9 @@ impl Plan {
     /// Resolves a description; `dir` is where a relative base scenario path is looked up.
     pub fn new(spec: &SweepSpec, dir: Option<&Path>) -> Result<Plan, SweepError> {
         let mut errors = Vec::new();
+        if let Err(e) = spec.check_name() {
+            errors.push(e);
+        }
         let compute = spec.compute_mode().map_err(|e| errors.push(e)).ok();
         let axes = spec
             .expand_axes()
