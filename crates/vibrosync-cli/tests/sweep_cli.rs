@@ -133,3 +133,17 @@ fn a_name_that_would_leave_the_output_folder_is_refused() {
     assert!(!cwd.join("out").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn an_invalid_override_is_refused_before_any_point() {
+    let dir = temp_dir("bad-override");
+    let desc = dir.join("o.toml");
+    std::fs::write(&desc, format!("{ONE_POINT}[overrides]\nduration = -3.0\n")).unwrap();
+    let out = dir.join("out");
+    let st = run(&[desc.to_str().unwrap(), "--no-plots"], &out);
+    assert!(!st.status.success());
+    let err = String::from_utf8_lossy(&st.stderr);
+    assert!(err.contains("duration") && err.contains("-3"), "{err}");
+    assert!(!out.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -783,3 +783,43 @@ fn a_name_that_is_not_a_plain_file_name_is_refused() {
         assert_eq!(Plan::new(&spec, None).expect(good).name, good);
     }
 }
+
+#[test]
+fn an_invalid_base_or_override_is_refused_before_the_first_point_with_the_scenario_messages() {
+    let axes = "[[axis]]\npath = \"eta\"\nvalues = [1.0]\n";
+    let text = format!(
+        "base = \"paper-fig9\"\ncompute = \"theory\"\n{axes}[overrides]\nduration = -1.5\n\"rotor[1].mass\" = -1.0\n"
+    );
+    let e = plan_err(&text);
+    // The same rules, in the same words, as `simulate` on that scenario.
+    let mut s = vibrosync::scenarios::builtin("paper-fig9").expect("built-in");
+    s.duration = -1.5;
+    let mut v = toml::Value::try_from(&s).expect("value");
+    sweep::path::set_number(&mut v, "rotor[1].mass", -1.0).expect("path");
+    let s: vibrosync::Spec = v.try_into().expect("spec");
+    let vibrosync::Error::Invalid(rules) = s.validate().expect_err("invalid") else {
+        panic!("not a list of rules")
+    };
+    assert!(rules.len() >= 2, "{rules:?}");
+    for r in &rules {
+        assert!(e.contains(&format!("  - {r}")), "{r} not in {e}");
+    }
+    assert!(e.contains("rotor[1].mass: must be > 0, got -1"), "{e}");
+    // An invalid base scenario file is refused the same way.
+    let d = scratch("invalid-base");
+    std::fs::create_dir_all(&d).expect("dir");
+    let mut rig = vibrosync::scenarios::builtin("paper-fig9").expect("built-in");
+    rig.duration = -2.0;
+    std::fs::write(d.join("rig.toml"), rig.to_toml()).expect("scenario");
+    let sweep_file = d.join("s.toml");
+    std::fs::write(
+        &sweep_file,
+        format!("base = \"rig.toml\"\ncompute = \"theory\"\n{axes}"),
+    )
+    .expect("sweep");
+    let e = Plan::load(sweep_file.to_str().expect("utf-8 path"))
+        .expect_err("invalid base")
+        .to_string();
+    assert!(e.contains("duration") && e.contains("-2"), "{e}");
+    let _ = std::fs::remove_dir_all(&d);
+}

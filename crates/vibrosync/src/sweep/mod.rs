@@ -3,8 +3,8 @@
 //!
 //! A sweep description ([`SweepSpec`], TOML, documented in `docs/sweeps.md`) names a base
 //! scenario, overrides, axes (parameter path + values) and what to compute. [`Plan`] resolves
-//! it: the grid is the product of the axes, point `i` is a full scenario that passes the
-//! scenario's own validation. [`run`] evaluates the points in parallel (rayon), appends each
+//! it: the base scenario with the overrides must pass the scenario's own validation, the grid
+//! is the product of the axes, and point `i` is a full scenario. [`run`] evaluates the points in parallel (rayon), appends each
 //! finished point to a journal in the sweep directory, skips points already there, and returns
 //! the final [`Table`], sorted by point index, identical for any number of threads.
 //!
@@ -37,6 +37,10 @@ pub enum SweepError {
     /// The description breaks one or more rules.
     #[error("sweep description is invalid:\n{}", .0.iter().map(|e| format!("  - {e}")).collect::<Vec<_>>().join("\n"))]
     Invalid(Vec<FieldError>),
+    /// The base scenario with the overrides applied (before any axis value) breaks the
+    /// scenario's rules: the same field, value and rule as `simulate` reports.
+    #[error("base scenario with the overrides applied is invalid:\n{}", .0.iter().map(|e| format!("  - {e}")).collect::<Vec<_>>().join("\n"))]
+    InvalidBase(Vec<FieldError>),
     /// The base scenario cannot be loaded.
     #[error("base scenario: {0}")]
     Scenario(crate::Error),
@@ -170,17 +174,26 @@ impl Plan {
         else {
             return Err(SweepError::Invalid(errors));
         };
-        // The overrides must leave a readable scenario.
-        if let Err(e) = deserialize(&base) {
-            return Err(SweepError::Invalid(vec![FieldError {
-                path: "overrides".into(),
-                value: spec
-                    .overrides
-                    .as_ref()
-                    .map(|o| o.keys().cloned().collect::<Vec<_>>().join(", "))
-                    .unwrap_or_default(),
-                rule: format!("must leave a valid scenario ({e})"),
-            }]));
+        // The overrides must leave a readable scenario ...
+        let base_spec = match deserialize(&base) {
+            Ok(s) => s,
+            Err(e) => {
+                return Err(SweepError::Invalid(vec![FieldError {
+                    path: "overrides".into(),
+                    value: spec
+                        .overrides
+                        .as_ref()
+                        .map(|o| o.keys().cloned().collect::<Vec<_>>().join(", "))
+                        .unwrap_or_default(),
+                    rule: format!("must leave a valid scenario ({e})"),
+                }]))
+            }
+        };
+        // ... that validates as it is, before any axis value (the rules of `simulate`).
+        match base_spec.validate() {
+            Ok(_) => {}
+            Err(crate::Error::Invalid(rules)) => return Err(SweepError::InvalidBase(rules)),
+            Err(e) => return Err(SweepError::Scenario(e)),
         }
         // Every axis path must be settable; checked once on the base with the first value.
         for (i, a) in axes.iter().enumerate() {
