@@ -81,3 +81,69 @@ fn a_bad_sweep_path_is_a_clear_error_and_writes_nothing() {
     assert!(!out.join("points.csv").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+const ONE_POINT: &str =
+    "base = \"paper-fig9\"\ncompute = \"theory\"\n[[axis]]\npath = \"eta\"\nvalues = [1.0]\n";
+
+#[test]
+fn a_thread_count_over_the_cap_is_refused_and_writes_nothing() {
+    let dir = temp_dir("threads");
+    let desc = dir.join("one.toml");
+    std::fs::write(&desc, ONE_POINT).unwrap();
+    let out = dir.join("out");
+    for n in ["10000", "0"] {
+        let st = run(
+            &[desc.to_str().unwrap(), "--threads", n, "--no-plots"],
+            &out,
+        );
+        assert!(!st.status.success(), "--threads {n} ran");
+        let err = String::from_utf8_lossy(&st.stderr);
+        assert!(
+            err.contains(&format!("--threads: must be between 1 and 256, got {n}")),
+            "{err}"
+        );
+        assert!(!out.exists());
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_name_that_would_leave_the_output_folder_is_refused() {
+    let dir = temp_dir("name-escape");
+    let cwd = dir.join("work");
+    std::fs::create_dir_all(&cwd).unwrap();
+    std::fs::write(
+        cwd.join("esc.toml"),
+        format!("name = \"../../../../x\"\n{ONE_POINT}"),
+    )
+    .unwrap();
+    // No --out: the default out/sweep-NAME would be dir/x.
+    let st = common::vibrosync()
+        .current_dir(&cwd)
+        .args(["sweep", "esc.toml", "--no-plots"])
+        .output()
+        .unwrap();
+    assert!(!st.status.success());
+    let err = String::from_utf8_lossy(&st.stderr);
+    assert!(
+        err.contains("name: must be a plain file name") && err.contains("\"../../../../x\""),
+        "{err}"
+    );
+    assert!(!dir.join("x").exists());
+    assert!(!cwd.join("out").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_invalid_override_is_refused_before_any_point() {
+    let dir = temp_dir("bad-override");
+    let desc = dir.join("o.toml");
+    std::fs::write(&desc, format!("{ONE_POINT}[overrides]\nduration = -3.0\n")).unwrap();
+    let out = dir.join("out");
+    let st = run(&[desc.to_str().unwrap(), "--no-plots"], &out);
+    assert!(!st.status.success());
+    let err = String::from_utf8_lossy(&st.stderr);
+    assert!(err.contains("duration") && err.contains("-3"), "{err}");
+    assert!(!out.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -678,3 +678,148 @@ fn a_base_scenario_file_is_found_next_to_the_sweep_file_and_a_broken_one_is_name
     );
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn a_grid_over_the_limit_is_refused_before_its_values_are_made() {
+    let range = |path: &str, count: u64| {
+        format!("[[axis]]\npath = \"{path}\"\nfrom = 0.5\nto = 1.0\ncount = {count}\n")
+    };
+    // One axis of 4e9 values (32 GB of values if they were made).
+    let e = plan_err(&short_with_axes(&range("eta", 4_000_000_000)));
+    assert!(
+        e.contains("axis: the grid must have at most 1000000 points, got 4000000000"),
+        "{e}"
+    );
+    // Three such axes: the product overflows 64 bits and is still a plain refusal.
+    let axes = [
+        range("eta", 4_000_000_000),
+        range("r_psi", 4_000_000_000),
+        range("duration", 4_000_000_000),
+    ]
+    .concat();
+    let e = plan_err(&short_with_axes(&axes));
+    assert!(
+        e.contains("got 4000000000 x 4000000000 x 4000000000") && e.contains("at most 1000000"),
+        "{e}"
+    );
+    // A list counts by its length: 1001 x 1000 is one point too many, 1000 x 1000 is allowed.
+    let list = format!(
+        "[[axis]]\npath = \"duration\"\nvalues = [{}]\n",
+        vec!["1.0"; 1001].join(", ")
+    );
+    let e = plan_err(&short_with_axes(&format!("{list}{}", range("eta", 1000))));
+    assert!(e.contains("got 1001 x 1000"), "{e}");
+    let p = plan(&short_with_axes(&format!(
+        "{}{}",
+        range("r_psi", 1000),
+        range("eta", 1000)
+    )));
+    assert_eq!(p.len(), 1_000_000);
+}
+
+#[test]
+fn thread_counts_out_of_bounds_are_refused_before_the_directory_is_made() {
+    let p = plan(&short_with_axes(
+        "[[axis]]\npath = \"eta\"\nvalues = [0.8, 1.0]\n",
+    ));
+    for n in [0, 257, 10_000] {
+        let d = scratch(&format!("threads-{n}"));
+        let e = sweep::run(
+            &p,
+            &RunOptions {
+                threads: Some(n),
+                dir: Some(&d),
+            },
+            &Silent,
+        )
+        .expect_err("refused")
+        .to_string();
+        assert_eq!(
+            e,
+            format!("threads: must be between 1 and 256, got {n}"),
+            "{e}"
+        );
+        assert!(!d.exists(), "{} was made", d.display());
+    }
+    // More threads than points is allowed (the pool is no larger than the points).
+    let one = sweep::run(&p, &RunOptions::default(), &Silent).expect("runs");
+    let many = sweep::run(
+        &p,
+        &RunOptions {
+            threads: Some(256),
+            dir: None,
+        },
+        &Silent,
+    )
+    .expect("runs");
+    assert_eq!(one.table, many.table);
+}
+
+#[test]
+fn a_name_that_is_not_a_plain_file_name_is_refused() {
+    let text = short_with_axes("[[axis]]\npath = \"eta\"\nvalues = [1.0]\n");
+    let mut spec = SweepSpec::from_toml(&text).expect("parses");
+    for bad in [
+        "../../../../x",
+        "a/b",
+        "a\\b",
+        "..",
+        "x..",
+        "",
+        "a\u{7}b",
+        "a\nb",
+    ] {
+        spec.name = Some(bad.to_string());
+        let e = Plan::new(&spec, None).expect_err(bad).to_string();
+        assert!(
+            e.contains(&format!(
+                "name: must be a plain file name (not empty; no '/', '\\', '..' or control characters), got {bad:?}"
+            )),
+            "{e}"
+        );
+    }
+    for good in ["my-sweep", "near one", "paper-regions.v2", "é"] {
+        spec.name = Some(good.to_string());
+        assert_eq!(Plan::new(&spec, None).expect(good).name, good);
+    }
+}
+
+#[test]
+fn an_invalid_base_or_override_is_refused_before_the_first_point_with_the_scenario_messages() {
+    let axes = "[[axis]]\npath = \"eta\"\nvalues = [1.0]\n";
+    let text = format!(
+        "base = \"paper-fig9\"\ncompute = \"theory\"\n{axes}[overrides]\nduration = -1.5\n\"rotor[1].mass\" = -1.0\n"
+    );
+    let e = plan_err(&text);
+    // The same rules, in the same words, as `simulate` on that scenario.
+    let mut s = vibrosync::scenarios::builtin("paper-fig9").expect("built-in");
+    s.duration = -1.5;
+    let mut v = toml::Value::try_from(&s).expect("value");
+    sweep::path::set_number(&mut v, "rotor[1].mass", -1.0).expect("path");
+    let s: vibrosync::Spec = v.try_into().expect("spec");
+    let vibrosync::Error::Invalid(rules) = s.validate().expect_err("invalid") else {
+        panic!("not a list of rules")
+    };
+    assert!(rules.len() >= 2, "{rules:?}");
+    for r in &rules {
+        assert!(e.contains(&format!("  - {r}")), "{r} not in {e}");
+    }
+    assert!(e.contains("rotor[1].mass: must be > 0, got -1"), "{e}");
+    // An invalid base scenario file is refused the same way.
+    let d = scratch("invalid-base");
+    std::fs::create_dir_all(&d).expect("dir");
+    let mut rig = vibrosync::scenarios::builtin("paper-fig9").expect("built-in");
+    rig.duration = -2.0;
+    std::fs::write(d.join("rig.toml"), rig.to_toml()).expect("scenario");
+    let sweep_file = d.join("s.toml");
+    std::fs::write(
+        &sweep_file,
+        format!("base = \"rig.toml\"\ncompute = \"theory\"\n{axes}"),
+    )
+    .expect("sweep");
+    let e = Plan::load(sweep_file.to_str().expect("utf-8 path"))
+        .expect_err("invalid base")
+        .to_string();
+    assert!(e.contains("duration") && e.contains("-2"), "{e}");
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -3,8 +3,8 @@
 //!
 //! A sweep description ([`SweepSpec`], TOML, documented in `docs/sweeps.md`) names a base
 //! scenario, overrides, axes (parameter path + values) and what to compute. [`Plan`] resolves
-//! it: the grid is the product of the axes, point `i` is a full scenario that passes the
-//! scenario's own validation. [`run`] evaluates the points in parallel (rayon), appends each
+//! it: the base scenario with the overrides must pass the scenario's own validation, the grid
+//! is the product of the axes, and point `i` is a full scenario. [`run`] evaluates the points in parallel (rayon), appends each
 //! finished point to a journal in the sweep directory, skips points already there, and returns
 //! the final [`Table`], sorted by point index, identical for any number of threads.
 //!
@@ -37,6 +37,10 @@ pub enum SweepError {
     /// The description breaks one or more rules.
     #[error("sweep description is invalid:\n{}", .0.iter().map(|e| format!("  - {e}")).collect::<Vec<_>>().join("\n"))]
     Invalid(Vec<FieldError>),
+    /// The base scenario with the overrides applied (before any axis value) breaks the
+    /// scenario's rules: the same field, value and rule as `simulate` reports.
+    #[error("base scenario with the overrides applied is invalid:\n{}", .0.iter().map(|e| format!("  - {e}")).collect::<Vec<_>>().join("\n"))]
+    InvalidBase(Vec<FieldError>),
     /// The base scenario cannot be loaded.
     #[error("base scenario: {0}")]
     Scenario(crate::Error),
@@ -137,6 +141,9 @@ impl Plan {
     /// Resolves a description; `dir` is where a relative base scenario path is looked up.
     pub fn new(spec: &SweepSpec, dir: Option<&Path>) -> Result<Plan, SweepError> {
         let mut errors = Vec::new();
+        if let Err(e) = spec.check_name() {
+            errors.push(e);
+        }
         let compute = spec.compute_mode().map_err(|e| errors.push(e)).ok();
         let axes = spec
             .expand_axes()
@@ -167,17 +174,26 @@ impl Plan {
         else {
             return Err(SweepError::Invalid(errors));
         };
-        // The overrides must leave a readable scenario.
-        if let Err(e) = deserialize(&base) {
-            return Err(SweepError::Invalid(vec![FieldError {
-                path: "overrides".into(),
-                value: spec
-                    .overrides
-                    .as_ref()
-                    .map(|o| o.keys().cloned().collect::<Vec<_>>().join(", "))
-                    .unwrap_or_default(),
-                rule: format!("must leave a valid scenario ({e})"),
-            }]));
+        // The overrides must leave a readable scenario ...
+        let base_spec = match deserialize(&base) {
+            Ok(s) => s,
+            Err(e) => {
+                return Err(SweepError::Invalid(vec![FieldError {
+                    path: "overrides".into(),
+                    value: spec
+                        .overrides
+                        .as_ref()
+                        .map(|o| o.keys().cloned().collect::<Vec<_>>().join(", "))
+                        .unwrap_or_default(),
+                    rule: format!("must leave a valid scenario ({e})"),
+                }]))
+            }
+        };
+        // ... that validates as it is, before any axis value (the rules of `simulate`).
+        match base_spec.validate() {
+            Ok(_) => {}
+            Err(crate::Error::Invalid(rules)) => return Err(SweepError::InvalidBase(rules)),
+            Err(e) => return Err(SweepError::Scenario(e)),
         }
         // Every axis path must be settable; checked once on the base with the first value.
         for (i, a) in axes.iter().enumerate() {
@@ -318,7 +334,8 @@ impl Observer for Silent {}
 /// How to run a sweep.
 #[derive(Debug, Clone, Default)]
 pub struct RunOptions<'a> {
-    /// Worker threads (default: rayon's choice, one per core).
+    /// Worker threads, 1 to [`MAX_THREADS`] (default: rayon's choice, one per core); never more
+    /// than the points to compute.
     pub threads: Option<usize>,
     /// Sweep directory for the journal and the final table; `None` keeps everything in memory.
     pub dir: Option<&'a Path>,
@@ -335,13 +352,24 @@ pub struct RunReport {
     pub skipped: usize,
 }
 
+/// Largest number of worker threads [`RunOptions::threads`] may ask for.
+pub const MAX_THREADS: usize = 256;
+
 /// Runs a sweep: evaluates every point not yet in the directory's journal, in parallel, and
-/// writes the final table.
+/// writes the final table. A thread count outside 1..=[`MAX_THREADS`] is refused before the
+/// directory is touched; the pool has no more threads than points to compute.
 pub fn run(
     plan: &Plan,
     opts: &RunOptions,
     observer: &dyn Observer,
 ) -> Result<RunReport, SweepError> {
+    if let Some(n) = opts.threads {
+        if !(1..=MAX_THREADS).contains(&n) {
+            return Err(SweepError::Threads(format!(
+                "must be between 1 and {MAX_THREADS}, got {n}"
+            )));
+        }
+    }
     let (store, mut done) = match opts.dir {
         Some(d) => {
             let (s, done) = store::Store::open(d, plan)?;
@@ -354,10 +382,8 @@ pub fn run(
     observer.started(plan.len(), skipped);
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = opts.threads {
-        if n == 0 {
-            return Err(SweepError::Threads("must be >= 1, got 0".into()));
-        }
-        builder = builder.num_threads(n);
+        // No more workers than points to compute (at least one).
+        builder = builder.num_threads(n.min(todo.len()).max(1));
     }
     let pool = builder
         .build()
