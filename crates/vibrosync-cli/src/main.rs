@@ -65,7 +65,7 @@ enum Command {
         /// Output directory (default `out/sweep-NAME`); rerunning on it resumes the sweep.
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Worker threads (default: one per core).
+        /// Worker threads, 1 to 256 (default: one per core, at most one per point).
         #[arg(long)]
         threads: Option<usize>,
         /// Do not draw maps.
