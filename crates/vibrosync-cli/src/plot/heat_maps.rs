@@ -7,17 +7,16 @@ use super::axes::{
     ticks, TickAxis,
 };
 use super::{
-    attach_legend, draw_error, draw_legend, draw_swatch, text_width, tick_mark_size, write_picture,
+    draw_error, draw_legend, draw_piece, draw_swatch, text_width, tick_mark_size, write_picture,
     Picture, Px, Series, Style, AXIS_COLOR, DESC_SIZE, FIGURE_TITLE_SIZE, LEGEND_SIZE, PALETTE,
     TICK_SIZE,
 };
 use anyhow::{bail, Result};
 use plotters::chart::SeriesLabelPosition;
 use plotters::coord::Shift;
-use plotters::element::{Circle, Rectangle, Text};
+use plotters::element::{Rectangle, Text};
 use plotters::prelude::{
-    ChartBuilder, Color, DashedLineSeries, DrawingArea, DrawingBackend, LineSeries, RGBColor,
-    ViridisRGB, BLACK, WHITE,
+    ChartBuilder, Color, DrawingArea, DrawingBackend, RGBColor, ViridisRGB, BLACK, WHITE,
 };
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
@@ -289,30 +288,11 @@ impl Picture for HeatGrid<'_> {
                 pieces.push(Vec::new());
             }
             for (j, piece) in pieces.iter().enumerate() {
-                let anno = match s.style {
-                    Style::Points => chart
-                        .draw_series(
-                            piece
-                                .iter()
-                                .map(|&q| Circle::new(q, px.u(3), color.filled())),
-                        )
-                        .map_err(draw_error)?,
-                    Style::Dashed => chart
-                        .draw_series(DashedLineSeries::new(
-                            piece.clone(),
-                            px.i(9),
-                            px.i(5),
-                            style,
-                        ))
-                        .map_err(draw_error)?,
-                    Style::Line => chart
-                        .draw_series(LineSeries::new(piece.clone(), style))
-                        .map_err(draw_error)?,
-                };
-                if j == 0 && !s.label.is_empty() {
+                let legend = j == 0 && !s.label.is_empty();
+                if legend {
                     labelled.push(&s.label);
-                    attach_legend(anno, s, color, px);
                 }
+                draw_piece(&mut chart, piece, s, color, style, px, legend)?;
             }
         }
         if !labelled.is_empty() {

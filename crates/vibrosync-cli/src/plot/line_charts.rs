@@ -8,16 +8,16 @@ use super::axes::{
 };
 use super::raster::text_advance;
 use super::{
-    attach_legend, caption_height, captioned, draw_error, draw_legend, tick_mark_size,
-    write_picture, Picture, Px, Series, Style, AXIS_COLOR, DESC_SIZE, FIGURE_TITLE_SIZE, NOTE_SIZE,
-    PALETTE, PANEL_TITLE_SIZE, TICK_SIZE,
+    caption_height, captioned, draw_error, draw_legend, draw_piece, tick_mark_size, write_picture,
+    Picture, Px, Series, Style, AXIS_COLOR, DESC_SIZE, FIGURE_TITLE_SIZE, NOTE_SIZE, PALETTE,
+    PANEL_TITLE_SIZE, TICK_SIZE,
 };
 use anyhow::Result;
 use plotters::chart::SeriesLabelPosition;
 use plotters::coord::Shift;
-use plotters::element::{Circle, EmptyElement, Rectangle, Text};
+use plotters::element::{EmptyElement, Rectangle, Text};
 use plotters::prelude::{
-    ChartBuilder, Color, DashedLineSeries, DrawingArea, DrawingBackend, LineSeries, RGBColor, WHITE,
+    ChartBuilder, Color, DashedLineSeries, DrawingArea, DrawingBackend, RGBColor, WHITE,
 };
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
@@ -450,37 +450,11 @@ fn draw_panel<DB: DrawingBackend>(
         let empty = vec![Vec::new()];
         let to_draw = if pieces.is_empty() { &empty } else { &pieces };
         for piece in to_draw {
-            let anno = match s.style {
-                Style::Points => chart
-                    .draw_series(
-                        piece
-                            .iter()
-                            .map(|&q| Circle::new(q, px.u(3), color.filled())),
-                    )
-                    .map_err(draw_error)?,
-                Style::Dashed => chart
-                    .draw_series(DashedLineSeries::new(
-                        piece.clone(),
-                        px.i(9),
-                        px.i(5),
-                        style,
-                    ))
-                    .map_err(draw_error)?,
-                Style::Line if piece.len() == 1 => chart
-                    .draw_series(
-                        piece
-                            .iter()
-                            .map(|&q| Circle::new(q, px.u(1), color.filled())),
-                    )
-                    .map_err(draw_error)?,
-                Style::Line => chart
-                    .draw_series(LineSeries::new(piece.clone(), style))
-                    .map_err(draw_error)?,
-            };
-            if first && !s.label.is_empty() {
+            let legend = first && !s.label.is_empty();
+            if legend {
                 labelled.push(&s.label);
-                attach_legend(anno, s, color, px);
             }
+            draw_piece(&mut chart, piece, s, color, style, px, legend)?;
             first = false;
         }
     }

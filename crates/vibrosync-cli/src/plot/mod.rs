@@ -20,12 +20,14 @@ pub use line_charts::{draw_figure, Figure, Panel};
 
 use crate::output::with_temp_file;
 use anyhow::{anyhow, bail, Result};
+use axes::TickAxis;
 use plotters::chart::{ChartContext, SeriesAnno, SeriesLabelPosition};
+use plotters::coord::cartesian::Cartesian2d;
 use plotters::coord::{CoordTranslate, Shift};
 use plotters::element::{Circle, EmptyElement, MultiLineText, PathElement, Rectangle};
 use plotters::prelude::{
-    Color, DrawingArea, DrawingBackend, IntoDrawingArea, RGBAColor, RGBColor, SVGBackend,
-    ShapeStyle, TextStyle, BLACK,
+    Color, DashedLineSeries, DrawingArea, DrawingBackend, IntoDrawingArea, LineSeries, RGBAColor,
+    RGBColor, SVGBackend, ShapeStyle, TextStyle, BLACK,
 };
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::{register_font, FontStyle, IntoFont};
@@ -296,6 +298,51 @@ fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
         .margin(margin)
         .draw()
         .map_err(draw_error)
+}
+
+/// Draws one piece of a series in its style (points, dashes or a line; a line of a single
+/// point as a dot) and, when `legend`, gives the series its legend entry: the one drawing of a
+/// series shared by the line charts and the heat maps' overlays.
+fn draw_piece<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<TickAxis, TickAxis>>,
+    piece: &[(f64, f64)],
+    s: &Series,
+    color: RGBColor,
+    style: ShapeStyle,
+    px: Px,
+    legend: bool,
+) -> Result<()> {
+    let anno = match s.style {
+        Style::Points => chart
+            .draw_series(
+                piece
+                    .iter()
+                    .map(|&q| Circle::new(q, px.u(3), color.filled())),
+            )
+            .map_err(draw_error)?,
+        Style::Dashed => chart
+            .draw_series(DashedLineSeries::new(
+                piece.to_vec(),
+                px.i(9),
+                px.i(5),
+                style,
+            ))
+            .map_err(draw_error)?,
+        Style::Line if piece.len() == 1 => chart
+            .draw_series(
+                piece
+                    .iter()
+                    .map(|&q| Circle::new(q, px.u(1), color.filled())),
+            )
+            .map_err(draw_error)?,
+        Style::Line => chart
+            .draw_series(LineSeries::new(piece.to_vec(), style))
+            .map_err(draw_error)?,
+    };
+    if legend {
+        attach_legend(anno, s, color, px);
+    }
+    Ok(())
 }
 
 /// Gives a drawn series its legend entry: a line, dashes or a marker in its colour.
