@@ -174,10 +174,10 @@ bad_inputs! {
     schedule_before_zero: "schedule-negative-time" => Invalid(&[("schedule[0].t", "-0.1", "must lie within [0, duration = 0.5]")]);
     unsupported_degree_of_freedom: "unsupported-dof" => Invalid(&[(
         "body.dofs[2]",
-        "\"z\"",
-        "is not supported (supported: x, y, psi, theta; the paper fixes z and the rotation about z)",
+        "\"phi\"",
+        "is not a body DOF name: the rotation about z is 'rz' (phi is the rotors' angle)",
     )]);
-    unknown_degree_of_freedom: "unknown-dof" => Invalid(&[("body.dofs[3]", "\"tehta\"", "must be one of x, y, psi, theta")]);
+    unknown_degree_of_freedom: "unknown-dof" => Invalid(&[("body.dofs[3]", "\"tehta\"", "must be one of x, y, z, psi, theta, rz")]);
     degree_of_freedom_listed_twice: "duplicate-dof" => Invalid(&[("body.dofs[4]", "\"x\"", "is listed twice")]);
     direction_two: "direction-two" => Invalid(&[("rotor[0].direction", "2", "must be +1 or -1")]);
     damping_and_damping_ratio_both_given: "damping-and-ratio" => Invalid(&[(

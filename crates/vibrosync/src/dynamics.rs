@@ -3,29 +3,33 @@
 //!
 //! # Model
 //!
-//! A rigid body with small motions q = (x, y, psi, theta) (any subset active) carries N rotors.
-//! Rotor i has its centre at (a_i, b_i, c_i) in the body frame and an eccentric point mass m_i
-//! at radius r_i, at geometric angle beta_i = s_i phi_i (s_i = +1 or -1). A body point
-//! (a, b, c) moves by (x + c theta, y - c psi, b psi - a theta) (rotation matrix (A.2)).
-//! Dropping the O(m_i r_i^2) terms of the mass's axial velocity (model-notes §1), the kinetic
-//! energy is
+//! A rigid body with small motions q = (x, y, z, psi, theta, rz) about the reference point G
+//! (any subset active) carries N rotors with axes parallel to the body's z axis. Rotor i has its
+//! centre at p_i = (a_i, b_i, c_i) in the body frame and an eccentric point mass m_i at radius
+//! r_i, at geometric angle beta_i = s_i phi_i (s_i = +1 or -1). A body point p moves by
+//! u = T_p q = (x, y, z) + (psi, theta, rz) x p (rotation matrix (A.2) linearized,
+//! [`crate::model::point_map`]). Dropping the O(m_i r_i^2) terms of the mass's axial velocity
+//! (model-notes §1), the kinetic energy is
 //!
 //! ```text
 //! T = 1/2 qd^T M_b qd + sum_i [ 1/2 J_0i phid_i^2 + phid_i b_i(phi_i)^T qd ]
-//! b_i = s_i m_i r_i (-sin beta_i, cos beta_i, -c_i cos beta_i, -c_i sin beta_i)
+//! b_i = s_i m_i r_i T_i^T (-sin beta_i, cos beta_i, 0) + s_i J_0i e_rz
+//!     = s_i m_i r_i (-sin b, cos b, 0, -c_i cos b, -c_i sin b, a_i cos b + b_i sin b) + s_i J_0i e_rz
 //! ```
 //!
-//! with M_b = diag(M, M, J_psi, J_theta) plus the couplings sum m_i c_i (x-theta),
-//! -sum m_i c_i (y-psi) and -sum m_i a_i b_i (psi-theta); J_0i = j_0i + m_i r_i^2. Lagrange's
-//! equations (8) then give
+//! (the last term: the rotor turns with the body's rotation about z, its absolute rate is
+//! s_i phid_i + rzd) with M_b the constant body mass matrix of [`crate::model::Machine::body_mass_matrix`]
+//! and J_0i = j_0i + m_i r_i^2. Lagrange's equations (8) then give
 //!
 //! ```text
-//! M_b qdd + sum_i b_i phidd_i = -F qd - K q + sum_i m_i r_i phid_i^2 (cos b, sin b, -c sin b, c cos b)
+//! M_b qdd + sum_i b_i phidd_i = -C qd - K q + sum_i m_i r_i phid_i^2 T_i^T (cos b, sin b, 0)
 //! J_0i phidd_i + b_i^T qdd   = T_ei - f_i phid_i - T_fi tanh(phid_i / w_f) - s_i m_i g r_i cos beta_i
 //! ```
 //!
-//! which for the paper's geometry (two co-rotating rotors at c = +-l0) is eq. (9) plus the
-//! (m1 - m2) l0 coupling terms that (9) omits (model-notes §1); a test checks this term by term.
+//! with the coupled stiffness and damping matrices K and C of the supports
+//! ([`crate::model::Body::stiffness_matrix`]). For the paper's geometry (two co-rotating rotors
+//! at c = +-l0, four DOFs, per-DOF springs) this is eq. (9) plus the (m1 - m2) l0 coupling terms
+//! that (9) omits (model-notes §1); a test checks this term by term.
 //! The coupled mass matrix [[M_b, B], [B^T, diag J_0]] is symmetric positive definite. It is
 //! solved by block elimination: M_b is constant, so its inverse is computed once; each
 //! evaluation forms W = M_b^-1 B and the N x N Schur complement S = diag J_0 - B^T W (also
@@ -33,8 +37,12 @@
 //! qdd = M_b^-1 f_q - W phidd. That is O(n_b^2 N + n_b N^2 + N^3) with no assembly of the full
 //! matrix; a test checks it against the Cholesky solve of the assembled matrix
 //! ([`Dynamics::mass_matrix`], [`cholesky_solve`]).
+//!
+//! The evaluation works in compact coordinates: the four (x, y, psi, theta) when z and rz are
+//! inactive (the paper's machines: no work on coordinates that cannot move), else all six; the
+//! supports' matrix products are skipped when K and C are diagonal.
 
-use crate::model::Model;
+use crate::model::{Mat6, Model, NDOF};
 use crate::motor::{MotorOutput, PreparedMotor};
 use std::ops::Range;
 
@@ -45,7 +53,7 @@ pub struct Layout {
     pub nb: usize,
     /// Number of rotors.
     pub nr: usize,
-    /// Full-coordinate index (0..4) of each active body DOF.
+    /// Full-coordinate index (0..6 over x, y, z, psi, theta, rz) of each active body DOF.
     pub dof_index: Vec<usize>,
     /// The electrical states of each motor (empty for a motor without states: quasi-static),
     /// as many as its kind's dynamic model has ([`crate::motor::Kind::STATES`]).
@@ -147,10 +155,11 @@ impl Layout {
 /// hot loop).
 #[derive(Debug, Clone)]
 pub struct Workspace {
-    /// b_i in full body coordinates, per rotor.
-    b: Vec<[f64; 4]>,
-    /// M_b^-1 b_i in full body coordinates, per rotor.
-    w: Vec<[f64; 4]>,
+    /// b_i and M_b^-1 b_i in four compact body coordinates, per rotor (machines of more than
+    /// 8 rotors; smaller ones use stack arrays).
+    bw4: Vec<[[f64; 4]; 2]>,
+    /// The same in six.
+    bw6: Vec<[[f64; NDOF]; 2]>,
     /// Rotor right-hand sides, then the rotor accelerations (N).
     r: Vec<f64>,
     /// Schur complement S = diag J_0 - B^T W, then its Cholesky factor (N x N).
@@ -173,8 +182,13 @@ struct RotorConst {
     smr: f64,
     /// s_i.
     dir: f64,
+    /// a_i, b_i (position across the shaft).
+    ax: f64,
+    by: f64,
     /// c_i (axial position).
     cz: f64,
+    /// s_i J_0i (the coupling to the body's rotation about z).
+    sj0: f64,
     /// J_0i.
     j0: f64,
     /// f_i.
@@ -196,17 +210,23 @@ pub struct Dynamics<'m> {
     pub layout: Layout,
     /// Constant body mass matrix on the active DOFs, row-major nb x nb.
     body_mass: Vec<f64>,
-    /// Inverse of the active block, embedded in full coordinates (zero rows and columns for
-    /// inactive DOFs).
-    minv: [[f64; 4]; 4],
-    /// Whether M_b^-1 splits into the (x, theta) and (y, psi) blocks (no psi-theta coupling,
-    /// sum m_i a_i b_i = 0, as for rotors on the body's axis): matrix-vector products then
-    /// touch 8 entries instead of 16.
+    /// Whether the compact coordinates are all six (z or rz active) rather than
+    /// (x, y, psi, theta).
+    six: bool,
+    /// Inverse of the active block, embedded in compact coordinates (zero rows and columns for
+    /// inactive DOFs; the upper-left 4 x 4 when `six` is false).
+    minv: Mat6,
+    /// Whether M_b^-1 splits into the (x, theta) and (y, psi) blocks (four compact
+    /// coordinates, no psi-theta coupling, sum m_i a_i b_i = 0, as for rotors on the body's
+    /// axis): matrix-vector products then touch 8 entries instead of 16.
     minv_blocks: bool,
-    /// Support damping and stiffness in full coordinates (zero for inactive DOFs).
-    support: [(f64, f64); 4],
-    /// State offset of each full coordinate's position (`usize::MAX`: inactive).
-    dof_slot: [usize; 4],
+    /// Support stiffness and damping in compact coordinates (zero for inactive DOFs).
+    stiff: Mat6,
+    damp: Mat6,
+    /// Whether K and C are diagonal (per-DOF springs only).
+    support_diagonal: bool,
+    /// State offset of each compact coordinate's position (`usize::MAX`: inactive).
+    dof_slot: [usize; NDOF],
     rotors: Vec<RotorConst>,
     /// The motors, prepared by their kinds.
     motors: Vec<PreparedMotor>,
@@ -222,23 +242,36 @@ impl<'m> Dynamics<'m> {
     /// only (benchmarks, sweeps that do not report the energy balance).
     pub fn with_energy(model: &'m Model, with_energy: bool) -> Self {
         let layout = Layout::with_energy(model, with_energy);
-        let full = full_body_mass(model);
-        let nb = layout.nb;
-        let mut body_mass = vec![0.0; nb * nb];
-        for (r, &ir) in layout.dof_index.iter().enumerate() {
-            for (c, &ic) in layout.dof_index.iter().enumerate() {
-                body_mass[r * nb + c] = full[ir][ic];
+        let machine = model.machine();
+        let body = machine.body();
+        let six = body.has(crate::model::Dof::Z) || body.has(crate::model::Dof::Rz);
+        let full_mass = machine.body_mass_matrix();
+        let body_mass = machine.active(&full_mass);
+        let compact = |full: usize| -> usize {
+            if six {
+                full
+            } else {
+                [0, 1, usize::MAX, 2, 3, usize::MAX][full]
             }
-        }
-        let minv = embedded_inverse(&layout, &body_mass);
-        let mut support = [(0.0, 0.0); 4];
-        let mut dof_slot = [usize::MAX; 4];
+        };
+        let embed = |m: &Mat6| -> Mat6 {
+            let mut out = [[0.0; NDOF]; NDOF];
+            for &dr in &layout.dof_index {
+                for &dc in &layout.dof_index {
+                    out[compact(dr)][compact(dc)] = m[dr][dc];
+                }
+            }
+            out
+        };
+        let minv = embedded_inverse(&layout, &body_mass, six);
+        let (stiff, damp) = (
+            embed(&body.stiffness_matrix()),
+            embed(&body.damping_matrix()),
+        );
+        let support_diagonal = is_diagonal(&stiff) && is_diagonal(&damp);
+        let mut dof_slot = [usize::MAX; NDOF];
         for (r, &ir) in layout.dof_index.iter().enumerate() {
-            support[ir] = (
-                model.machine().body().damping[ir],
-                model.machine().body().stiffness[ir],
-            );
-            dof_slot[ir] = layout.q(r);
+            dof_slot[compact(ir)] = layout.q(r);
         }
         let rotors = model
             .machine()
@@ -248,7 +281,10 @@ impl<'m> Dynamics<'m> {
                 mr: r.mass * r.radius,
                 smr: r.direction * r.mass * r.radius,
                 dir: r.direction,
+                ax: r.position[0],
+                by: r.position[1],
                 cz: r.position[2],
+                sj0: r.direction * r.total_inertia(),
                 j0: r.total_inertia(),
                 damping: r.shaft_damping,
                 friction: r.friction_torque,
@@ -267,14 +303,17 @@ impl<'m> Dynamics<'m> {
                     .prepare(m.model, layout.motor_states[k].start, omega)
             })
             .collect();
-        let minv_blocks = is_two_block(&minv);
+        let minv_blocks = !six && is_two_block(&minv);
         Dynamics {
             model,
             layout,
             body_mass,
+            six,
             minv,
             minv_blocks,
-            support,
+            stiff,
+            damp,
+            support_diagonal,
             dof_slot,
             rotors,
             motors,
@@ -303,12 +342,12 @@ impl<'m> Dynamics<'m> {
             return Err(bad(&format!("must have n_b x n_b = {} entries", nb * nb)));
         }
         let symmetric = (0..nb).all(|r| (0..nb).all(|c| m[r * nb + c] == m[c * nb + r]));
-        let minv = embedded_inverse(&self.layout, &m);
+        let minv = embedded_inverse(&self.layout, &m, self.six);
         if !symmetric || !minv.iter().flatten().all(|v| v.is_finite()) {
             return Err(bad("must be symmetric positive definite"));
         }
         self.minv = minv;
-        self.minv_blocks = is_two_block(&self.minv);
+        self.minv_blocks = !self.six && is_two_block(&self.minv);
         self.body_mass = m;
         Ok(())
     }
@@ -318,8 +357,8 @@ impl<'m> Dynamics<'m> {
         let nr = self.layout.nr;
         let nm = self.model.machine().motors().len();
         Workspace {
-            b: vec![[0.0; 4]; nr],
-            w: vec![[0.0; 4]; nr],
+            bw4: vec![[[0.0; 4]; 2]; if nr > 8 { nr } else { 0 }],
+            bw6: vec![[[0.0; NDOF]; 2]; if nr > 8 { nr } else { 0 }],
             r: vec![0.0; nr],
             s: vec![0.0; nr * nr],
             torque: vec![0.0; nm],
@@ -393,7 +432,7 @@ impl<'m> Dynamics<'m> {
             }
         }
         for (i, rc) in self.rotors.iter().enumerate() {
-            let b = coupling(rc, y[l.phi(i)]).0;
+            let b = coupling_full(rc, y[l.phi(i)]).0;
             for j in 0..nb {
                 let v = b[l.dof_index[j]];
                 a[j * n + nb + i] = v;
@@ -409,18 +448,17 @@ impl<'m> Dynamics<'m> {
         self.motor_torques(on, y, dy, ws);
         // Machines with up to 8 rotors get scratch arrays of a size known at compile time (the
         // loops unroll, no bounds checks); larger ones use the workspace. One body of code.
-        let (support_power, shaft_power) = match self.layout.nr {
-            1 => self.mechanics_fixed::<1>(y, dy, &ws.torque),
-            2 => self.mechanics_fixed::<2>(y, dy, &ws.torque),
-            3 => self.mechanics_fixed::<3>(y, dy, &ws.torque),
-            4 => self.mechanics_fixed::<4>(y, dy, &ws.torque),
-            5 => self.mechanics_fixed::<5>(y, dy, &ws.torque),
-            6 => self.mechanics_fixed::<6>(y, dy, &ws.torque),
-            7 => self.mechanics_fixed::<7>(y, dy, &ws.torque),
-            8 => self.mechanics_fixed::<8>(y, dy, &ws.torque),
-            _ => self.mechanics(
-                y, dy, &ws.torque, &mut ws.b, &mut ws.w, &mut ws.r, &mut ws.s,
-            ),
+        let (support_power, shaft_power) = match (self.six, self.layout.nr) {
+            (false, 1..=8) => self.mechanics_n::<4>(y, dy, &ws.torque),
+            (true, 1..=8) => self.mechanics_n::<NDOF>(y, dy, &ws.torque),
+            (false, _) => {
+                let (b, w) = split_bw(&mut ws.bw4);
+                self.mechanics::<4>(y, dy, &ws.torque, b, w, &mut ws.r, &mut ws.s)
+            }
+            (true, _) => {
+                let (b, w) = split_bw(&mut ws.bw6);
+                self.mechanics::<NDOF>(y, dy, &ws.torque, b, w, &mut ws.r, &mut ws.s)
+            }
         };
         let l = &self.layout;
         if l.with_energy {
@@ -436,20 +474,22 @@ impl<'m> Dynamics<'m> {
         }
     }
 
-    /// M_b^-1 v in full coordinates.
+    /// M_b^-1 v in compact coordinates.
     #[inline(always)]
-    fn minv_times(&self, v: &[f64; 4]) -> [f64; 4] {
+    fn minv_times<const D: usize>(&self, v: &[f64; D]) -> [f64; D] {
         let m = &self.minv;
-        if self.minv_blocks {
-            [
-                m[0][0] * v[0] + m[0][3] * v[3],
-                m[1][1] * v[1] + m[1][2] * v[2],
-                m[2][1] * v[1] + m[2][2] * v[2],
-                m[3][0] * v[0] + m[3][3] * v[3],
-            ]
+        let mut out = [0.0; D];
+        if D == 4 && self.minv_blocks {
+            out[0] = m[0][0] * v[0] + m[0][3] * v[3];
+            out[1] = m[1][1] * v[1] + m[1][2] * v[2];
+            out[2] = m[2][1] * v[1] + m[2][2] * v[2];
+            out[3] = m[3][0] * v[0] + m[3][3] * v[3];
         } else {
-            matvec4(m, v)
+            for (r, o) in out.iter_mut().enumerate() {
+                *o = dot(&m[r][..D], v);
+            }
         }
+        out
     }
 
     /// The right-hand side split for an IMEX method ([`crate::integrator::Ark436`]): `fi`
@@ -495,32 +535,50 @@ impl<'m> Dynamics<'m> {
         changed
     }
 
+    /// [`Dynamics::mechanics_fixed`] for the machine's number of rotors (1 to 8): scratch
+    /// arrays of a size known at compile time (the loops unroll, no bounds checks); larger
+    /// machines use the workspace. One body of code, in D compact coordinates.
+    #[inline(always)]
+    fn mechanics_n<const D: usize>(&self, y: &[f64], dy: &mut [f64], t: &[f64]) -> (f64, f64) {
+        match self.layout.nr {
+            1 => self.mechanics_fixed::<1, D>(y, dy, t),
+            2 => self.mechanics_fixed::<2, D>(y, dy, t),
+            3 => self.mechanics_fixed::<3, D>(y, dy, t),
+            4 => self.mechanics_fixed::<4, D>(y, dy, t),
+            5 => self.mechanics_fixed::<5, D>(y, dy, t),
+            6 => self.mechanics_fixed::<6, D>(y, dy, t),
+            7 => self.mechanics_fixed::<7, D>(y, dy, t),
+            _ => self.mechanics_fixed::<8, D>(y, dy, t),
+        }
+    }
+
     /// [`Dynamics::mechanics`] with stack scratch of compile-time size N.
     #[inline(never)]
-    fn mechanics_fixed<const N: usize>(
+    fn mechanics_fixed<const N: usize, const D: usize>(
         &self,
         y: &[f64],
         dy: &mut [f64],
         torque: &[f64],
     ) -> (f64, f64) {
-        let mut b = [[0.0; 4]; N];
-        let mut w = [[0.0; 4]; N];
+        let mut b = [[0.0; D]; N];
+        let mut w = [[0.0; D]; N];
         let mut r = [0.0; N];
         let mut s = [[0.0; N]; N];
-        self.mechanics(y, dy, torque, &mut b, &mut w, &mut r, s.as_flattened_mut())
+        self.mechanics::<D>(y, dy, torque, &mut b, &mut w, &mut r, s.as_flattened_mut())
     }
 
     /// Body and rotor accelerations into `dy` from the motor torques; returns the support and
-    /// shaft dissipation powers. `b`, `w`, `r`, `s` are scratch of N, N, N and N x N entries.
+    /// shaft dissipation powers. `b`, `w`, `r`, `s` are scratch of N, N, N and N x N entries;
+    /// D = 4 or 6 compact coordinates.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn mechanics(
+    fn mechanics<const D: usize>(
         &self,
         y: &[f64],
         dy: &mut [f64],
         torque: &[f64],
-        b: &mut [[f64; 4]],
-        w: &mut [[f64; 4]],
+        b: &mut [[f64; D]],
+        w: &mut [[f64; D]],
         r: &mut [f64],
         s: &mut [f64],
     ) -> (f64, f64) {
@@ -532,10 +590,10 @@ impl<'m> Dynamics<'m> {
             &mut w[..nr],
             &mut s[..nr * nr],
         );
-        // Body coordinates and velocities in full coordinates (zero when inactive).
-        let mut q = [0.0; 4];
-        let mut qd = [0.0; 4];
-        for d in 0..4 {
+        // Body coordinates and velocities in compact coordinates (zero when inactive).
+        let mut q = [0.0; D];
+        let mut qd = [0.0; D];
+        for d in 0..D {
             let o = self.dof_slot[d];
             if o != usize::MAX {
                 q[d] = y[o];
@@ -543,24 +601,31 @@ impl<'m> Dynamics<'m> {
             }
         }
         // Generalized forces (support, centrifugal) and rotor right-hand sides.
-        let mut f = [0.0; 4];
+        let mut f = [0.0; D];
         let mut support_power = 0.0;
-        for d in 0..4 {
-            let (c, k) = self.support[d];
-            f[d] = -c * qd[d] - k * q[d];
-            support_power += c * qd[d] * qd[d];
+        if self.support_diagonal {
+            for d in 0..D {
+                let (c, k) = (self.damp[d][d], self.stiff[d][d]);
+                f[d] = -c * qd[d] - k * q[d];
+                support_power += c * qd[d] * qd[d];
+            }
+        } else {
+            for d in 0..D {
+                let cq = dot(&self.damp[d][..D], &qd);
+                f[d] = -cq - dot(&self.stiff[d][..D], &q);
+                support_power += cq * qd[d];
+            }
         }
         let (phis, omegas) = (&y[l.phi(0)..l.phi(0) + nr], &y[l.omega(0)..l.omega(0) + nr]);
         let mut shaft_power = 0.0;
         for i in 0..nr {
             let rc = &rotors[i];
             let om = omegas[i];
-            let (bi, sn, co) = coupling(rc, phis[i]);
-            let mw2 = rc.mr * om * om;
-            f[0] += mw2 * co;
-            f[1] += mw2 * sn;
-            f[2] -= mw2 * rc.cz * sn;
-            f[3] += mw2 * rc.cz * co;
+            let (bi, sn, co) = coupling::<D>(rc, phis[i]);
+            let fc = centrifugal::<D>(rc, rc.mr * om * om, sn, co);
+            for d in 0..D {
+                f[d] += fc[d];
+            }
             b[i] = bi;
             w[i] = self.minv_times(&bi);
             let friction = if rc.friction != 0.0 {
@@ -574,10 +639,10 @@ impl<'m> Dynamics<'m> {
         // Block elimination (module docs): u = M_b^-1 f, S x = r - B^T u, qdd = u - W x.
         let u = self.minv_times(&f);
         for i in 0..nr {
-            r[i] -= dot4(&b[i], &u);
+            r[i] -= dot(&b[i], &u);
             for k in 0..=i {
                 let diag = if i == k { rotors[i].j0 } else { 0.0 };
-                let v = diag - dot4(&b[i], &w[k]);
+                let v = diag - dot(&b[i], &w[k]);
                 s[i * nr + k] = v;
                 s[k * nr + i] = v;
             }
@@ -598,9 +663,12 @@ impl<'m> Dynamics<'m> {
                 *a -= wv * r[i];
             }
         }
-        for (j, &d) in l.dof_index.iter().enumerate() {
-            dy[l.q(j)] = qd[d];
-            dy[l.qd(j)] = qdd[d];
+        for d in 0..D {
+            let o = self.dof_slot[d];
+            if o != usize::MAX {
+                dy[o] = qd[d];
+                dy[o + l.nb] = qdd[d];
+            }
         }
         dy[l.phi(0)..l.phi(0) + nr].copy_from_slice(omegas);
         dy[l.omega(0)..l.omega(0) + nr].copy_from_slice(r);
@@ -617,14 +685,10 @@ impl<'m> Dynamics<'m> {
                 t += 0.5 * y[l.qd(r)] * self.body_mass[r * nb + c] * y[l.qd(c)];
             }
         }
-        for (i, rot) in self.model.machine().rotors().iter().enumerate() {
+        for (i, rc) in self.rotors.iter().enumerate() {
             let w = y[l.omega(i)];
-            let beta = rot.direction * y[l.phi(i)];
-            let (s, co) = beta.sin_cos();
-            let smr = rot.direction * rot.mass * rot.radius;
-            let cz = rot.position[2];
-            let bfull = [-smr * s, smr * co, -smr * cz * co, -smr * cz * s];
-            t += 0.5 * rot.total_inertia() * w * w;
+            let bfull = coupling_full(rc, y[l.phi(i)]).0;
+            t += 0.5 * rc.j0 * w * w;
             for j in 0..nb {
                 t += w * bfull[l.dof_index[j]] * y[l.qd(j)];
             }
@@ -636,9 +700,11 @@ impl<'m> Dynamics<'m> {
     pub fn potential_energy(&self, y: &[f64]) -> f64 {
         let l = &self.layout;
         let mut v = 0.0;
-        for j in 0..l.nb {
-            let q = y[l.q(j)];
-            v += 0.5 * self.model.machine().body().stiffness[l.dof_index[j]] * q * q;
+        let k = self.model.machine().body().stiffness_matrix();
+        for (r, &dr) in l.dof_index.iter().enumerate() {
+            for (c, &dc) in l.dof_index.iter().enumerate() {
+                v += 0.5 * y[l.q(r)] * k[dr][dc] * y[l.q(c)];
+            }
         }
         for (i, rot) in self.model.machine().rotors().iter().enumerate() {
             let beta = rot.direction * y[l.phi(i)];
@@ -665,9 +731,9 @@ impl<'m> Dynamics<'m> {
         self.motors[motor].switch_off(y)
     }
 
-    /// Full body coordinates (x, y, psi, theta) from the state (inactive DOFs are zero).
-    pub fn body_coordinates(&self, y: &[f64]) -> [f64; 4] {
-        let mut q = [0.0; 4];
+    /// Full body coordinates (x, y, z, psi, theta, rz) from the state (inactive DOFs are zero).
+    pub fn body_coordinates(&self, y: &[f64]) -> [f64; NDOF] {
+        let mut q = [0.0; NDOF];
         for (j, &d) in self.layout.dof_index.iter().enumerate() {
             q[d] = y[self.layout.q(j)];
         }
@@ -675,68 +741,109 @@ impl<'m> Dynamics<'m> {
     }
 }
 
-/// b_i in full coordinates and (sin beta_i, cos beta_i) at rotor angle `phi`.
-#[inline]
-fn coupling(rc: &RotorConst, phi: f64) -> ([f64; 4], f64, f64) {
+/// b_i in full coordinates (x, y, z, psi, theta, rz) and (sin beta_i, cos beta_i) at rotor
+/// angle `phi` (module docs).
+#[inline(always)]
+fn coupling_full(rc: &RotorConst, phi: f64) -> ([f64; NDOF], f64, f64) {
     let (s, co) = crate::fastmath::sin_cos(rc.dir * phi);
     let smr = rc.smr;
     (
-        [-smr * s, smr * co, -smr * rc.cz * co, -smr * rc.cz * s],
+        [
+            -smr * s,
+            smr * co,
+            0.0,
+            -smr * rc.cz * co,
+            -smr * rc.cz * s,
+            smr * (rc.ax * co + rc.by * s) + rc.sj0,
+        ],
         s,
         co,
     )
 }
 
-/// Whether a full-coordinate matrix has zeros outside the (x, theta) and (y, psi) blocks.
-fn is_two_block(m: &[[f64; 4]; 4]) -> bool {
+/// The workspace's (b_i, W_i) pairs as two slices of equal length (scratch of
+/// [`Dynamics::mechanics`]).
+fn split_bw<const D: usize>(bw: &mut [[[f64; D]; 2]]) -> (&mut [[f64; D]], &mut [[f64; D]]) {
+    let flat = bw.as_flattened_mut();
+    // Even entries b_i, odd W_i would interleave; keep them as two halves instead.
+    let n = flat.len() / 2;
+    flat.split_at_mut(n)
+}
+
+/// The full coordinates kept in D compact ones.
+#[inline(always)]
+fn compact<const D: usize>(full: &[f64; NDOF]) -> [f64; D] {
+    let mut out = [0.0; D];
+    if D == 4 {
+        out[0] = full[0];
+        out[1] = full[1];
+        out[2] = full[3];
+        out[3] = full[4];
+    } else {
+        out.copy_from_slice(&full[..D]);
+    }
+    out
+}
+
+/// b_i in D compact coordinates and (sin beta_i, cos beta_i).
+#[inline(always)]
+fn coupling<const D: usize>(rc: &RotorConst, phi: f64) -> ([f64; D], f64, f64) {
+    let (b, s, co) = coupling_full(rc, phi);
+    (compact::<D>(&b), s, co)
+}
+
+/// The generalized force of rotor i's centrifugal force, m_i r_i phid_i^2 T_i^T (cos b,
+/// sin b, 0) with `mw2` = m_i r_i phid_i^2, in D compact coordinates.
+#[inline(always)]
+fn centrifugal<const D: usize>(rc: &RotorConst, mw2: f64, s: f64, co: f64) -> [f64; D] {
+    let mwc = mw2 * rc.cz;
+    compact::<D>(&[
+        mw2 * co,
+        mw2 * s,
+        0.0,
+        -(mwc * s),
+        mwc * co,
+        mw2 * (rc.ax * s - rc.by * co),
+    ])
+}
+
+/// Whether a full-coordinate matrix has zeros outside the (x, theta) and (y, psi) blocks (of
+/// the four compact coordinates x, y, psi, theta).
+fn is_two_block(m: &Mat6) -> bool {
     let outside = [(0, 1), (0, 2), (1, 3), (2, 3)];
     outside
         .iter()
         .all(|&(r, c)| m[r][c] == 0.0 && m[c][r] == 0.0)
 }
 
-#[inline]
-fn matvec4(m: &[[f64; 4]; 4], v: &[f64; 4]) -> [f64; 4] {
-    [
-        dot4(&m[0], v),
-        dot4(&m[1], v),
-        dot4(&m[2], v),
-        dot4(&m[3], v),
-    ]
+/// Whether a matrix is diagonal.
+fn is_diagonal(m: &Mat6) -> bool {
+    (0..NDOF).all(|r| (0..NDOF).all(|c| r == c || m[r][c] == 0.0))
 }
 
-#[inline]
-fn dot4(a: &[f64; 4], b: &[f64; 4]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
-}
-
-/// Displacement (x_p, y_p, z_p) of a body point at body coordinates `p` (model-notes §5).
-pub fn point_displacement(q: &[f64; 4], p: &[f64; 3]) -> [f64; 3] {
-    [
-        q[0] + q[3] * p[2],
-        q[1] - q[2] * p[2],
-        q[2] * p[1] - q[3] * p[0],
-    ]
-}
-
-/// The constant 4x4 body mass matrix in full coordinates (x, y, psi, theta).
-pub fn full_body_mass(model: &Model) -> [[f64; 4]; 4] {
-    let b = &model.machine().body();
-    let mut m = [[0.0; 4]; 4];
-    m[0][0] = b.mass;
-    m[1][1] = b.mass;
-    m[2][2] = b.inertia[0];
-    m[3][3] = b.inertia[1];
-    for r in model.machine().rotors() {
-        let [a, bb, c] = r.position;
-        m[0][3] += r.mass * c;
-        m[3][0] += r.mass * c;
-        m[1][2] -= r.mass * c;
-        m[2][1] -= r.mass * c;
-        m[2][3] -= r.mass * a * bb;
-        m[3][2] -= r.mass * a * bb;
+#[inline(always)]
+fn dot<const D: usize>(a: &[f64], b: &[f64; D]) -> f64 {
+    let mut s = 0.0;
+    for k in 0..D {
+        s += a[k] * b[k];
     }
-    m
+    s
+}
+
+/// Displacement (x_p, y_p, z_p) of a body point at body coordinates `q` (x, y, z, psi,
+/// theta, rz): (x, y, z) + (psi, theta, rz) x p (model-notes §5).
+pub fn point_displacement(q: &[f64; NDOF], p: &[f64; 3]) -> [f64; 3] {
+    [
+        q[0] + q[4] * p[2] - q[5] * p[1],
+        q[1] - q[3] * p[2] + q[5] * p[0],
+        q[2] + q[3] * p[1] - q[4] * p[0],
+    ]
+}
+
+/// The constant 6 x 6 body mass matrix in full coordinates (x, y, z, psi, theta, rz)
+/// ([`crate::model::Machine::body_mass_matrix`]).
+pub fn full_body_mass(model: &Model) -> Mat6 {
+    model.machine().body_mass_matrix()
 }
 
 /// Solves A x = f in place for symmetric positive definite A (row-major n x n), overwriting
@@ -773,14 +880,16 @@ pub fn cholesky_solve(a: &mut [f64], f: &mut [f64], n: usize) {
     }
 }
 
-/// Inverse of the active-DOF body mass matrix, embedded in full coordinates.
-fn embedded_inverse(layout: &Layout, body_mass: &[f64]) -> [[f64; 4]; 4] {
+/// Inverse of the active-DOF body mass matrix, embedded in compact coordinates (all six, or
+/// x, y, psi, theta when `six` is false).
+fn embedded_inverse(layout: &Layout, body_mass: &[f64], six: bool) -> Mat6 {
     let nb = layout.nb;
     let inv = spd_inverse(body_mass, nb);
-    let mut minv = [[0.0; 4]; 4];
+    let compact = |full: usize| if six { full } else { [0, 1, 9, 2, 3, 9][full] };
+    let mut minv = [[0.0; NDOF]; NDOF];
     for (r, &ir) in layout.dof_index.iter().enumerate() {
         for (c, &ic) in layout.dof_index.iter().enumerate() {
-            minv[ir][ic] = inv[r * nb + c];
+            minv[compact(ir)][compact(ic)] = inv[r * nb + c];
         }
     }
     minv

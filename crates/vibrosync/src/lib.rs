@@ -53,16 +53,16 @@
 //!
 //! | layer | module | may use |
 //! |---|---|---|
-//! | bottom | [`units`], [`error`], `fastmath` (internal: sin and cos of the rotor angles) | nothing |
+//! | bottom | [`units`], [`error`], `fastmath` (internal: sin and cos of the rotor angles), [`linalg`] (small dense matrices) | nothing |
 //! | | [`provenance`] | units |
 //! | | [`field_check`] | error, provenance |
 //! | format | [`spec`] | error |
 //! | motors | [`motor`] (one file per kind) | provenance, field_check, spec |
-//! | machine | [`model`] (machine, run, validation, variants) | error, provenance, field_check, spec, motor |
+//! | machine | [`model`] (machine, run, validation, variants) | error, linalg, provenance, field_check, spec, motor |
 //! | | [`scenarios`] | error, spec, model |
 //! | numerics | [`integrator`] | error: it knows nothing of the machine |
-//! | equations | [`dynamics`] | error, fastmath, model, motor |
-//! | theory | [`theory`] | units, error, model, motor, scenarios: never the simulator |
+//! | equations | [`dynamics`] | error, fastmath, linalg, model, motor |
+//! | theory | [`theory`] | units, error, linalg, model, motor, scenarios: never the simulator |
 //! | time domain | [`simulate`] | error, model, integrator, dynamics |
 //! | | [`analysis`], [`trajectory_table`] | units, model, dynamics, simulate |
 //! | applications | [`bench`](mod@bench) | units, error, model, integrator, dynamics, simulate, analysis |
@@ -85,6 +85,7 @@ pub mod error;
 pub(crate) mod fastmath;
 pub mod field_check;
 pub mod integrator;
+pub mod linalg;
 pub mod model;
 pub mod motor;
 pub mod provenance;

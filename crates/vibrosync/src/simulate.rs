@@ -13,8 +13,8 @@ use crate::model::{Method, Model, SolverOptions};
 pub struct Trajectory {
     /// Sample times, s.
     pub t: Vec<f64>,
-    /// Body coordinates (x, y, psi, theta) per sample; inactive DOFs are zero.
-    pub q: Vec<[f64; 4]>,
+    /// Body coordinates (x, y, z, psi, theta, rz) per sample; inactive DOFs are zero.
+    pub q: Vec<[f64; crate::model::NDOF]>,
     /// Rotor angles phi_i per sample (row-major: sample * nr + i), rad.
     pub phi: Vec<f64>,
     /// Rotor speeds per sample (sample * nr + i), rad/s.

@@ -35,6 +35,10 @@ pub struct Spec {
     /// Switching events: motor on/off at a time.
     #[serde(default)]
     pub schedule: Vec<SwitchSpec>,
+    /// Springs and dampers at body points (corner springs), assembled into coupled stiffness
+    /// and damping matrices besides the per-DOF values of `[body]`.
+    #[serde(default, rename = "support")]
+    pub supports: Vec<SupportSpec>,
     /// Named body points whose motion is reported.
     #[serde(default, rename = "point")]
     pub points: Vec<PointSpec>,
@@ -46,34 +50,78 @@ pub struct Spec {
     pub analysis: Option<AnalysisSpec>,
 }
 
-/// Values per body degree of freedom (x, y: translations; psi, theta: tilts about x and y).
+/// Values per body degree of freedom (x, y, z: translations; psi, theta, rz: rotations about
+/// the body's x, y and z axes).
 #[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PerDof {
     /// Value for x.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub x: Option<f64>,
     /// Value for y.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub y: Option<f64>,
+    /// Value for z (translation along the shaft direction).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub z: Option<f64>,
     /// Value for psi (rotation about the body x axis).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub psi: Option<f64>,
     /// Value for theta (rotation about the body y axis).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub theta: Option<f64>,
+    /// Value for rz (rotation about the body z axis, the shaft direction).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rz: Option<f64>,
 }
 
-/// Tilt inertias of the body.
+/// The body's inertia tensor about G: moments and (optional) off-diagonal entries.
 #[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct InertiaSpec {
     /// J_psi: moment of inertia about the body x axis, kg m^2, eccentric masses included.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub psi: Option<f64>,
     /// J_theta: moment of inertia about the body y axis, kg m^2, eccentric masses included.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub theta: Option<f64>,
+    /// J_rz: moment of inertia about the body z axis, kg m^2, eccentric masses included and the
+    /// rotors' own J_0 = j_0 + m r^2 (they turn with the body).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rz: Option<f64>,
+    /// Tensor entry J_xy = -sum m x y (psi-theta), kg m^2 (default: the eccentric masses' share
+    /// -sum m_i x_i y_i at their centres, the rest of the body symmetric).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub xy: Option<f64>,
+    /// Tensor entry J_xz = -sum m x z (psi-rz), kg m^2 (default: the eccentric masses' share).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub xz: Option<f64>,
+    /// Tensor entry J_yz = -sum m y z (theta-rz), kg m^2 (default: the eccentric masses' share).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub yz: Option<f64>,
+}
+
+/// A support element: a spring and damper between a body point and the ground, with its
+/// stiffness along the body's x, y and z axes (and optionally rotational stiffness about them).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SupportSpec {
+    /// Optional name (for messages and the summary).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// Attachment point in the body frame [x, y, z], m.
+    pub position: [f64; 3],
+    /// Stiffness along the body's x, y, z axes, N/m.
+    pub stiffness: [f64; 3],
+    /// Damping along x, y, z, N s/m (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping: Option<[f64; 3]>,
+    /// Rotational stiffness about x, y, z, N m/rad (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotational_stiffness: Option<[f64; 3]>,
+    /// Rotational damping about x, y, z, N m s/rad (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotational_damping: Option<[f64; 3]>,
 }
 
 /// The rigid body on its springs.
@@ -88,9 +136,12 @@ pub struct BodySpec {
     /// Active degrees of freedom (default `["x", "y", "psi", "theta"]`).
     #[serde(default)]
     pub dofs: Option<Vec<String>>,
-    /// Support stiffness per degree of freedom: N/m for x, y; N m/rad for psi, theta.
+    /// Support stiffness per degree of freedom: N/m for x, y, z; N m/rad for psi, theta, rz.
+    /// Required for every active DOF when there is no `[[support]]`; optional (default 0)
+    /// beside supports.
+    #[serde(default)]
     pub stiffness: PerDof,
-    /// Support damping coefficients: N s/m for x, y; N m s/rad for psi, theta.
+    /// Support damping coefficients: N s/m for x, y, z; N m s/rad for psi, theta, rz.
     #[serde(default)]
     pub damping: Option<PerDof>,
     /// Support damping as damping ratios (dimensionless); exclusive with `damping` per DOF.

@@ -175,7 +175,7 @@ mod tests {
             .unwrap();
         let tr = Trajectory {
             t: vec![0.0, 0.5],
-            q: vec![[0.0; 4], [1e-3, -2e-3, 4e-3, 5e-4]],
+            q: vec![[0.0; 6], [1e-3, -2e-3, 0.0, 4e-3, 5e-4, 0.0]],
             phi: vec![0.0, 0.0, 3.0, 3.0 - 0.5 * PI],
             // 30 pi rad/s = 900 r/min.
             omega: vec![0.0, 0.0, 30.0 * PI, 30.0 * PI],

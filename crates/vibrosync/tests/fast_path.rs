@@ -94,12 +94,16 @@ fn block_elimination_equals_the_cholesky_solve_of_the_assembled_matrix() {
                         let beta = r.direction * y[l.phi(i)];
                         let w = y[l.omega(i)];
                         let c = r.mass * r.radius * w * w;
-                        let cz = r.position[2];
+                        let [ax, by, cz] = r.position;
+                        // (x, y, z, psi, theta, rz): the force c (cos, sin, 0) at the rotor
+                        // centre and its moment p x F about G.
                         fq += [
                             c * beta.cos(),
                             c * beta.sin(),
+                            0.0,
                             -c * cz * beta.sin(),
                             c * cz * beta.cos(),
+                            c * (ax * beta.sin() - by * beta.cos()),
                         ][dof];
                     }
                     assert!(

@@ -11,6 +11,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("units", &[]),
     ("error", &[]),
     ("fastmath", &[]),
+    ("linalg", &[]),
     // Where each resolved parameter came from (plain data).
     ("provenance", &["units"]),
     // Collecting violations and resolved parameters.
@@ -22,15 +23,28 @@ const ALLOWED: &[(&str, &[&str])] = &[
     // The validated machine and run.
     (
         "model",
-        &["error", "provenance", "field_check", "spec", "motor"],
+        &[
+            "error",
+            "linalg",
+            "provenance",
+            "field_check",
+            "spec",
+            "motor",
+        ],
     ),
     ("scenarios", &["error", "spec", "model"]),
     // Numerical integration knows nothing of the machine.
     ("integrator", &["error"]),
     // Equations of motion.
-    ("dynamics", &["error", "fastmath", "model", "motor"]),
+    (
+        "dynamics",
+        &["error", "fastmath", "linalg", "model", "motor"],
+    ),
     // The averaged theory: the machine, never the simulator.
-    ("theory", &["units", "error", "model", "motor", "scenarios"]),
+    (
+        "theory",
+        &["units", "error", "linalg", "model", "motor", "scenarios"],
+    ),
     // Time-domain simulation and its analysis.
     ("simulate", &["error", "model", "integrator", "dynamics"]),
     ("analysis", &["units", "model", "dynamics", "simulate"]),

@@ -69,10 +69,11 @@ fn eq9_accelerations(
     a[1][1] = mm;
     a[2][2] = jp;
     a[3][3] = jt;
-    rhs[0] = -b.damping[0] * qd[0] - b.stiffness[0] * q[0];
-    rhs[1] = -b.damping[1] * qd[1] - b.stiffness[1] * q[1];
-    rhs[2] = -b.damping[2] * qd[2] - b.stiffness[2] * q[2];
-    rhs[3] = -b.damping[3] * qd[3] - b.stiffness[3] * q[3];
+    // Paper coordinates (x, y, psi, theta) are full coordinates 0, 1, 3, 4 of (x, y, z, psi,
+    // theta, rz).
+    for (j, full) in [0, 1, 3, 4].into_iter().enumerate() {
+        rhs[j] = -b.damping[full] * qd[j] - b.stiffness[full] * q[j];
+    }
     for i in 0..2 {
         let (s, c) = phi[i].sin_cos();
         let mr = ms[i] * r;

@@ -155,7 +155,7 @@ fn the_eta_08_gap_is_the_inertial_coupling_that_eq9_omits() {
             .position(|&x| x == d)
             .unwrap()
     };
-    let (x, y, psi, theta) = (idx(0), idx(1), idx(2), idx(3));
+    let (x, y, psi, theta) = (idx(0), idx(1), idx(3), idx(4));
     let mut m = printed.body_mass().to_vec();
     for (a, b) in [(x, theta), (y, psi)] {
         assert!(m[a * nb + b].abs() > 0.1, "coupling term present");

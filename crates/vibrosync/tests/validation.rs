@@ -163,8 +163,7 @@ fn inactive_degrees_of_freedom_need_no_stiffness_or_inertia() {
     s.body.stiffness = PerDof {
         x: Some(160e3),
         y: Some(160e3),
-        psi: None,
-        theta: None,
+        ..PerDof::default()
     };
     s.body.damping = None;
     for (r, z) in s.rotors.iter_mut().zip([0.3, -0.3]) {
@@ -377,6 +376,7 @@ fn convenience_inputs_resolve_and_say_so() {
         y: Some(270.0),
         psi: Some(79.0),
         theta: Some(79.0),
+        ..PerDof::default()
     });
     s.body.damping_ratio = Some(PerDof {
         x: Some(0.022),

@@ -6,7 +6,8 @@
 use crate::motor::{MotorModel, MotorParams};
 use serde::Serialize;
 
-/// A body degree of freedom. The paper uses all four.
+/// A body degree of freedom: the six small rigid-body motions about the reference point G.
+/// The paper uses x, y, psi and theta.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Dof {
@@ -14,30 +15,96 @@ pub enum Dof {
     X,
     /// Translation along the body y axis (vertical when gravity is on), m.
     Y,
+    /// Translation along the body z axis (the direction of the rotor shafts), m.
+    Z,
     /// psi: rotation about the x axis, rad.
     Psi,
     /// theta: rotation about the y axis, rad.
     Theta,
+    /// rz: rotation about the z axis (the shaft direction), rad. (phi is the rotors' angle.)
+    Rz,
 }
 
-impl Dof {
-    /// All supported degrees of freedom, in state order.
-    pub const ALL: [Dof; 4] = [Dof::X, Dof::Y, Dof::Psi, Dof::Theta];
+/// Number of body coordinates (x, y, z, psi, theta, rz).
+pub const NDOF: usize = 6;
 
-    /// Index in the full (x, y, psi, theta) vector.
+impl Dof {
+    /// All degrees of freedom, in state order.
+    pub const ALL: [Dof; NDOF] = [Dof::X, Dof::Y, Dof::Z, Dof::Psi, Dof::Theta, Dof::Rz];
+
+    /// Index in the full (x, y, z, psi, theta, rz) vector.
     pub fn index(self) -> usize {
         self as usize
     }
 
     /// Name as written in scenarios.
     pub fn name(self) -> &'static str {
-        ["x", "y", "psi", "theta"][self as usize]
+        ["x", "y", "z", "psi", "theta", "rz"][self as usize]
+    }
+
+    /// Whether the coordinate is a rotation.
+    pub fn is_rotation(self) -> bool {
+        self.index() >= 3
     }
 
     /// Unit of the coordinate.
     pub fn unit(self) -> &'static str {
-        ["m", "m", "rad", "rad"][self as usize]
+        if self.is_rotation() {
+            "rad"
+        } else {
+            "m"
+        }
     }
+
+    /// Unit of a stiffness along or about the coordinate.
+    pub fn stiffness_unit(self) -> &'static str {
+        if self.is_rotation() {
+            "N m/rad"
+        } else {
+            "N/m"
+        }
+    }
+
+    /// Unit of a damping coefficient along or about the coordinate.
+    pub fn damping_unit(self) -> &'static str {
+        if self.is_rotation() {
+            "N m s/rad"
+        } else {
+            "N s/m"
+        }
+    }
+}
+
+/// A support element: spring and damper between a body point and the ground.
+#[derive(Debug, Clone, Serialize)]
+pub struct Support {
+    /// Name (from the scenario, or `support[k]`).
+    pub name: String,
+    /// Attachment point in the body frame, m.
+    pub position: [f64; 3],
+    /// Stiffness along x, y, z, N/m.
+    pub stiffness: [f64; 3],
+    /// Damping along x, y, z, N s/m.
+    pub damping: [f64; 3],
+    /// Rotational stiffness about x, y, z, N m/rad.
+    pub rotational_stiffness: [f64; 3],
+    /// Rotational damping about x, y, z, N m s/rad.
+    pub rotational_damping: [f64; 3],
+}
+
+/// A 6 x 6 matrix over the full body coordinates (x, y, z, psi, theta, rz).
+pub type Mat6 = [[f64; NDOF]; NDOF];
+
+/// The map from the body coordinates to the displacement of a body point p (small rotations,
+/// rotation matrix (A.2) linearized): u = (x, y, z) + (psi, theta, rz) x p, as rows of a 3 x 6
+/// matrix. Its transpose maps a force at p to the generalized forces.
+pub fn point_map(p: &[f64; 3]) -> [[f64; NDOF]; 3] {
+    let [a, b, c] = *p;
+    [
+        [1.0, 0.0, 0.0, 0.0, c, -b],
+        [0.0, 1.0, 0.0, -c, 0.0, a],
+        [0.0, 0.0, 1.0, b, -a, 0.0],
+    ]
 }
 
 /// The rigid body on its springs.
@@ -47,34 +114,52 @@ pub struct Body {
     pub dofs: Vec<Dof>,
     /// M: total mass including the eccentric masses, kg.
     pub mass: f64,
-    /// J_psi, J_theta: total tilt inertias including the eccentric masses at their centres.
-    pub inertia: [f64; 2],
-    /// k_x, k_y, k_psi, k_theta.
-    pub stiffness: [f64; 4],
-    /// f_x, f_y, f_psi, f_theta (damping coefficients).
-    pub damping: [f64; 4],
+    /// J_psi, J_theta, J_rz: moments of inertia about G's x, y, z axes (eccentric masses at
+    /// their centres included; J_rz also the rotors' J_0), kg m^2; 0 where not given.
+    pub inertia: [f64; 3],
+    /// The tensor's off-diagonal entries J_xy, J_xz, J_yz (given, or the eccentric masses'
+    /// share by default), kg m^2.
+    pub products: [f64; 3],
+    /// Per-DOF support stiffness k_x, k_y, k_z, k_psi, k_theta, k_rz.
+    pub stiffness: [f64; NDOF],
+    /// Per-DOF damping coefficients f_x, ..., f_rz.
+    pub damping: [f64; NDOF],
+    /// Support elements at body points.
+    pub supports: Vec<Support>,
 }
 
 impl Body {
-    /// Diagonal inertia of a degree of freedom: M for x and y, J for the tilts.
+    /// Diagonal inertia of a degree of freedom: M for the translations, J for the rotations.
     pub fn diagonal_inertia(&self, d: Dof) -> f64 {
         match d {
-            Dof::X | Dof::Y => self.mass,
+            Dof::X | Dof::Y | Dof::Z => self.mass,
             Dof::Psi => self.inertia[0],
             Dof::Theta => self.inertia[1],
+            Dof::Rz => self.inertia[2],
         }
     }
 
-    /// Undamped natural frequency omega_i = sqrt(k_i / inertia_i) of the uncoupled DOF (eq. 14), rad/s.
-    pub fn natural_frequency(&self, d: Dof) -> f64 {
-        (self.stiffness[d.index()] / self.diagonal_inertia(d)).sqrt()
+    /// The diagonal of the coupled stiffness matrix for a DOF (per-DOF spring plus supports).
+    pub fn diagonal_stiffness(&self, d: Dof) -> f64 {
+        self.stiffness_matrix()[d.index()][d.index()]
     }
 
-    /// Damping ratio xi_i = f_i / (2 sqrt(inertia_i k_i)) of the uncoupled DOF (eq. 14).
+    /// The diagonal of the coupled damping matrix for a DOF.
+    pub fn diagonal_damping(&self, d: Dof) -> f64 {
+        self.damping_matrix()[d.index()][d.index()]
+    }
+
+    /// Undamped natural frequency omega_i = sqrt(k_ii / inertia_i) of the DOF alone (eq. 14),
+    /// rad/s (the coupled modes: [`Machine::modes`]).
+    pub fn natural_frequency(&self, d: Dof) -> f64 {
+        (self.diagonal_stiffness(d) / self.diagonal_inertia(d)).sqrt()
+    }
+
+    /// Damping ratio xi_i = f_ii / (2 sqrt(inertia_i k_ii)) of the DOF alone (eq. 14).
     pub fn damping_ratio(&self, d: Dof) -> f64 {
-        let k = self.stiffness[d.index()];
+        let k = self.diagonal_stiffness(d);
         if k > 0.0 {
-            self.damping[d.index()] / (2.0 * (self.diagonal_inertia(d) * k).sqrt())
+            self.diagonal_damping(d) / (2.0 * (self.diagonal_inertia(d) * k).sqrt())
         } else {
             f64::INFINITY
         }
@@ -83,6 +168,45 @@ impl Body {
     /// Whether a degree of freedom is active.
     pub fn has(&self, d: Dof) -> bool {
         self.dofs.contains(&d)
+    }
+
+    /// Whether the supports couple the coordinates (any support element, or nothing but the
+    /// per-DOF values).
+    pub fn has_supports(&self) -> bool {
+        !self.supports.is_empty()
+    }
+
+    /// The 6 x 6 stiffness matrix: per-DOF values on the diagonal plus, for each support,
+    /// T_p^T diag(k) T_p ([`point_map`]) and its rotational stiffness.
+    pub fn stiffness_matrix(&self) -> Mat6 {
+        self.assemble(&self.stiffness, |s| (s.stiffness, s.rotational_stiffness))
+    }
+
+    /// The 6 x 6 damping matrix, assembled like [`Body::stiffness_matrix`].
+    pub fn damping_matrix(&self) -> Mat6 {
+        self.assemble(&self.damping, |s| (s.damping, s.rotational_damping))
+    }
+
+    fn assemble(&self, diag: &[f64; NDOF], of: impl Fn(&Support) -> ([f64; 3], [f64; 3])) -> Mat6 {
+        let mut m = [[0.0; NDOF]; NDOF];
+        for (j, v) in diag.iter().enumerate() {
+            m[j][j] = *v;
+        }
+        for s in &self.supports {
+            let (lin, rot) = of(s);
+            let t = point_map(&s.position);
+            for (a, ka) in lin.iter().enumerate() {
+                for r in 0..NDOF {
+                    for c in 0..NDOF {
+                        m[r][c] += t[a][r] * ka * t[a][c];
+                    }
+                }
+            }
+            for (a, ka) in rot.iter().enumerate() {
+                m[3 + a][3 + a] += ka;
+            }
+        }
+        m
     }
 }
 
@@ -192,5 +316,115 @@ impl Machine {
     /// l_psi = sqrt(J_psi / M) (eq. 14), m.
     pub fn l_psi(&self) -> f64 {
         (self.body.inertia[0] / self.body.mass).sqrt()
+    }
+
+    /// The constant 6 x 6 body mass matrix M_b over (x, y, z, psi, theta, rz) (docs/model.md
+    /// §1): M on the translations, the inertia tensor (moments and off-diagonal entries) on the
+    /// rotations, and the first moment S = sum m_i p_i of the eccentric masses at their centres
+    /// coupling them, -[S x] (x-theta: sum m_i z_i; y-psi: -sum m_i z_i; the (m1 - m2) l0 terms
+    /// of the paper's machine). G is the centre of mass of the body without the eccentric
+    /// masses, so nothing else has a first moment.
+    pub fn body_mass_matrix(&self) -> Mat6 {
+        Machine::mass_matrix_of(&self.body, &self.rotors)
+    }
+
+    /// [`Machine::body_mass_matrix`] of a body and its rotors.
+    pub fn mass_matrix_of(b: &Body, rotors: &[Rotor]) -> Mat6 {
+        let mut m = [[0.0; NDOF]; NDOF];
+        for (j, row) in m.iter_mut().enumerate().take(3) {
+            row[j] = b.mass;
+        }
+        for k in 0..3 {
+            m[3 + k][3 + k] = b.inertia[k];
+        }
+        let pairs = [(3, 4), (3, 5), (4, 5)];
+        for (&(r, c), &v) in pairs.iter().zip(&b.products) {
+            m[r][c] = v;
+            m[c][r] = v;
+        }
+        let mut s = [0.0; 3];
+        for r in rotors {
+            for (sk, pk) in s.iter_mut().zip(r.position) {
+                *sk += r.mass * pk;
+            }
+        }
+        // -[S x] in rows (x, y, z), columns (psi, theta, rz).
+        let block = [[0.0, s[2], -s[1]], [-s[2], 0.0, s[0]], [s[1], -s[0], 0.0]];
+        for (r, row) in block.iter().enumerate() {
+            for (c, &v) in row.iter().enumerate() {
+                m[r][3 + c] += v;
+                m[3 + c][r] += v;
+            }
+        }
+        m
+    }
+
+    /// A 6 x 6 matrix restricted to the active DOFs, row-major n_b x n_b.
+    pub fn active(&self, m: &Mat6) -> Vec<f64> {
+        let d = &self.body.dofs;
+        let nb = d.len();
+        let mut a = vec![0.0; nb * nb];
+        for (r, dr) in d.iter().enumerate() {
+            for (c, dc) in d.iter().enumerate() {
+                a[r * nb + c] = m[dr.index()][dc.index()];
+            }
+        }
+        a
+    }
+
+    /// The undamped natural modes of the supported body on its active DOFs (K v = omega^2 M_b v,
+    /// the rotors' masses at their centres included), by increasing frequency. A free
+    /// direction (zero stiffness) is a mode at 0 Hz.
+    pub fn modes(&self) -> Vec<Mode> {
+        let nb = self.body.dofs.len();
+        let k = self.active(&self.body.stiffness_matrix());
+        let m = self.active(&self.body_mass_matrix());
+        let Some((values, vectors)) = crate::linalg::generalized_eigen(&k, &m, nb) else {
+            return vec![];
+        };
+        (0..nb)
+            .map(|c| {
+                let mut shape: Vec<f64> = (0..nb).map(|r| vectors[r * nb + c]).collect();
+                let big = shape
+                    .iter()
+                    .fold(0.0f64, |a, v| if v.abs() > a.abs() { *v } else { a });
+                if big != 0.0 {
+                    shape.iter_mut().for_each(|v| *v /= big);
+                }
+                let w = values[c].max(0.0).sqrt();
+                Mode {
+                    frequency_hz: w / (2.0 * std::f64::consts::PI),
+                    shape: self
+                        .body
+                        .dofs
+                        .iter()
+                        .zip(shape)
+                        .map(|(d, v)| (d.name().to_string(), v))
+                        .collect(),
+                }
+            })
+            .collect()
+    }
+}
+
+/// A natural mode of the supported body.
+#[derive(Debug, Clone, Serialize)]
+pub struct Mode {
+    /// Natural frequency, Hz.
+    pub frequency_hz: f64,
+    /// Shape over the active DOFs (m and rad), scaled so that the largest entry is 1.
+    pub shape: Vec<(String, f64)>,
+}
+
+impl Mode {
+    /// The shape as text: the entries above 1 % of the largest, e.g. `x 1, theta -0.42`.
+    pub fn describe(&self) -> String {
+        let parts: Vec<String> = self
+            .shape
+            .iter()
+            .filter(|(_, v)| v.abs() >= 0.01)
+            .map(|(n, v)| format!("{n} {v:.3}"))
+            .collect();
+        parts.join(", ")
     }
 }

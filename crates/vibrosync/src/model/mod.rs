@@ -17,7 +17,10 @@ mod run;
 mod validate;
 
 pub use crate::provenance::{Resolved, Source};
-pub use machine::{Body, BodyPoint, Dof, Machine, Motor, Rotor, FRICTION_SPEED};
+pub use machine::{
+    point_map, Body, BodyPoint, Dof, Machine, Mat6, Mode, Motor, Rotor, Support, FRICTION_SPEED,
+    NDOF,
+};
 pub use run::{
     AnalysisOptions, Method, Run, SolverOptions, SwitchEvent, DEFAULT_MAX_DRIFT_DEG,
     DEFAULT_MAX_SPREAD_DEG, DEFAULT_MAX_STEP, DEFAULT_MAX_STEPS, DEFAULT_RK4_STEP,

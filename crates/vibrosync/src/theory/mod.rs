@@ -107,13 +107,32 @@ impl TwoRotorMachine {
                 model.machine().motors().len()
             )));
         }
-        for d in Dof::ALL {
-            if !model.machine().body().has(d) {
+        let body = model.machine().body();
+        for d in [Dof::X, Dof::Y, Dof::Psi, Dof::Theta] {
+            if !body.has(d) {
                 return Err(not_applicable(format!(
                     "it needs all four body DOFs x, y, psi, theta; '{}' is not active",
                     d.name()
                 )));
             }
+        }
+        for d in [Dof::Z, Dof::Rz] {
+            if body.has(d) {
+                return Err(not_applicable(format!(
+                    "it has the four body DOFs x, y, psi, theta only; '{}' is active",
+                    d.name()
+                )));
+            }
+        }
+        if body.has_supports() {
+            return Err(not_applicable(
+                "it needs uncoupled per-DOF springs; the machine has [[support]] elements",
+            ));
+        }
+        if body.products.iter().any(|&p| p != 0.0) {
+            return Err(not_applicable(
+                "it needs a diagonal inertia tensor; the machine has off-diagonal entries",
+            ));
         }
         let (r1, r2) = (&model.machine().rotors()[0], &model.machine().rotors()[1]);
         if r1.motor == r2.motor {
@@ -148,9 +167,9 @@ impl TwoRotorMachine {
         }
         Ok(TwoRotorMachine {
             mass: model.machine().body().mass,
-            inertia: model.machine().body().inertia,
-            stiffness: model.machine().body().stiffness,
-            damping: model.machine().body().damping,
+            inertia: [body.inertia[0], body.inertia[1]],
+            stiffness: [0, 1, 3, 4].map(|j| body.stiffness[j]),
+            damping: [0, 1, 3, 4].map(|j| body.damping[j]),
             m0: r1.mass,
             eta: r2.mass / r1.mass,
             radius: r1.radius,

@@ -1,10 +1,11 @@
 //! Validation of the `[body]` section: mass, degrees of freedom, inertias, stiffness and damping.
 
 use super::{src, Checker};
-use crate::model::{Body, Dof, Source};
-use crate::spec::{BodySpec, PerDof};
-/// The body: mass, active DOFs, inertias, stiffness and damping (coefficients or ratios).
-pub(super) fn body(c: &mut Checker, b: &BodySpec) -> Body {
+use crate::model::{Body, Dof, Source, Support};
+use crate::spec::{BodySpec, PerDof, SupportSpec};
+/// The body: mass, active DOFs, inertias, stiffness and damping (coefficients or ratios), and
+/// the support elements.
+pub(super) fn body(c: &mut Checker, b: &BodySpec, support_specs: &[SupportSpec]) -> Body {
     c.positive("body.mass", b.mass);
     c.note(
         "body.mass",
@@ -19,24 +20,21 @@ pub(super) fn body(c: &mut Checker, b: &BodySpec) -> Body {
         .unwrap_or_else(|| Dof::ALL.iter().map(|d| d.name().to_string()).collect());
     let mut dofs = Vec::new();
     for (i, name) in dof_names.iter().enumerate() {
-        let d = match name.as_str() {
-            "x" => Some(Dof::X),
-            "y" => Some(Dof::Y),
-            "psi" => Some(Dof::Psi),
-            "theta" => Some(Dof::Theta),
-            "z" | "phi" | "rz" => {
+        let d = match Dof::ALL.iter().find(|d| d.name() == name.as_str()) {
+            Some(d) => Some(*d),
+            None if name == "phi" || name == "gamma" => {
                 c.err(
                     format!("body.dofs[{i}]"),
                     format!("\"{name}\""),
-                    "is not supported (supported: x, y, psi, theta; the paper fixes z and the rotation about z)",
+                    "is not a body DOF name: the rotation about z is 'rz' (phi is the rotors' angle)",
                 );
                 None
             }
-            _ => {
+            None => {
                 c.err(
                     format!("body.dofs[{i}]"),
                     format!("\"{name}\""),
-                    "must be one of x, y, psi, theta",
+                    "must be one of x, y, z, psi, theta, rz",
                 );
                 None
             }
@@ -61,12 +59,28 @@ pub(super) fn body(c: &mut Checker, b: &BodySpec) -> Body {
         src(b.dofs.is_some()),
         &dofs.iter().map(|d| d.name()).collect::<Vec<_>>().join(", "),
     );
-    let mut inertia = [0.0; 2];
-    for (k, (name, v)) in [("psi", b.inertia.psi), ("theta", b.inertia.theta)]
-        .into_iter()
-        .enumerate()
-    {
-        let d = if k == 0 { Dof::Psi } else { Dof::Theta };
+    let mut inertia = [0.0; 3];
+    let moments = [
+        (
+            "psi",
+            b.inertia.psi,
+            Dof::Psi,
+            "eccentric masses at their centres included",
+        ),
+        (
+            "theta",
+            b.inertia.theta,
+            Dof::Theta,
+            "eccentric masses at their centres included",
+        ),
+        (
+            "rz",
+            b.inertia.rz,
+            Dof::Rz,
+            "eccentric masses at their centres and the rotors' J_0 included",
+        ),
+    ];
+    for (k, (name, v, d, what)) in moments.into_iter().enumerate() {
         match v {
             Some(v) => {
                 c.positive(&format!("body.inertia.{name}"), v);
@@ -76,7 +90,7 @@ pub(super) fn body(c: &mut Checker, b: &BodySpec) -> Body {
                     v,
                     "kg m^2",
                     Source::Scenario,
-                    "eccentric masses at their centres included",
+                    what,
                 );
             }
             None if dofs.contains(&d) => {
@@ -89,18 +103,36 @@ pub(super) fn body(c: &mut Checker, b: &BodySpec) -> Body {
             None => {}
         }
     }
+    let mut products = [0.0; 3];
+    for (k, (name, v)) in [
+        ("xy", b.inertia.xy),
+        ("xz", b.inertia.xz),
+        ("yz", b.inertia.yz),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        if let Some(v) = v {
+            if c.finite(&format!("body.inertia.{name}"), v) {
+                products[k] = v;
+            }
+        }
+    }
+    let supports = supports(c, support_specs);
     let get = |p: &PerDof, d: Dof| match d {
         Dof::X => p.x,
         Dof::Y => p.y,
+        Dof::Z => p.z,
         Dof::Psi => p.psi,
         Dof::Theta => p.theta,
+        Dof::Rz => p.rz,
     };
-    let mut stiffness = [0.0; 4];
-    let mut damping = [0.0; 4];
+    let mut stiffness = [0.0; 6];
+    let mut damping = [0.0; 6];
     for d in Dof::ALL {
         let active = dofs.contains(&d);
-        let unit_k = if d.index() < 2 { "N/m" } else { "N m/rad" };
-        let unit_f = if d.index() < 2 { "N s/m" } else { "N m s/rad" };
+        let unit_k = d.stiffness_unit();
+        let unit_f = d.damping_unit();
         match get(&b.stiffness, d) {
             Some(k) => {
                 c.non_negative(&format!("body.stiffness.{}", d.name()), k);
@@ -115,10 +147,17 @@ pub(super) fn body(c: &mut Checker, b: &BodySpec) -> Body {
                     );
                 }
             }
-            None if active => c.err(
+            None if active && supports.is_empty() => c.err(
                 format!("body.stiffness.{}", d.name()),
                 "missing",
-                "is required for an active degree of freedom",
+                "is required for an active degree of freedom (or give [[support]] elements)",
+            ),
+            None if active => c.note(
+                &format!("body.stiffness.{}", d.name()),
+                0.0,
+                unit_k,
+                Source::Default,
+                "no per-DOF spring: the [[support]] elements only",
             ),
             None => {}
         }
@@ -149,9 +188,10 @@ pub(super) fn body(c: &mut Checker, b: &BodySpec) -> Body {
             (None, Some(z)) => {
                 c.non_negative(&format!("body.damping_ratio.{}", d.name()), z);
                 let inert = match d {
-                    Dof::X | Dof::Y => b.mass,
+                    Dof::X | Dof::Y | Dof::Z => b.mass,
                     Dof::Psi => inertia[0],
                     Dof::Theta => inertia[1],
+                    Dof::Rz => inertia[2],
                 };
                 let f = 2.0 * z * (inert * stiffness[d.index()]).sqrt();
                 damping[d.index()] = f;
@@ -182,7 +222,62 @@ pub(super) fn body(c: &mut Checker, b: &BodySpec) -> Body {
         dofs,
         mass: b.mass,
         inertia,
+        products,
         stiffness,
         damping,
+        supports,
     }
+}
+
+/// The `[[support]]` elements: position, stiffness and damping along and about the axes.
+fn supports(c: &mut Checker, specs: &[SupportSpec]) -> Vec<Support> {
+    let mut out = Vec::with_capacity(specs.len());
+    for (k, s) in specs.iter().enumerate() {
+        let p = |f: &str| format!("support[{k}].{f}");
+        let name = s.name.clone().unwrap_or_else(|| format!("support[{k}]"));
+        for (j, v) in s.position.iter().enumerate() {
+            c.finite(&p(&format!("position[{j}]")), *v);
+        }
+        let mut triple = |field: &str, v: Option<[f64; 3]>, unit: &str| -> [f64; 3] {
+            let v = v.unwrap_or([0.0; 3]);
+            for (j, x) in v.iter().enumerate() {
+                c.non_negative(&p(&format!("{field}[{j}]")), *x);
+            }
+            let _ = unit;
+            v
+        };
+        let stiffness = triple("stiffness", Some(s.stiffness), "N/m");
+        let damping = triple("damping", s.damping, "N s/m");
+        let rotational_stiffness =
+            triple("rotational_stiffness", s.rotational_stiffness, "N m/rad");
+        let rotational_damping = triple("rotational_damping", s.rotational_damping, "N m s/rad");
+        for (j, axis) in ["x", "y", "z"].iter().enumerate() {
+            c.note(
+                &p(&format!("stiffness.{axis}")),
+                stiffness[j],
+                "N/m",
+                Source::Scenario,
+                &format!(
+                    "at ({}, {}, {}) m",
+                    s.position[0], s.position[1], s.position[2]
+                ),
+            );
+            c.note(
+                &p(&format!("damping.{axis}")),
+                damping[j],
+                "N s/m",
+                src(s.damping.is_some()),
+                "",
+            );
+        }
+        out.push(Support {
+            name,
+            position: s.position,
+            stiffness,
+            damping,
+            rotational_stiffness,
+            rotational_damping,
+        });
+    }
+    out
 }

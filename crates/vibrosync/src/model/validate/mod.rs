@@ -51,11 +51,11 @@ impl Spec {
         let mut c = Checker::default();
         let sample_rate = run::duration_and_sampling(&mut c, spec);
         let gravity = run::gravity(&mut c, spec);
-        let body = body::body(&mut c, &spec.body);
+        let mut body = body::body(&mut c, &spec.body, &spec.supports);
         let motors = motor::motors(&mut c, &spec.motors);
         run::sampling_resolves_motors(&mut c, sample_rate, &motors);
         let rotors = rotor::rotors(&mut c, spec, &body);
-        rotor::body_exceeds_eccentric_share(&mut c, &body, &rotors);
+        rotor::body_with_rotors(&mut c, spec, &mut body, &rotors);
         let schedule = schedule::schedule(&mut c, spec, &rotors);
         let points = points::points(&mut c, spec);
         let solver = solver::solver(&mut c, spec);

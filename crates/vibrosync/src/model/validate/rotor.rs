@@ -3,6 +3,9 @@
 use super::{src, Checker};
 use crate::model::{Body, Dof, Rotor, Source};
 use crate::spec::Spec;
+/// The most rotors a machine may have.
+pub const MAX_ROTORS: usize = 64;
+
 /// Index of the motor named `name`.
 pub(super) fn motor_index(spec: &Spec, name: &str) -> Option<usize> {
     spec.motors.iter().position(|m| m.name == name)
@@ -15,6 +18,13 @@ pub(super) fn rotors(c: &mut Checker, spec: &Spec, body: &Body) -> Vec<Rotor> {
     let motor_index = |name: &str| motor_index(spec, name);
     if spec.rotors.is_empty() {
         c.err("rotor", "[]", "at least one [[rotor]] is required");
+    }
+    if spec.rotors.len() > MAX_ROTORS {
+        c.err(
+            "rotor",
+            format!("{} [[rotor]] tables", spec.rotors.len()),
+            format!("at most {MAX_ROTORS} rotors are supported"),
+        );
     }
     let l_psi = if b.mass > 0.0 && inertia[0] > 0.0 {
         (inertia[0] / b.mass).sqrt()
@@ -160,6 +170,120 @@ pub(super) fn rotors(c: &mut Checker, spec: &Spec, body: &Body) -> Vec<Rotor> {
     rotors
 }
 
+/// Two rotor centres closer than this are "on top of each other", m.
+pub const MIN_ROTOR_DISTANCE: f64 = 1e-3;
+
+/// With the rotors known: the default off-diagonal inertia entries (the eccentric masses'
+/// share), no two rotors in one place, the body without the eccentric masses keeps positive
+/// mass and inertia, the body mass matrix is positive definite, and supports restrain every
+/// active DOF.
+pub(super) fn body_with_rotors(c: &mut Checker, spec: &Spec, body: &mut Body, rotors: &[Rotor]) {
+    let given = [
+        spec.body.inertia.xy,
+        spec.body.inertia.xz,
+        spec.body.inertia.yz,
+    ];
+    let pairs = [(0usize, 1usize, "xy"), (0, 2, "xz"), (1, 2, "yz")];
+    for (k, &(a, b, name)) in pairs.iter().enumerate() {
+        let share: f64 = rotors
+            .iter()
+            .map(|r| -r.mass * r.position[a] * r.position[b])
+            .sum();
+        match given[k] {
+            Some(v) => c.note(
+                &format!("body.inertia.{name}"),
+                v,
+                "kg m^2",
+                Source::Scenario,
+                "tensor entry of the whole machine",
+            ),
+            None => {
+                body.products[k] = share;
+                if share != 0.0 {
+                    c.note(
+                        &format!("body.inertia.{name}"),
+                        share,
+                        "kg m^2",
+                        Source::Default,
+                        "the eccentric masses' share -sum m_i p_a p_b at their centres (rest of the body symmetric)",
+                    );
+                }
+            }
+        }
+    }
+    for i in 0..rotors.len() {
+        for j in 0..i {
+            if !c.errors.is_empty() {
+                // Positions derived from invalid inputs are not worth comparing.
+                break;
+            }
+            let d: f64 = (0..3)
+                .map(|k| (rotors[i].position[k] - rotors[j].position[k]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            if d < MIN_ROTOR_DISTANCE {
+                c.err(
+                    format!("rotor[{i}].position"),
+                    format!("{:?}", rotors[i].position),
+                    format!(
+                        "lies on top of rotor[{j}] (centres {d:.3e} m apart, at least {MIN_ROTOR_DISTANCE} m required)"
+                    ),
+                );
+            }
+        }
+    }
+    body_exceeds_eccentric_share(c, body, rotors);
+    if !c.errors.is_empty() || body.dofs.is_empty() {
+        return;
+    }
+    let machine_mass = crate::model::Machine::mass_matrix_of(body, rotors);
+    let nb = body.dofs.len();
+    let active = |m: &crate::model::Mat6| -> Vec<f64> {
+        let mut a = vec![0.0; nb * nb];
+        for (r, dr) in body.dofs.iter().enumerate() {
+            for (cc, dc) in body.dofs.iter().enumerate() {
+                a[r * nb + cc] = m[dr.index()][dc.index()];
+            }
+        }
+        a
+    };
+    if crate::linalg::cholesky(&active(&machine_mass), nb, 1e-12).is_none() {
+        c.err(
+            "body.inertia",
+            format!(
+                "moments {:?}, off-diagonal entries {:?}",
+                body.inertia, body.products
+            ),
+            "the body mass matrix (M, the inertia tensor and the eccentric masses' first moments) must be positive definite on the active DOFs",
+        );
+        return;
+    }
+    if body.has_supports() {
+        let k = active(&body.stiffness_matrix());
+        if crate::linalg::cholesky(&k, nb, 1e-12).is_none() {
+            let (values, vectors) = crate::linalg::symmetric_eigen(&k, nb);
+            // The softest direction, described by its largest components.
+            let mut parts: Vec<(f64, &str)> = (0..nb)
+                .map(|r| (vectors[r * nb].abs(), body.dofs[r].name()))
+                .collect();
+            parts.sort_by(|a, b| b.0.total_cmp(&a.0));
+            let free: Vec<&str> = parts
+                .iter()
+                .filter(|(v, _)| *v > 0.1 * parts[0].0)
+                .map(|(_, n)| *n)
+                .collect();
+            c.err(
+                "support",
+                format!("stiffness eigenvalue {:.3e}", values[0]),
+                format!(
+                    "the supports leave the body free along {} (the stiffness matrix on the active DOFs must be positive definite: add or move a support, or deactivate the DOF)",
+                    free.join(" + ")
+                ),
+            );
+        }
+    }
+}
+
 /// The body without the eccentric masses must keep positive mass and inertia.
 pub(super) fn body_exceeds_eccentric_share(c: &mut Checker, body: &Body, rotors: &[Rotor]) {
     let (b, inertia) = (body, body.inertia);
@@ -172,21 +296,29 @@ pub(super) fn body_exceeds_eccentric_share(c: &mut Checker, body: &Body, rotors:
                 format!("must exceed the sum of eccentric masses {m_ecc} (M includes them)"),
             );
         }
-        for (k, d) in [(0usize, Dof::Psi), (1, Dof::Theta)] {
+        for (k, d) in [(0usize, Dof::Psi), (1, Dof::Theta), (2, Dof::Rz)] {
             if !body.has(d) {
                 continue;
             }
+            let (a, b) = [(1, 2), (0, 2), (0, 1)][k];
             let own: f64 = rotors
                 .iter()
-                .map(|r| r.mass * (r.position[2].powi(2) + r.position[1 - k].powi(2)))
+                .map(|r| {
+                    let spin = if k == 2 { r.total_inertia() } else { 0.0 };
+                    r.mass * (r.position[a].powi(2) + r.position[b].powi(2)) + spin
+                })
                 .sum();
             if inertia[k] <= own {
-                let lever = ["y_i^2 + z_i^2", "x_i^2 + z_i^2"][k];
+                let lever = [
+                    "m_i (y_i^2 + z_i^2)",
+                    "m_i (x_i^2 + z_i^2)",
+                    "[m_i (x_i^2 + y_i^2) + J_0i]",
+                ][k];
                 c.err(
                     format!("body.inertia.{}", d.name()),
                     inertia[k],
                     format!(
-                        "must exceed sum m_i ({lever}) = {own:.6} kg m^2, the share of the \
+                        "must exceed sum {lever} = {own:.6} kg m^2, the share of the \
                          eccentric masses it includes (the rotors sit too far from G)"
                     ),
                 );
