@@ -53,6 +53,14 @@ pub fn print_summary(model: &Model, s: &Summary) {
     if !defaults.is_empty() {
         println!("not from the scenario: {}", defaults.join("; "));
     }
+    let modes: Vec<String> = s
+        .modes
+        .iter()
+        .map(|m| format!("{:.2} Hz ({})", m.frequency_hz, m.describe()))
+        .collect();
+    if !modes.is_empty() {
+        println!("body modes: {}", modes.join("; "));
+    }
     for w in &s.windows {
         let speeds: Vec<String> = w.speed_rpm.iter().map(|v| format!("{v:.2}")).collect();
         // A mean phase of a drifting pair means nothing: print it only when locked.

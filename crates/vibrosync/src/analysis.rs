@@ -86,6 +86,9 @@ pub struct Summary {
     pub variants: Vec<String>,
     /// Derived quantities of the machine (natural frequencies, damping ratios, r_psi, ...).
     pub derived: BTreeMap<String, f64>,
+    /// The natural modes of the supported body on its active DOFs, by increasing frequency
+    /// (coupled: the supports' and the mass matrix's couplings included).
+    pub modes: Vec<crate::model::Mode>,
     /// One entry per schedule interval.
     pub windows: Vec<WindowSummary>,
     /// Energy balance of the whole run.
@@ -342,6 +345,7 @@ pub fn analyze_run(model: &Model, result: &SimulationResult, wall_seconds: f64) 
         parameters: model.resolved().to_vec(),
         variants: model.variants().to_vec(),
         derived: derived_quantities(model),
+        modes: model.machine().modes(),
         windows: analyze_windows(model, &result.trajectory),
         energy: result.energy,
         solver: SolverSummary {

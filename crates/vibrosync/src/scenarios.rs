@@ -1,5 +1,6 @@
-//! Built-in scenarios (the paper's experiments, Figs. 9 and 10) and loading a scenario given
-//! as a built-in name or a path to a TOML file.
+//! Built-in scenarios (the paper's experiments, Figs. 9 and 10, and machines beyond the paper:
+//! a linear-motion screen, a planar co-rotating pair, a four-exciter machine) and loading a
+//! scenario given as a built-in name or a path to a TOML file.
 
 use crate::error::{Error, Result};
 use crate::model::Model;
@@ -15,6 +16,18 @@ pub const BUILTIN: &[(&str, &str)] = &[
     (
         "paper-fig10",
         include_str!("../../../scenarios/paper-fig10.toml"),
+    ),
+    (
+        "linear-screen",
+        include_str!("../../../scenarios/linear-screen.toml"),
+    ),
+    (
+        "planar-corotating",
+        include_str!("../../../scenarios/planar-corotating.toml"),
+    ),
+    (
+        "four-exciter",
+        include_str!("../../../scenarios/four-exciter.toml"),
     ),
 ];
 
@@ -158,8 +171,8 @@ mod tests {
         assert!(matches!(e, Error::ScenarioNotFound { .. }), "{e:?}");
         assert_eq!(
             e.to_string(),
-            "'no-such-rig' is neither a built-in scenario (paper-fig9, paper-fig10) nor an \
-             existing file"
+            "'no-such-rig' is neither a built-in scenario (paper-fig9, paper-fig10, linear-screen, \
+             planar-corotating, four-exciter) nor an existing file"
         );
     }
 
