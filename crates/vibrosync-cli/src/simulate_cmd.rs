@@ -92,6 +92,19 @@ pub fn print_summary(model: &Model, s: &Summary) {
                 (None, _) => "single rotor".to_string(),
             }
         );
+        if let Some(b) = &w.body_motion {
+            let points: Vec<String> = w
+                .motion
+                .iter()
+                .map(|(name, m)| format!("{name} {}", m.describe()))
+                .collect();
+            let points = if points.is_empty() {
+                String::new()
+            } else {
+                format!("; points: {}", points.join(", "))
+            };
+            println!("      motion: body {}{points}", b.describe());
+        }
     }
     println!(
         "energy: input {:.1} J, closure error {:.3e} J ({:.2e} of input)",

@@ -5,6 +5,7 @@
 
 use crate::dynamics::point_displacement;
 use crate::model::{Model, Resolved};
+use crate::motion::{self, BodyMotion, PointMotion};
 use crate::simulate::{EnergyBalance, SimulationResult, Trajectory};
 use crate::units::{deg, rpm, wrap_360, wrap_pm180};
 use serde::Serialize;
@@ -46,6 +47,12 @@ pub struct WindowSummary {
     /// Amplitudes (half peak-to-peak) over the window: `x_m`, `y_m`, `psi_rad`, `theta_rad`
     /// and `<point>.x_m`, `<point>.y_m`, `<point>.z_m`.
     pub amplitudes: BTreeMap<String, f64>,
+    /// The path of every named point over the window ([`crate::motion`]: circular, elliptic,
+    /// straight-line with its direction, spatial), from the covariance of its displacement.
+    pub motion: BTreeMap<String, PointMotion>,
+    /// The body's motion as a whole: G's path and whether the body rocks about one of its
+    /// rotation DOFs (`null` without samples).
+    pub body_motion: Option<BodyMotion>,
     /// Mean electromagnetic torque per motor, N m.
     pub torque_nm: Vec<f64>,
     /// Mean current per motor (induction: stator RMS current; DC: |armature current|), A.
@@ -217,6 +224,8 @@ pub fn analyze_window(
         synchronized: None,
         settled: None,
         amplitudes: BTreeMap::new(),
+        motion: BTreeMap::new(),
+        body_motion: None,
         torque_nm: vec![],
         current_rms_a: vec![],
     };
@@ -278,7 +287,24 @@ pub fn analyze_window(
             w.amplitudes
                 .insert(format!("{}.{}_m", p.name, axis), half_peak_to_peak(&v));
         }
+        w.motion.insert(p.name.clone(), motion::from_samples(&disp));
     }
+    let centre: Vec<[f64; 3]> = idx
+        .iter()
+        .map(|&s| [traj.q[s][0], traj.q[s][1], traj.q[s][2]])
+        .collect();
+    let body = model.machine().body();
+    let rocking = body
+        .dofs
+        .iter()
+        .filter(|d| d.is_rotation())
+        .map(|d| {
+            let v: Vec<f64> = idx.iter().map(|&s| traj.q[s][d.index()]).collect();
+            let gyration = (body.diagonal_inertia(*d) / body.mass).sqrt();
+            (d.name().to_string(), half_peak_to_peak(&v) * gyration)
+        })
+        .collect();
+    w.body_motion = Some(motion::body_motion(motion::from_samples(&centre), rocking));
     let n = idx.len() as f64;
     for k in 0..nm {
         w.torque_nm

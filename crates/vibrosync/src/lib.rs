@@ -54,6 +54,7 @@
 //! | layer | module | may use |
 //! |---|---|---|
 //! | bottom | [`units`], [`error`], `fastmath` (internal: sin and cos of the rotor angles), [`linalg`] (small dense matrices) | nothing |
+//! | | [`motion`] (motion types from the response) | linalg |
 //! | | [`provenance`] | units |
 //! | | [`field_check`] | error, provenance |
 //! | format | [`spec`] | error |
@@ -62,9 +63,10 @@
 //! | | [`scenarios`] | error, spec, model |
 //! | numerics | [`integrator`] | error: it knows nothing of the machine |
 //! | equations | [`dynamics`] | error, fastmath, linalg, model, motor |
-//! | theory | [`theory`] | units, error, linalg, model, motor, scenarios: never the simulator |
+//! | theory | [`theory`] | units, error, linalg, motion, model, motor, scenarios: never the simulator |
 //! | time domain | [`simulate`] | error, model, integrator, dynamics |
-//! | | [`analysis`], [`trajectory_table`] | units, model, dynamics, simulate |
+//! | | [`analysis`] | units, motion, model, dynamics, simulate |
+//! | | [`trajectory_table`] | units, model, dynamics, simulate |
 //! | applications | [`bench`](mod@bench) | units, error, model, integrator, dynamics, simulate, analysis |
 //! | | [`check`] | units, error, spec, model, simulate, analysis, theory |
 //! | | [`design`] | units, model, theory, check |
@@ -87,6 +89,7 @@ pub mod field_check;
 pub mod integrator;
 pub mod linalg;
 pub mod model;
+pub mod motion;
 pub mod motor;
 pub mod provenance;
 pub mod scenarios;

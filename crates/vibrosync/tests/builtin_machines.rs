@@ -92,3 +92,28 @@ fn the_four_exciter_machine_cancels_its_resultant_force() {
     assert!(g < 1e-2 * corner, "G {g} m against corner {corner} m");
     assert!(w.amplitudes["theta_rad"] > 10.0 * w.amplitudes["psi_rad"]);
 }
+
+#[test]
+fn motion_types_come_from_the_response() {
+    use vibrosync::motion::MotionClass;
+    // Linear screen: G on a straight line at 90 deg (along y).
+    let w = last_window(&model("linear-screen"));
+    let g = &w.motion["G"];
+    assert_eq!(g.class, MotionClass::StraightLine);
+    assert!((g.direction_deg - 90.0).abs() < 0.1, "{}", g.direction_deg);
+    assert!(w.body_motion.as_ref().unwrap().rocking_about.is_empty());
+    // The paper's rig: the cone of Fig. 9 (both motors on: rocking about psi and theta, a
+    // circle at the body end) and the circle of Fig. 10 (G translating on a circle).
+    let m9 = model("paper-fig9");
+    let r = simulate(&m9).unwrap();
+    let w9 = &analyze_windows(&m9, &r.trajectory)[1];
+    let b9 = w9.body_motion.as_ref().unwrap();
+    assert_eq!(b9.rocking_about, ["psi", "theta"], "{}", b9.describe());
+    assert_eq!(w9.motion["p5"].class, MotionClass::Circular);
+    let m10 = model("paper-fig10");
+    let r = simulate(&m10).unwrap();
+    let w10 = &analyze_windows(&m10, &r.trajectory)[1];
+    let b10 = w10.body_motion.as_ref().unwrap();
+    assert!(b10.rocking_about.is_empty(), "{}", b10.describe());
+    assert_eq!(b10.centre.class, MotionClass::Circular);
+}

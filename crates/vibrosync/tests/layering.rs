@@ -12,6 +12,8 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("error", &[]),
     ("fastmath", &[]),
     ("linalg", &[]),
+    // Motion types from the response (shared by the simulator's analysis and the theory).
+    ("motion", &["linalg"]),
     // Where each resolved parameter came from (plain data).
     ("provenance", &["units"]),
     // Collecting violations and resolved parameters.
@@ -43,11 +45,22 @@ const ALLOWED: &[(&str, &[&str])] = &[
     // The averaged theory: the machine, never the simulator.
     (
         "theory",
-        &["units", "error", "linalg", "model", "motor", "scenarios"],
+        &[
+            "units",
+            "error",
+            "linalg",
+            "motion",
+            "model",
+            "motor",
+            "scenarios",
+        ],
     ),
     // Time-domain simulation and its analysis.
     ("simulate", &["error", "model", "integrator", "dynamics"]),
-    ("analysis", &["units", "model", "dynamics", "simulate"]),
+    (
+        "analysis",
+        &["units", "motion", "model", "dynamics", "simulate"],
+    ),
     // The sampled run as a table of named columns with units (CSV).
     (
         "trajectory_table",
