@@ -18,23 +18,36 @@ pub struct CheckArgs<'a> {
     pub compact: bool,
 }
 
-fn motion_words(m: Option<Motion>) -> &'static str {
-    match m {
-        Some(Motion::Circle) => "spatial circle motion",
-        Some(Motion::Cone) => "spatial cone motion",
-        Some(Motion::Mixed) => "mixed motion",
-        None => "single rotor",
+/// The motion of a window: the paper's type where it applies, else the body's motion from the
+/// response ([`vibrosync::motion`]).
+fn motion_words(e: &Experiment) -> String {
+    match (e.motion, &e.result.body_motion) {
+        (Some(Motion::Circle), _) => "spatial circle motion".into(),
+        (Some(Motion::Cone), _) => "spatial cone motion".into(),
+        (Some(Motion::Mixed), _) => "mixed motion".into(),
+        (None, Some(b)) => format!("body {}", b.describe()),
+        (None, None) => "no samples".into(),
     }
 }
 
 fn verdict(e: &Experiment) -> String {
     let w = &e.result;
+    let phases: Vec<String> = w
+        .phase_deg
+        .iter()
+        .map(|p| format!("{:.2}", deg360(*p)))
+        .collect();
+    let label = if phases.len() == 1 {
+        "2alpha = phi_1 - phi_2".to_string()
+    } else {
+        format!("phi_1 - phi_k (k = 2..{})", phases.len() + 1)
+    };
     match w.synchronized {
         Some(true) => format!(
-            "synchronized at {:.2} r/min, 2alpha = {:.2} deg ({})",
+            "synchronized at {:.2} r/min, {label} = {} deg ({})",
             w.speed_rpm[0],
-            deg360(w.phase_deg[0]),
-            motion_words(e.motion)
+            phases.join(" / "),
+            motion_words(e)
         ),
         Some(false) => format!(
             "NOT synchronized (speeds {} r/min, phase drift {:.1} deg over the window)",

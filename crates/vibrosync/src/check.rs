@@ -4,7 +4,7 @@
 
 use crate::analysis::{analyze_windows, WindowSummary};
 use crate::error::Result;
-use crate::model::{Dof, Model, Source, SwitchEvent};
+use crate::model::{Model, Source, SwitchEvent};
 use crate::simulate::{simulate, SimulationResult};
 use crate::spec::SwitchSpec;
 use crate::units::wrap_pm180;
@@ -53,14 +53,14 @@ pub struct SimulatedCheck {
     pub defaults: Vec<String>,
 }
 
-/// A body degree of freedom seen from the averaged theory's assumptions.
+/// A natural mode of the supported body seen from the averaged theory's assumptions.
 #[derive(Debug, Clone, Serialize)]
 pub struct ModeNote {
-    /// Degree of freedom.
-    pub dof: Dof,
-    /// Natural frequency of the uncoupled DOF, Hz.
+    /// Its shape in words (`x 1.000, rz -0.272`, [`crate::model::Mode::describe`]).
+    pub shape: String,
+    /// Natural frequency of the coupled mode, Hz.
     pub natural_frequency_hz: f64,
-    /// Damping ratio.
+    /// Modal damping ratio.
     pub damping_ratio: f64,
     /// Natural frequency over the rotation frequency at the steady speed.
     pub frequency_ratio: f64,
@@ -267,15 +267,14 @@ pub fn simulated_check(model: &Model) -> Result<(SimulatedCheck, CheckRuns)> {
     let omega = last.speed_rpm.first().copied().unwrap_or(0.0) * 2.0 * std::f64::consts::PI / 60.0;
     let modes = model
         .machine()
-        .body()
-        .dofs
+        .modes()
         .iter()
-        .map(|&d| {
-            let wn = model.machine().body().natural_frequency(d);
-            let xi = model.machine().body().damping_ratio(d);
+        .map(|mode| {
+            let wn = mode.frequency_hz * 2.0 * std::f64::consts::PI;
+            let xi = mode.damping_ratio;
             ModeNote {
-                dof: d,
-                natural_frequency_hz: wn / (2.0 * std::f64::consts::PI),
+                shape: mode.describe(),
+                natural_frequency_hz: mode.frequency_hz,
                 damping_ratio: xi,
                 frequency_ratio: if omega > 0.0 { wn / omega } else { f64::NAN },
                 decay_time_s: 1.0 / (xi * wn),

@@ -379,12 +379,17 @@ impl Machine {
         let nb = self.body.dofs.len();
         let k = self.active(&self.body.stiffness_matrix());
         let m = self.active(&self.body_mass_matrix());
+        let damp = self.active(&self.body.damping_matrix());
         let Some((values, vectors)) = crate::linalg::generalized_eigen(&k, &m, nb) else {
             return vec![];
         };
         (0..nb)
             .map(|c| {
                 let mut shape: Vec<f64> = (0..nb).map(|r| vectors[r * nb + c]).collect();
+                // The vectors are M-orthonormal: the modal damping is v^T C v = 2 xi omega.
+                let vcv: f64 = (0..nb)
+                    .map(|r| (0..nb).map(|q| shape[r] * damp[r * nb + q] * shape[q]).sum::<f64>())
+                    .sum();
                 let big = shape
                     .iter()
                     .fold(0.0f64, |a, v| if v.abs() > a.abs() { *v } else { a });
@@ -394,6 +399,7 @@ impl Machine {
                 let w = values[c].max(0.0).sqrt();
                 Mode {
                     frequency_hz: w / (2.0 * std::f64::consts::PI),
+                    damping_ratio: if w > 0.0 { vcv / (2.0 * w) } else { f64::INFINITY },
                     shape: self
                         .body
                         .dofs
@@ -412,6 +418,9 @@ impl Machine {
 pub struct Mode {
     /// Natural frequency, Hz.
     pub frequency_hz: f64,
+    /// Modal damping ratio v^T C v / (2 omega v^T M v) (exact when C is proportional to M and
+    /// K; the modes' coupling through C is left out), infinite for a free mode.
+    pub damping_ratio: f64,
     /// Shape over the active DOFs (m and rad), scaled so that the largest entry is 1.
     pub shape: Vec<(String, f64)>,
 }
