@@ -11,6 +11,7 @@
 //! m0 = m_1, eta = m_2 / m_1.
 
 pub mod figures;
+pub mod general;
 pub mod poly;
 
 use crate::error::{Error, Result};

@@ -1,0 +1,1513 @@
+//! The general averaged ("small parameter") theory: synchronization of any number of rotors
+//! anywhere on the body, with any active body DOFs, coupled supports and a full inertia tensor
+//! (docs/theory.md §14). For the paper's geometry it reduces to eqs. (19)-(29) of
+//! [`crate::theory`] (a test checks this to 1e-9).
+//!
+//! # Equations (docs/theory.md §14)
+//!
+//! Synchronous motion phi_i = omega t + alpha_i. Rotor i's complex force direction on the
+//! active DOFs is w_i = T_i^T (1, -i s_i, 0) (T_i = [`crate::model::point_map`] of its
+//! centre), its centrifugal force Re(m_i r_i omega^2 w_i E_i) with E_i = exp(i(omega t +
+//! alpha_i)), its coupling vector b_i = Re(i m_i r_i w_i E_i) (the term s_i J_0i e_rz of
+//! [`crate::dynamics`] averages out and is left out). With the receptance
+//! H(omega) = (K - omega^2 M_b + i omega C)^-1 and G_ik = w_i^H H w_k (§14.1), the averaged
+//! slow equations in phid_k = omega (1 + eps_k), Delta_ik = alpha_i - alpha_k are (§14.2)
+//!
+//! ```text
+//! sum_k A_ik omega epsd_k = R_i
+//! A_ik = J_0i delta_ik + (omega^2/2) m_i r_i m_k r_k [Re G_ik cos Delta_ik + Im G_ik sin Delta_ik]
+//! R_i  = T_e,i(omega) - k_e,i eps_i - f_i omega (1 + eps_i) - T_f,i
+//!        + (omega^4/2) m_i r_i sum_k m_k r_k (1 + 2 eps_k) [Im G_ik cos Delta_ik - Re G_ik sin Delta_ik]
+//! ```
+//!
+//! Steady states: eps = 0 and R_i = 0 for all i (§14.3); stability: the eigenvalues of the
+//! linearization in (eps_1..eps_N, Delta_12..Delta_1N) (§14.4).
+
+// Small dense matrix code: the loops index several arrays by the same row and column.
+#![allow(clippy::needless_range_loop)]
+
+use crate::error::{Error, Result};
+use crate::model::{point_map, Model, NDOF};
+use crate::motor::MotorParams;
+use serde::Serialize;
+use std::f64::consts::PI;
+
+/// A complex number, serialized as `[re, im]`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct Cx(pub f64, pub f64);
+
+impl Cx {
+    const ZERO: Cx = Cx(0.0, 0.0);
+    fn add(self, o: Cx) -> Cx {
+        Cx(self.0 + o.0, self.1 + o.1)
+    }
+    fn sub(self, o: Cx) -> Cx {
+        Cx(self.0 - o.0, self.1 - o.1)
+    }
+    fn mul(self, o: Cx) -> Cx {
+        Cx(self.0 * o.0 - self.1 * o.1, self.0 * o.1 + self.1 * o.0)
+    }
+    fn scale(self, s: f64) -> Cx {
+        Cx(self.0 * s, self.1 * s)
+    }
+    fn conj(self) -> Cx {
+        Cx(self.0, -self.1)
+    }
+    fn div(self, o: Cx) -> Cx {
+        let d = o.0 * o.0 + o.1 * o.1;
+        Cx(
+            (self.0 * o.0 + self.1 * o.1) / d,
+            (self.1 * o.0 - self.0 * o.1) / d,
+        )
+    }
+    /// |z|.
+    pub fn abs(self) -> f64 {
+        self.0.hypot(self.1)
+    }
+    /// arg z, rad.
+    pub fn arg(self) -> f64 {
+        self.1.atan2(self.0)
+    }
+    fn l1(self) -> f64 {
+        self.0.abs() + self.1.abs()
+    }
+    fn expi(a: f64) -> Cx {
+        Cx(a.cos(), a.sin())
+    }
+}
+
+/// Settings of the general theory's steady-state search.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct GeneralOptions {
+    /// Lower end of the operating range as a multiple of the highest natural frequency of the
+    /// supported body (as [`crate::theory::Options::min_speed_ratio`]; 0 searches from 1 % of
+    /// the highest no-load speed, near and below resonance too).
+    pub min_speed_ratio: f64,
+    /// Uniform grid points of the speed scan (N = 1, 2); a quarter as many more are clustered
+    /// near each running motor's no-load speed, where its torque curve is steep.
+    pub grid_points: usize,
+    /// A steady state below this multiple of the highest natural frequency is flagged
+    /// `averaging_weak` (the averaging assumes omega well above the body's modes).
+    pub weak_averaging_ratio: f64,
+    /// N >= 3: most Newton starts.
+    pub max_starts: usize,
+    /// N >= 3: start speeds in the operating range.
+    pub omega_starts: usize,
+    /// N >= 3: start values per phase difference on a grid over [0, 360) deg (pseudo-random
+    /// phases, deterministically seeded, when the grid would exceed `max_starts`).
+    pub phase_grid: usize,
+}
+
+impl Default for GeneralOptions {
+    fn default() -> Self {
+        GeneralOptions {
+            min_speed_ratio: 1.2,
+            grid_points: 64,
+            weak_averaging_ratio: 2.0,
+            max_starts: 4096,
+            omega_starts: 4,
+            phase_grid: 8,
+        }
+    }
+}
+
+/// The motion of a point in the x-y plane over a revolution: an ellipse.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MotionClass {
+    /// Minor / major semi-axis > 0.9 (and no significant z motion).
+    Circular,
+    /// 0.05 <= minor / major <= 0.9.
+    Elliptic,
+    /// Minor / major < 0.05: a back-and-forth motion along `major_axis_deg`.
+    StraightLine,
+    /// The z amplitude exceeds 10 % of the major semi-axis: the motion is not planar.
+    Spatial,
+    /// No motion at all.
+    AtRest,
+}
+
+/// The steady motion of one body point (or rotor centre).
+#[derive(Debug, Clone, Serialize)]
+pub struct PointMotion {
+    /// Point name (`rotor[i]` for a rotor centre).
+    pub name: String,
+    /// Position in the body frame, m.
+    pub position: [f64; 3],
+    /// Complex displacement amplitudes U = T_p Q along x, y, z (u = Re(U e^{i omega t})), m.
+    pub displacement: [Cx; 3],
+    /// |U_x|, |U_y|, |U_z|, m.
+    pub amplitude: [f64; 3],
+    /// Semi-major axis of the x-y ellipse, m.
+    pub semi_major: f64,
+    /// Semi-minor axis of the x-y ellipse, m.
+    pub semi_minor: f64,
+    /// semi_minor / semi_major (0 at rest).
+    pub axes_ratio: f64,
+    /// Direction of the major axis from the x axis, deg in (-90, 90].
+    pub major_axis_deg: f64,
+    /// Motion class.
+    pub class: MotionClass,
+}
+
+/// One rotor at a steady state.
+#[derive(Debug, Clone, Serialize)]
+pub struct RotorState {
+    /// Whether its motor is on.
+    pub motor_on: bool,
+    /// T_e,i(omega): the motor's steady torque, N m (0 when off).
+    pub motor_torque: f64,
+    /// k_e,i = -omega dT_e/domega (eq. 17), N m.
+    pub motor_stiffness: f64,
+    /// Steady motor current (stator RMS for an induction motor, |i| for a DC motor), A.
+    pub motor_current: f64,
+    /// L_ii = -(omega^4/2) m_i^2 r_i^2 Im G_ii >= 0: the vibration load of its own response, N m.
+    pub vibration_load: f64,
+    /// The phase-dependent (synchronization) torque at the state:
+    /// (omega^4/2) m_i r_i sum_{k != i} m_k r_k Im(G_ik e^{-i Delta_ik}), N m.
+    pub sync_torque: f64,
+    /// Its largest possible value over the phases: (omega^4/2) m_i r_i sum_{k != i} m_k r_k |G_ik|, N m.
+    pub sync_torque_amplitude: f64,
+    /// T_R,i = T_e,i - f_i omega - T_f,i - L_ii: the residual torque, N m.
+    pub residual_torque: f64,
+    /// J_0i + (omega^2/2) m_i^2 r_i^2 Re G_ii: the effective inertia, kg m^2.
+    pub effective_inertia: f64,
+    /// R_i at the state (zero up to round-off), N m.
+    pub residual: f64,
+}
+
+/// The two-rotor quantities in the paper's terms (docs/theory.md §14.5).
+#[allow(non_snake_case)]
+#[derive(Debug, Clone, Serialize)]
+pub struct PairQuantities {
+    /// T_C: signed amplitude of the phase-dependent part of R_1 - R_2 = T_D - T_C sin(Delta -
+    /// delta), N m (the paper's m0 r^2 omega^2 W_c, eq. 21).
+    pub T_C: f64,
+    /// delta, the shift of that sine (0 for the paper's geometry), deg.
+    pub T_C_shift_deg: f64,
+    /// T_R,1 and T_R,2 (eq. 21), N m.
+    pub T_R: [f64; 2],
+    /// T_D = T_R,1 - T_R,2 (eq. 21), N m.
+    pub T_D: f64,
+    /// T_L: total vibration load -(sum of the vibration terms of R_1 + R_2) (eq. 23), N m.
+    pub T_L: f64,
+    /// zeta = |T_C / T_L| (eq. 23).
+    pub zeta: f64,
+}
+
+/// The complex amplitude of one active body DOF.
+#[derive(Debug, Clone, Serialize)]
+pub struct DofAmplitude {
+    /// DOF name.
+    pub dof: &'static str,
+    /// Q_j (q_j = Re(Q_j e^{i omega t})), m or rad.
+    pub amplitude: Cx,
+    /// |Q_j|, m or rad.
+    pub magnitude: f64,
+}
+
+/// One steady state of the general theory.
+#[derive(Debug, Clone, Serialize)]
+pub struct GeneralSteadyState {
+    /// omega, rad/s.
+    pub omega: f64,
+    /// omega in r/min.
+    pub speed_rpm: f64,
+    /// phi_1 - phi_k for k = 2..N in [0, 360), deg.
+    pub phases_deg: Vec<f64>,
+    /// The same in (-180, 180], deg.
+    pub phases_deg_pm180: Vec<f64>,
+    /// All eigenvalues of the linearization with negative real part.
+    pub stable: bool,
+    /// Eigenvalues [re, im] of the linearization (2N - 1 of them), 1/s, by decreasing real part.
+    pub eigenvalues: Vec<[f64; 2]>,
+    /// omega over the highest natural frequency of the body (None for a free body).
+    pub speed_over_highest_mode: Option<f64>,
+    /// omega is below `weak_averaging_ratio` times the highest natural frequency.
+    pub averaging_weak: bool,
+    /// Per rotor.
+    pub rotors: Vec<RotorState>,
+    /// N = 2 only.
+    pub pair: Option<PairQuantities>,
+    /// G_ik = w_i^H H w_k, row-major N x N, m/N.
+    pub coupling: Vec<Cx>,
+    /// The body's steady response Q per active DOF.
+    pub response: Vec<DofAmplitude>,
+    /// The motion of every named point, then of every rotor centre.
+    pub points: Vec<PointMotion>,
+}
+
+/// How the steady states were searched.
+#[derive(Debug, Clone, Serialize)]
+pub struct SearchInfo {
+    /// `speed-scan` (N = 1, 2: every sign change of a scalar function on the grid) or
+    /// `multi-start-newton` (N >= 3).
+    pub method: &'static str,
+    /// Speed grid points (scan) or Newton starts.
+    pub points: usize,
+    /// A sentence on how complete the search is.
+    pub note: String,
+}
+
+/// The general theory for one motor configuration.
+#[derive(Debug, Clone, Serialize)]
+pub struct GeneralConfiguration {
+    /// Which of the model's motors are on.
+    pub motors_on: Vec<bool>,
+    /// Names of the motors that are on.
+    pub motors_on_names: Vec<String>,
+    /// The schedule intervals [t0, t1] with this configuration, s.
+    pub intervals: Vec<[f64; 2]>,
+    /// The speed range searched, rad/s (NaN when no motor is on).
+    pub speed_range: [f64; 2],
+    /// How the states were found.
+    pub search: SearchInfo,
+    /// All steady states found, by increasing speed.
+    pub steady_states: Vec<GeneralSteadyState>,
+    /// Index of the stable steady state with the highest speed.
+    pub stable_index: Option<usize>,
+    /// A sentence that sums up the result.
+    pub verdict: String,
+}
+
+impl GeneralConfiguration {
+    /// The stable steady state with the highest speed, if any.
+    pub fn stable(&self) -> Option<&GeneralSteadyState> {
+        self.stable_index.map(|i| &self.steady_states[i])
+    }
+}
+
+/// The general theory for every motor configuration a model's schedule visits.
+#[derive(Debug, Clone, Serialize)]
+pub struct GeneralAnalysis {
+    /// Scenario name.
+    pub scenario: String,
+    /// Number of rotors N.
+    pub rotors: usize,
+    /// Active body DOFs.
+    pub dofs: Vec<&'static str>,
+    /// Highest undamped natural frequency of the supported body, rad/s.
+    pub highest_mode: f64,
+    /// Settings used.
+    pub options: GeneralOptions,
+    /// One entry per distinct motor configuration, in order of first appearance.
+    pub configurations: Vec<GeneralConfiguration>,
+}
+
+/// Largest number of active DOFs.
+const MAXB: usize = NDOF;
+
+/// The machine's constant data, prepared once.
+#[derive(Debug, Clone)]
+struct Prep {
+    nb: usize,
+    n: usize,
+    dofs: Vec<usize>,
+    k: [[f64; MAXB]; MAXB],
+    m: [[f64; MAXB]; MAXB],
+    c: [[f64; MAXB]; MAXB],
+    /// w_i on the active DOFs.
+    w: Vec<[Cx; MAXB]>,
+    mr: Vec<f64>,
+    j0: Vec<f64>,
+    f: Vec<f64>,
+    tf: Vec<f64>,
+    motor: Vec<usize>,
+    params: Vec<MotorParams>,
+}
+
+/// Complex LU with partial pivoting of the leading n x n block; false when singular.
+fn lu(a: &mut [[Cx; MAXB]; MAXB], piv: &mut [usize; MAXB], n: usize) -> bool {
+    for col in 0..n {
+        let mut p = col;
+        for r in col + 1..n {
+            if a[r][col].l1() > a[p][col].l1() {
+                p = r;
+            }
+        }
+        if a[p][col].l1() == 0.0 || !a[p][col].l1().is_finite() {
+            return false;
+        }
+        a.swap(p, col);
+        piv[col] = p;
+        for r in col + 1..n {
+            let f = a[r][col].div(a[col][col]);
+            a[r][col] = f;
+            for c in col + 1..n {
+                a[r][c] = a[r][c].sub(f.mul(a[col][c]));
+            }
+        }
+    }
+    true
+}
+
+/// Solves with the factors of [`lu`], in place.
+fn lu_solve(a: &[[Cx; MAXB]; MAXB], piv: &[usize; MAXB], n: usize, b: &mut [Cx; MAXB]) {
+    for col in 0..n {
+        b.swap(col, piv[col]);
+        for r in col + 1..n {
+            b[r] = b[r].sub(a[r][col].mul(b[col]));
+        }
+    }
+    for r in (0..n).rev() {
+        let mut s = b[r];
+        for c in r + 1..n {
+            s = s.sub(a[r][c].mul(b[c]));
+        }
+        b[r] = s.div(a[r][r]);
+    }
+}
+
+/// Real Gaussian elimination with partial pivoting: solves a x = b for m right-hand sides
+/// (a: n x n row-major, b: n x m row-major, overwritten by x); false when singular.
+fn solve_real(a: &mut [f64], n: usize, b: &mut [f64], m: usize) -> bool {
+    for col in 0..n {
+        let p = (col..n)
+            .max_by(|&x, &y| a[x * n + col].abs().total_cmp(&a[y * n + col].abs()))
+            .unwrap_or(col);
+        let piv = a[p * n + col];
+        if piv == 0.0 || !piv.is_finite() {
+            return false;
+        }
+        if p != col {
+            for c in 0..n {
+                a.swap(p * n + c, col * n + c);
+            }
+            for c in 0..m {
+                b.swap(p * m + c, col * m + c);
+            }
+        }
+        for r in col + 1..n {
+            let f = a[r * n + col] / piv;
+            for c in col..n {
+                a[r * n + c] -= f * a[col * n + c];
+            }
+            for c in 0..m {
+                b[r * m + c] -= f * b[col * m + c];
+            }
+        }
+    }
+    for r in (0..n).rev() {
+        for c in 0..m {
+            let mut s = b[r * m + c];
+            for k in r + 1..n {
+                s -= a[r * n + k] * b[k * m + c];
+            }
+            b[r * m + c] = s / a[r * n + r];
+        }
+    }
+    true
+}
+
+impl Prep {
+    fn new(model: &Model) -> Prep {
+        let mach = model.machine();
+        let body = mach.body();
+        let dofs: Vec<usize> = body.dofs.iter().map(|d| d.index()).collect();
+        let nb = dofs.len();
+        let (k6, m6, c6) = (
+            body.stiffness_matrix(),
+            mach.body_mass_matrix(),
+            body.damping_matrix(),
+        );
+        let mut k = [[0.0; MAXB]; MAXB];
+        let mut m = [[0.0; MAXB]; MAXB];
+        let mut c = [[0.0; MAXB]; MAXB];
+        for (r, &dr) in dofs.iter().enumerate() {
+            for (q, &dq) in dofs.iter().enumerate() {
+                k[r][q] = k6[dr][dq];
+                m[r][q] = m6[dr][dq];
+                c[r][q] = c6[dr][dq];
+            }
+        }
+        let rotors = mach.rotors();
+        let w = rotors
+            .iter()
+            .map(|r| {
+                // w_i = T_i^T (1, -i s_i, 0) (§14.1).
+                let t = point_map(&r.position);
+                let mut w = [Cx::ZERO; MAXB];
+                for (j, &d) in dofs.iter().enumerate() {
+                    w[j] = Cx(t[0][d], -r.direction * t[1][d]);
+                }
+                w
+            })
+            .collect();
+        Prep {
+            nb,
+            n: rotors.len(),
+            dofs,
+            k,
+            m,
+            c,
+            w,
+            mr: rotors.iter().map(|r| r.mass * r.radius).collect(),
+            j0: rotors.iter().map(|r| r.total_inertia()).collect(),
+            f: rotors.iter().map(|r| r.shaft_damping).collect(),
+            tf: rotors.iter().map(|r| r.friction(f64::INFINITY)).collect(),
+            motor: rotors.iter().map(|r| r.motor).collect(),
+            params: mach.motors().iter().map(|m| m.params).collect(),
+        }
+    }
+
+    /// Factors D = K - omega^2 M_b + i omega C; false when singular (undamped resonance).
+    fn factor(&self, omega: f64, a: &mut [[Cx; MAXB]; MAXB], piv: &mut [usize; MAXB]) -> bool {
+        let w2 = omega * omega;
+        for r in 0..self.nb {
+            for q in 0..self.nb {
+                a[r][q] = Cx(self.k[r][q] - w2 * self.m[r][q], omega * self.c[r][q]);
+            }
+        }
+        lu(a, piv, self.nb)
+    }
+
+    /// G_ik = w_i^H H(omega) w_k into `g` (N x N row-major); false at a singular D.
+    fn coupling(&self, omega: f64, g: &mut [Cx]) -> bool {
+        let mut a = [[Cx::ZERO; MAXB]; MAXB];
+        let mut piv = [0usize; MAXB];
+        if !self.factor(omega, &mut a, &mut piv) {
+            return false;
+        }
+        let (n, nb) = (self.n, self.nb);
+        for k in 0..n {
+            let mut x = self.w[k];
+            lu_solve(&a, &piv, nb, &mut x);
+            for i in 0..n {
+                let mut s = Cx::ZERO;
+                for j in 0..nb {
+                    s = s.add(self.w[i][j].conj().mul(x[j]));
+                }
+                g[i * n + k] = s;
+            }
+        }
+        true
+    }
+
+    /// H(omega) w_k for every rotor k.
+    fn responses(&self, omega: f64) -> Option<Vec<[Cx; MAXB]>> {
+        let mut a = [[Cx::ZERO; MAXB]; MAXB];
+        let mut piv = [0usize; MAXB];
+        if !self.factor(omega, &mut a, &mut piv) {
+            return None;
+        }
+        Some(
+            (0..self.n)
+                .map(|k| {
+                    let mut x = self.w[k];
+                    lu_solve(&a, &piv, self.nb, &mut x);
+                    x
+                })
+                .collect(),
+        )
+    }
+
+    /// (T_e,i, k_e,i) of rotor i's motor at omega (zero when off; eq. 17).
+    fn motor(&self, on: &[bool], i: usize, omega: f64) -> (f64, f64) {
+        let k = self.motor[i];
+        if on[k] {
+            let p = &self.params[k];
+            (p.steady_torque(omega), p.steady_torque_slope(omega))
+        } else {
+            (0.0, 0.0)
+        }
+    }
+
+    /// c_ik = (omega^4/2) m_i r_i m_k r_k.
+    fn cik(&self, omega: f64, i: usize, k: usize) -> f64 {
+        0.5 * omega.powi(4) * self.mr[i] * self.mr[k]
+    }
+
+    /// R_i at eps = 0 (§14.2) for phases alpha.
+    fn residuals(&self, on: &[bool], omega: f64, alpha: &[f64], g: &[Cx], out: &mut [f64]) {
+        let n = self.n;
+        for i in 0..n {
+            let te = self.motor(on, i, omega).0;
+            let mut s = 0.0;
+            for k in 0..n {
+                let gik = g[i * n + k];
+                let d = alpha[i] - alpha[k];
+                s += self.mr[k] * (gik.1 * d.cos() - gik.0 * d.sin());
+            }
+            out[i] = te - self.f[i] * omega - self.tf[i] + 0.5 * omega.powi(4) * self.mr[i] * s;
+        }
+    }
+
+    /// Torque scale of rotor torques at omega: the largest of |T_e| + f omega + T_f + the
+    /// vibration torques' amplitudes.
+    fn torque_scale(&self, on: &[bool], omega: f64, g: &[Cx]) -> f64 {
+        let n = self.n;
+        (0..n)
+            .map(|i| {
+                let te = self.motor(on, i, omega).0;
+                let vib: f64 = (0..n)
+                    .map(|k| self.cik(omega, i, k) * g[i * n + k].abs())
+                    .sum();
+                te.abs() + self.f[i] * omega + self.tf[i] + vib
+            })
+            .fold(0.0, f64::max)
+    }
+}
+
+/// Brent's root finder on [a, b] with f(a) f(b) < 0, to a few ulps of the root.
+fn brent(mut f: impl FnMut(f64) -> f64, mut a: f64, mut b: f64, mut fa: f64, mut fb: f64) -> f64 {
+    let mut c = b;
+    let mut fc = fb;
+    let (mut d, mut e) = (b - a, b - a);
+    for _ in 0..200 {
+        if (fb > 0.0 && fc > 0.0) || (fb < 0.0 && fc < 0.0) {
+            c = a;
+            fc = fa;
+            d = b - a;
+            e = d;
+        }
+        if fc.abs() < fb.abs() {
+            a = b;
+            b = c;
+            c = a;
+            fa = fb;
+            fb = fc;
+            fc = fa;
+        }
+        let tol = 2.0 * f64::EPSILON * b.abs();
+        let xm = 0.5 * (c - b);
+        if xm.abs() <= tol || fb == 0.0 {
+            return b;
+        }
+        if e.abs() >= tol && fa.abs() > fb.abs() {
+            let s = fb / fa;
+            let (mut p, mut q);
+            if a == c {
+                p = 2.0 * xm * s;
+                q = 1.0 - s;
+            } else {
+                let qq = fa / fc;
+                let r = fb / fc;
+                p = s * (2.0 * xm * qq * (qq - r) - (b - a) * (r - 1.0));
+                q = (qq - 1.0) * (r - 1.0) * (s - 1.0);
+            }
+            if p > 0.0 {
+                q = -q;
+            }
+            p = p.abs();
+            let min1 = 3.0 * xm * q - (tol * q).abs();
+            let min2 = (e * q).abs();
+            if 2.0 * p < min1.min(min2) {
+                e = d;
+                d = p / q;
+            } else {
+                d = xm;
+                e = d;
+            }
+        } else {
+            d = xm;
+            e = d;
+        }
+        a = b;
+        fa = fb;
+        b += if d.abs() > tol { d } else { tol.copysign(xm) };
+        fb = f(b);
+    }
+    b
+}
+
+/// The speed grid: `n` uniform points on [lo, hi] plus n/4 points clustered geometrically in
+/// slip below each no-load speed inside the range.
+fn speed_grid(lo: f64, hi: f64, n: usize, no_load: &[f64]) -> Vec<f64> {
+    let n = n.max(8);
+    let mut g: Vec<f64> = (0..n)
+        .map(|k| lo + (hi - lo) * k as f64 / (n - 1) as f64)
+        .collect();
+    let nc = (n / 4).max(4);
+    for &w0 in no_load {
+        for j in 0..nc {
+            let s = 1e-6 * (0.25f64 / 1e-6).powf(j as f64 / (nc - 1) as f64);
+            let w = w0 * (1.0 - s);
+            if w > lo && w < hi {
+                g.push(w);
+            }
+        }
+    }
+    g.sort_by(f64::total_cmp);
+    g.dedup();
+    g
+}
+
+/// The two-rotor equations at one speed (§14.3). With c = c_12 = c_21, u = cos Delta,
+/// v = sin Delta (Delta = alpha_1 - alpha_2), R_1 = R_2 = 0 is linear in (u, v):
+///
+/// ```text
+/// Im G_12 u - Re G_12 v = -T_R,1 / c
+/// Im G_21 u + Re G_21 v = -T_R,2 / c        (determinant Im(G_12 G_21))
+/// ```
+///
+/// and a steady state is a root of F(omega) = u^2 + v^2 - 1 with Delta = atan2(v, u). F is
+/// defined at every speed (no branches) and smooth; where the determinant vanishes (an
+/// undamped body: G_21 = conj G_12) the phase terms cancel from R_1 + R_2 and `degenerate`
+/// is set.
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    ok: bool,
+    degenerate: bool,
+    f: f64,
+    delta: f64,
+    /// T_R,1 + T_R,2 (the degenerate case's speed equation) and T_R,1 / (c |G_12|).
+    sum: f64,
+    rho: f64,
+    arg12: f64,
+}
+
+fn node2(p: &Prep, on: &[bool], omega: f64) -> Node {
+    let mut g = [Cx::ZERO; 4];
+    let bad = Node {
+        ok: false,
+        degenerate: false,
+        f: f64::NAN,
+        delta: f64::NAN,
+        sum: f64::NAN,
+        rho: f64::NAN,
+        arg12: f64::NAN,
+    };
+    if !p.coupling(omega, &mut g) {
+        return bad;
+    }
+    let c = p.cik(omega, 0, 1);
+    let tr = |i: usize| {
+        p.motor(on, i, omega).0 - p.f[i] * omega - p.tf[i] + p.cik(omega, i, i) * g[i * 2 + i].1
+    };
+    let (tr1, tr2) = (tr(0), tr(1));
+    let (g12, g21) = (g[1], g[2]);
+    let det = g12.mul(g21).1;
+    let degenerate = det.is_nan() || det.abs() <= 1e-12 * g12.abs() * g21.abs();
+    let (b1, b2) = (-tr1 / c, -tr2 / c);
+    let u = (b1 * g21.0 + g12.0 * b2) / det;
+    let v = (g12.1 * b2 - g21.1 * b1) / det;
+    let f = u * u + v * v - 1.0;
+    if c == 0.0 || (!degenerate && !f.is_finite()) {
+        return bad;
+    }
+    Node {
+        ok: true,
+        degenerate,
+        f,
+        delta: v.atan2(u),
+        sum: tr1 + tr2,
+        rho: tr1 / (c * g12.abs()),
+        arg12: g12.arg(),
+    }
+}
+
+/// The roots of `f` on a grid (values `vals`): every sign change, and a pair of roots wherever
+/// a local extremum between grid points crosses zero (a narrow dip of F between two nodes of
+/// equal sign is found by Brent's minimization on the neighbouring intervals).
+fn grid_roots(mut f: impl FnMut(f64) -> f64, grid: &[f64], vals: &[f64]) -> Vec<f64> {
+    let n = grid.len();
+    let mut roots = vec![];
+    for j in 0..n.saturating_sub(1) {
+        let (fa, fb) = (vals[j], vals[j + 1]);
+        if !fa.is_finite() || !fb.is_finite() {
+            continue;
+        }
+        if fa == 0.0 {
+            roots.push(grid[j]);
+        } else if fb != 0.0 && (fa < 0.0) != (fb < 0.0) {
+            roots.push(brent(&mut f, grid[j], grid[j + 1], fa, fb));
+        } else if fb == 0.0 && j + 2 == n {
+            roots.push(grid[j + 1]);
+        }
+    }
+    for j in 0..n {
+        let v = vals[j];
+        if !v.is_finite() || v == 0.0 {
+            continue;
+        }
+        let s = v.signum();
+        let left = if j > 0 {
+            vals[j - 1] * s
+        } else {
+            f64::INFINITY
+        };
+        let right = if j + 1 < n {
+            vals[j + 1] * s
+        } else {
+            f64::INFINITY
+        };
+        // A local minimum of s F (|F| smallest among its neighbours, same sign).
+        if !(v * s <= left && v * s <= right) || left <= 0.0 || right <= 0.0 {
+            continue;
+        }
+        let (a, b) = (grid[j.saturating_sub(1)], grid[(j + 1).min(n - 1)]);
+        let (wm, fm) = golden_min(|w| s * f(w), a, b);
+        if fm < 0.0 {
+            let fa = s * f(a);
+            let fb = s * f(b);
+            if a < wm {
+                roots.push(brent(|w| s * f(w), a, wm, fa, fm));
+            }
+            if wm < b {
+                roots.push(brent(|w| s * f(w), wm, b, fm, fb));
+            }
+        }
+    }
+    roots
+}
+
+/// Brent's minimization (golden section with parabolic steps) of f on [a, b].
+fn golden_min(mut f: impl FnMut(f64) -> f64, mut a: f64, mut b: f64) -> (f64, f64) {
+    const CG: f64 = 0.381_966_011_250_105_1;
+    let mut x = a + CG * (b - a);
+    let (mut w, mut v) = (x, x);
+    let mut fx = f(x);
+    let (mut fw, mut fv) = (fx, fx);
+    let (mut d, mut e) = (0.0f64, 0.0f64);
+    for _ in 0..200 {
+        if fx < 0.0 {
+            break; // a point below zero is all the root bracketing needs
+        }
+        let xm = 0.5 * (a + b);
+        let tol1 = 1e-14 * x.abs() + 1e-300;
+        let tol2 = 2.0 * tol1;
+        if (x - xm).abs() <= tol2 - 0.5 * (b - a) {
+            break;
+        }
+        let mut golden = true;
+        if e.abs() > tol1 {
+            let r = (x - w) * (fx - fv);
+            let mut q = (x - v) * (fx - fw);
+            let mut pp = (x - v) * q - (x - w) * r;
+            q = 2.0 * (q - r);
+            if q > 0.0 {
+                pp = -pp;
+            }
+            q = q.abs();
+            if pp.abs() < (0.5 * q * e).abs() && pp > q * (a - x) && pp < q * (b - x) {
+                e = d;
+                d = pp / q;
+                let u = x + d;
+                if u - a < tol2 || b - u < tol2 {
+                    d = tol1.copysign(xm - x);
+                }
+                golden = false;
+            }
+        }
+        if golden {
+            e = if x >= xm { a - x } else { b - x };
+            d = CG * e;
+        }
+        let u = if d.abs() >= tol1 {
+            x + d
+        } else {
+            x + tol1.copysign(d)
+        };
+        let fu = f(u);
+        if fu <= fx {
+            if u >= x {
+                a = x;
+            } else {
+                b = x;
+            }
+            v = w;
+            fv = fw;
+            w = x;
+            fw = fx;
+            x = u;
+            fx = fu;
+        } else {
+            if u < x {
+                a = u;
+            } else {
+                b = u;
+            }
+            if fu <= fw || w == x {
+                v = w;
+                fv = fw;
+                w = u;
+                fw = fu;
+            } else if fu <= fv || v == x || v == w {
+                v = u;
+                fv = fu;
+            }
+        }
+    }
+    (x, fx)
+}
+
+/// All (omega, Delta) with R_1 = R_2 = 0 on the grid's range (§14.3).
+fn scan2(p: &Prep, on: &[bool], grid: &[f64]) -> Vec<(f64, f64)> {
+    let nodes: Vec<Node> = grid.iter().map(|&w| node2(p, on, w)).collect();
+    let mut out = vec![];
+    if nodes.iter().filter(|n| n.ok).all(|n| n.degenerate) {
+        // Undamped body: omega from T_R,1 + T_R,2 = 0, then R_1 = 0 gives
+        // sin(arg G_12 - Delta) = -T_R,1 / (c |G_12|): two phases.
+        let vals: Vec<f64> = nodes.iter().map(|n| n.sum).collect();
+        for w in grid_roots(|w| node2(p, on, w).sum, grid, &vals) {
+            let nd = node2(p, on, w);
+            let rho = -nd.rho;
+            if rho.abs() <= 1.0 {
+                let a = rho.asin();
+                out.push((w, nd.arg12 - a));
+                out.push((w, nd.arg12 - PI + a));
+            }
+        }
+        return out;
+    }
+    let vals: Vec<f64> = nodes.iter().map(|n| n.f).collect();
+    for w in grid_roots(|w| node2(p, on, w).f, grid, &vals) {
+        let nd = node2(p, on, w);
+        if nd.ok && !nd.degenerate {
+            out.push((w, nd.delta));
+        }
+    }
+    out
+}
+
+/// All roots of R_1(omega) = 0 for one rotor (§14.3).
+fn scan1(p: &Prep, on: &[bool], grid: &[f64]) -> Vec<f64> {
+    let r = |w: f64| {
+        let mut g = [Cx::ZERO; 1];
+        if !p.coupling(w, &mut g) {
+            return f64::NAN;
+        }
+        let mut out = [0.0];
+        p.residuals(on, w, &[0.0], &g, &mut out);
+        out[0]
+    };
+    let vals: Vec<f64> = grid.iter().map(|&w| r(w)).collect();
+    grid_roots(r, grid, &vals)
+}
+
+/// A deterministic pseudo-random number in [0, 1) (splitmix64).
+fn splitmix(state: &mut u64) -> f64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    (z >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// alpha from the unknowns x = (omega, Delta_12, ..., Delta_1N): alpha_1 = 0, alpha_k = -Delta_1k.
+fn alphas(x: &[f64]) -> Vec<f64> {
+    std::iter::once(0.0)
+        .chain(x[1..].iter().map(|d| -d))
+        .collect()
+}
+
+/// dR_i/dalpha_k at eps = 0 (N x N row-major).
+fn dr_dalpha(p: &Prep, omega: f64, alpha: &[f64], g: &[Cx]) -> Vec<f64> {
+    let n = p.n;
+    let mut d = vec![0.0; n * n];
+    for i in 0..n {
+        for k in 0..n {
+            if k == i {
+                continue;
+            }
+            let gik = g[i * n + k];
+            let dl = alpha[i] - alpha[k];
+            // d/dalpha_k of c [Im G cos(Delta) - Re G sin(Delta)], Delta = alpha_i - alpha_k.
+            let v = p.cik(omega, i, k) * (gik.1 * dl.sin() + gik.0 * dl.cos());
+            d[i * n + k] = v;
+            d[i * n + i] -= v;
+        }
+    }
+    d
+}
+
+/// Multi-start damped Newton on R(omega, Delta) = 0 for N >= 3 (§14.3).
+fn newton_search(
+    p: &Prep,
+    on: &[bool],
+    range: [f64; 2],
+    opts: &GeneralOptions,
+) -> (Vec<(f64, Vec<f64>)>, usize) {
+    let n = p.n;
+    let np = n - 1;
+    let n_om = opts.omega_starts.max(1);
+    let (lo, hi) = (range[0], range[1]);
+    let omegas: Vec<f64> = (0..n_om)
+        .map(|j| hi - (hi - lo) * ((j as f64 + 0.05) / n_om as f64).powi(2))
+        .collect();
+    let pg = opts.phase_grid.max(1);
+    let grid_total = (pg as f64).powi(np as i32) * n_om as f64;
+    let cap = opts.max_starts.max(n_om);
+    let mut starts: Vec<Vec<f64>> = vec![];
+    if grid_total <= cap as f64 {
+        let count = pg.pow(np as u32);
+        for &w in &omegas {
+            for idx in 0..count {
+                let mut x = vec![w];
+                let mut r = idx;
+                for _ in 0..np {
+                    x.push(2.0 * PI * (r % pg) as f64 / pg as f64);
+                    r /= pg;
+                }
+                starts.push(x);
+            }
+        }
+    } else {
+        let mut seed = 0x5EED_u64;
+        for s in 0..cap {
+            let mut x = vec![omegas[s % n_om]];
+            for _ in 0..np {
+                x.push(2.0 * PI * splitmix(&mut seed));
+            }
+            starts.push(x);
+        }
+    }
+    let mut g = vec![Cx::ZERO; n * n];
+    let mut gp = vec![Cx::ZERO; n * n];
+    let mut r = vec![0.0; n];
+    let mut rp = vec![0.0; n];
+    let mut rm = vec![0.0; n];
+    let mut found: Vec<(f64, Vec<f64>)> = vec![];
+    let eval = |x: &[f64], g: &mut [Cx], r: &mut [f64]| -> bool {
+        if x[0].is_nan() || x[0] <= 0.0 || !p.coupling(x[0], g) {
+            return false;
+        }
+        p.residuals(on, x[0], &alphas(x), g, r);
+        r.iter().all(|v| v.is_finite())
+    };
+    let norm = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>().sqrt();
+    for x0 in &starts {
+        let mut x = x0.clone();
+        if !eval(&x, &mut g, &mut r) {
+            continue;
+        }
+        let mut converged = false;
+        for _ in 0..60 {
+            let scale = p.torque_scale(on, x[0], &g);
+            let fnorm = norm(&r);
+            if r.iter().all(|v| v.abs() <= 1e-13 * scale) {
+                converged = true;
+                break;
+            }
+            // Jacobian: d/domega by central difference, d/dDelta_k = -dR/dalpha_k.
+            let mut jac = vec![0.0; n * n];
+            let h = 1e-6 * x[0];
+            let mut xp = x.clone();
+            xp[0] = x[0] + h;
+            let mut xm = x.clone();
+            xm[0] = x[0] - h;
+            if !eval(&xp, &mut gp, &mut rp) || !eval(&xm, &mut gp, &mut rm) {
+                break;
+            }
+            for i in 0..n {
+                jac[i * n] = (rp[i] - rm[i]) / (2.0 * h);
+            }
+            let da = dr_dalpha(p, x[0], &alphas(&x), &g);
+            for i in 0..n {
+                for k in 1..n {
+                    jac[i * n + k] = -da[i * n + k];
+                }
+            }
+            let mut dx: Vec<f64> = r.iter().map(|v| -v).collect();
+            if !solve_real(&mut jac, n, &mut dx, 1) {
+                break;
+            }
+            // Damping: phase steps of at most pi/2, speed kept in the range, backtracking.
+            let big = dx[1..].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            let mut lam = if big > 0.5 * PI { 0.5 * PI / big } else { 1.0 };
+            let mut accepted = false;
+            for _ in 0..40 {
+                let xt: Vec<f64> = x.iter().zip(&dx).map(|(a, d)| a + lam * d).collect();
+                if xt[0] >= lo * (1.0 - 1e-9) && xt[0] <= hi * (1.0 + 1e-9) {
+                    let mut rt = vec![0.0; n];
+                    if eval(&xt, &mut gp, &mut rt) && norm(&rt) < (1.0 - 1e-4 * lam) * fnorm {
+                        x = xt;
+                        g.copy_from_slice(&gp);
+                        r = rt;
+                        accepted = true;
+                        break;
+                    }
+                }
+                lam *= 0.5;
+            }
+            if !accepted {
+                let scale = p.torque_scale(on, x[0], &g);
+                converged = r.iter().all(|v| v.abs() <= 1e-10 * scale);
+                break;
+            }
+        }
+        if !converged || x[0] < lo * (1.0 - 1e-9) || x[0] > hi * (1.0 + 1e-9) {
+            continue;
+        }
+        let d: Vec<f64> = x[1..].iter().map(|v| v.rem_euclid(2.0 * PI)).collect();
+        let same = |(w, e): &(f64, Vec<f64>)| {
+            (w - x[0]).abs() <= 1e-9 * x[0]
+                && e.iter().zip(&d).all(|(a, b)| {
+                    let t = (a - b).rem_euclid(2.0 * PI);
+                    t.min(2.0 * PI - t) <= 1e-6
+                })
+        };
+        if !found.iter().any(same) {
+            found.push((x[0], d));
+        }
+    }
+    (found, starts.len())
+}
+
+/// The stability eigenvalues at a steady state (§14.4): the linearization in
+/// z = (eps_1..eps_N, Delta_12..Delta_1N), J = [[(omega A)^-1 dR/deps, -(omega A)^-1
+/// dR/dalpha_k (k >= 2)], [omega (e_1 - e_k)^T, 0]].
+fn eigen_at(p: &Prep, on: &[bool], omega: f64, alpha: &[f64], g: &[Cx]) -> Vec<[f64; 2]> {
+    let n = p.n;
+    let dim = 2 * n - 1;
+    let mut a = vec![0.0; n * n];
+    let mut rhs = vec![0.0; n * dim];
+    let da = dr_dalpha(p, omega, alpha, g);
+    for i in 0..n {
+        let ke = p.motor(on, i, omega).1;
+        for k in 0..n {
+            let gik = g[i * n + k];
+            let d = alpha[i] - alpha[k];
+            let mm = p.mr[i] * p.mr[k];
+            a[i * n + k] = omega * (0.5 * omega * omega * mm * (gik.0 * d.cos() + gik.1 * d.sin()));
+            rhs[i * dim + k] = omega.powi(4) * mm * (gik.1 * d.cos() - gik.0 * d.sin());
+        }
+        a[i * n + i] += omega * p.j0[i];
+        rhs[i * dim + i] -= ke + p.f[i] * omega;
+        for k in 1..n {
+            rhs[i * dim + n + k - 1] = -da[i * n + k];
+        }
+    }
+    let mut jac = vec![0.0; dim * dim];
+    if !solve_real(&mut a, n, &mut rhs, dim) {
+        return vec![[f64::NAN; 2]; dim];
+    }
+    jac[..n * dim].copy_from_slice(&rhs);
+    for k in 1..n {
+        let row = (n + k - 1) * dim;
+        jac[row] = omega;
+        jac[row + k] = -omega;
+    }
+    crate::linalg::eigenvalues(&jac, dim)
+        .into_iter()
+        .map(|(re, im)| [re, im])
+        .collect()
+}
+
+fn ellipse(name: String, position: [f64; 3], u: [Cx; 3]) -> PointMotion {
+    // x(t) = p cos wt - q sin wt with p = Re U, q = Im U (x-y components).
+    let (px, py, qx, qy) = (u[0].0, u[1].0, u[0].1, u[1].1);
+    let (pp, qq, pq) = (px * px + py * py, qx * qx + qy * qy, px * qx + py * qy);
+    let s = pp + qq;
+    let d = ((pp - qq).powi(2) + 4.0 * pq * pq).sqrt();
+    let semi_major = (0.5 * (s + d)).max(0.0).sqrt();
+    // The smaller singular value of [p, -q] as |det| / major (no cancellation).
+    let det = (px * qy - py * qx).abs();
+    let semi_minor = if semi_major > 0.0 {
+        det / semi_major
+    } else {
+        0.0
+    };
+    let (sxx, syy, sxy) = (px * px + qx * qx, py * py + qy * qy, px * py + qx * qy);
+    let mut dir = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    if dir <= -0.5 * PI {
+        dir += PI;
+    }
+    let amplitude = u.map(|c| c.abs());
+    let ratio = if semi_major > 0.0 {
+        semi_minor / semi_major
+    } else {
+        0.0
+    };
+    let class = if semi_major == 0.0 && amplitude[2] == 0.0 {
+        MotionClass::AtRest
+    } else if amplitude[2] > 0.1 * semi_major {
+        MotionClass::Spatial
+    } else if ratio > 0.9 {
+        MotionClass::Circular
+    } else if ratio < 0.05 {
+        MotionClass::StraightLine
+    } else {
+        MotionClass::Elliptic
+    };
+    PointMotion {
+        name,
+        position,
+        displacement: u,
+        amplitude,
+        semi_major,
+        semi_minor,
+        axes_ratio: ratio,
+        major_axis_deg: dir.to_degrees(),
+        class,
+    }
+}
+
+/// Everything at a steady state (omega, alpha).
+#[allow(clippy::too_many_arguments)]
+fn steady_state(
+    model: &Model,
+    p: &Prep,
+    on: &[bool],
+    omega: f64,
+    alpha: &[f64],
+    highest_mode: f64,
+    opts: &GeneralOptions,
+) -> GeneralSteadyState {
+    let n = p.n;
+    let mut g = vec![Cx::ZERO; n * n];
+    let _ = p.coupling(omega, &mut g);
+    let mut res = vec![0.0; n];
+    p.residuals(on, omega, alpha, &g, &mut res);
+    let eig = eigen_at(p, on, omega, alpha, &g);
+    let stable = eig.iter().all(|z| z[0] < 0.0);
+    let rotors: Vec<RotorState> = (0..n)
+        .map(|i| {
+            let (te, ke) = p.motor(on, i, omega);
+            let mon = on[p.motor[i]];
+            let current = if mon {
+                p.params[p.motor[i]].steady_state(omega).current_rms
+            } else {
+                0.0
+            };
+            let load = -p.cik(omega, i, i) * g[i * n + i].1;
+            let (mut sync, mut amp) = (0.0, 0.0);
+            for k in (0..n).filter(|&k| k != i) {
+                let c = p.cik(omega, i, k);
+                sync += c * g[i * n + k].mul(Cx::expi(-(alpha[i] - alpha[k]))).1;
+                amp += c * g[i * n + k].abs();
+            }
+            RotorState {
+                motor_on: mon,
+                motor_torque: te,
+                motor_stiffness: ke,
+                motor_current: current,
+                vibration_load: load,
+                sync_torque: sync,
+                sync_torque_amplitude: amp,
+                residual_torque: te - p.f[i] * omega - p.tf[i] - load,
+                effective_inertia: p.j0[i]
+                    + 0.5 * omega * omega * p.mr[i] * p.mr[i] * g[i * n + i].0,
+                residual: res[i],
+            }
+        })
+        .collect();
+    let pair = (n == 2).then(|| {
+        let c = p.cik(omega, 0, 1);
+        let (g12, g21) = (g[1], g[2]);
+        let a = g12.0 + g21.0;
+        let b = g12.1 - g21.1;
+        let sgn = if a < 0.0 { -1.0 } else { 1.0 };
+        let t_c = sgn * c * a.hypot(b);
+        let shift = (sgn * b).atan2(sgn * a);
+        let d = alpha[0] - alpha[1];
+        let t_r = [rotors[0].residual_torque, rotors[1].residual_torque];
+        let t_l = rotors[0].vibration_load + rotors[1].vibration_load
+            - c * (g12.mul(Cx::expi(-d)).1 + g21.mul(Cx::expi(d)).1);
+        PairQuantities {
+            T_C: t_c,
+            T_C_shift_deg: shift.to_degrees(),
+            T_R: t_r,
+            T_D: t_r[0] - t_r[1],
+            T_L: t_l,
+            zeta: (t_c / t_l).abs(),
+        }
+    });
+    // Q = omega^2 sum_k m_k r_k e^{i alpha_k} H w_k (§14.6).
+    let mut q = [Cx::ZERO; MAXB];
+    if let Some(hw) = p.responses(omega) {
+        for k in 0..n {
+            let f = Cx::expi(alpha[k]).scale(omega * omega * p.mr[k]);
+            for j in 0..p.nb {
+                q[j] = q[j].add(f.mul(hw[k][j]));
+            }
+        }
+    }
+    let mach = model.machine();
+    let response = mach
+        .body()
+        .dofs
+        .iter()
+        .enumerate()
+        .map(|(j, d)| DofAmplitude {
+            dof: d.name(),
+            amplitude: q[j],
+            magnitude: q[j].abs(),
+        })
+        .collect();
+    let motion = |name: String, pos: [f64; 3]| {
+        let t = point_map(&pos);
+        let mut u = [Cx::ZERO; 3];
+        for (a, ua) in u.iter_mut().enumerate() {
+            for (j, &dj) in p.dofs.iter().enumerate() {
+                *ua = ua.add(q[j].scale(t[a][dj]));
+            }
+        }
+        ellipse(name, pos, u)
+    };
+    let mut points: Vec<PointMotion> = mach
+        .points()
+        .iter()
+        .map(|pt| motion(pt.name.clone(), pt.position))
+        .collect();
+    points.extend(
+        mach.rotors()
+            .iter()
+            .enumerate()
+            .map(|(i, r)| motion(format!("rotor[{i}]"), r.position)),
+    );
+    let phases: Vec<f64> = (1..n)
+        .map(|k| crate::units::wrap_360((alpha[0] - alpha[k]).to_degrees()))
+        .collect();
+    let ratio = (highest_mode > 0.0).then(|| omega / highest_mode);
+    GeneralSteadyState {
+        omega,
+        speed_rpm: crate::units::rpm(omega),
+        phases_deg_pm180: phases
+            .iter()
+            .map(|&a| crate::units::wrap_pm180(a))
+            .collect(),
+        phases_deg: phases,
+        stable,
+        eigenvalues: eig,
+        speed_over_highest_mode: ratio,
+        averaging_weak: ratio.is_some_and(|r| r < opts.weak_averaging_ratio),
+        rotors,
+        pair,
+        coupling: g,
+        response,
+        points,
+    }
+}
+
+/// The general theory for one motor configuration (`on`: per model motor).
+pub fn general_configuration(
+    model: &Model,
+    on: &[bool],
+    opts: &GeneralOptions,
+) -> GeneralConfiguration {
+    let p = Prep::new(model);
+    configuration_with(model, &p, on, opts)
+}
+
+fn highest_mode(model: &Model) -> f64 {
+    model
+        .machine()
+        .modes()
+        .iter()
+        .map(|m| m.frequency_hz * 2.0 * PI)
+        .fold(0.0, f64::max)
+}
+
+fn configuration_with(
+    model: &Model,
+    p: &Prep,
+    on: &[bool],
+    opts: &GeneralOptions,
+) -> GeneralConfiguration {
+    let mach = model.machine();
+    let mut cfg = GeneralConfiguration {
+        motors_on: on.to_vec(),
+        motors_on_names: mach
+            .motors()
+            .iter()
+            .zip(on)
+            .filter(|(_, &o)| o)
+            .map(|(m, _)| m.name.clone())
+            .collect(),
+        intervals: vec![],
+        speed_range: [f64::NAN; 2],
+        search: SearchInfo {
+            method: if p.n <= 2 {
+                "speed-scan"
+            } else {
+                "multi-start-newton"
+            },
+            points: 0,
+            note: String::new(),
+        },
+        steady_states: vec![],
+        stable_index: None,
+        verdict: String::new(),
+    };
+    let no_load: Vec<f64> = (0..p.n)
+        .filter(|&i| on[p.motor[i]])
+        .map(|i| p.params[p.motor[i]].no_load_speed())
+        .collect();
+    let hi = no_load.iter().copied().fold(f64::NAN, f64::max);
+    let wn = highest_mode(model);
+    let lo = (opts.min_speed_ratio * wn).max(0.01 * hi);
+    let hi = hi * (1.0 - 1e-9);
+    if !hi.is_finite() || lo >= hi {
+        cfg.verdict = if hi.is_finite() {
+            format!(
+                "no operating range: the highest no-load speed {:.1} r/min is below {} times the highest natural frequency",
+                crate::units::rpm(hi),
+                opts.min_speed_ratio
+            )
+        } else {
+            "no motor is on: the rotors coast to rest, there is no synchronized state".into()
+        };
+        cfg.search.note = "nothing searched".into();
+        return cfg;
+    }
+    cfg.speed_range = [lo, hi];
+    let mut states: Vec<(f64, Vec<f64>)> = vec![];
+    match p.n {
+        1 => {
+            let grid = speed_grid(lo, hi, opts.grid_points, &no_load);
+            cfg.search.points = grid.len();
+            states = scan1(p, on, &grid)
+                .into_iter()
+                .map(|w| (w, vec![0.0]))
+                .collect();
+            cfg.search.note = format!(
+                "every sign change of R_1(omega) on a grid of {} speeds, refined by Brent's method",
+                grid.len()
+            );
+        }
+        2 => {
+            let grid = speed_grid(lo, hi, opts.grid_points, &no_load);
+            cfg.search.points = grid.len();
+            let mut roots = scan2(p, on, &grid);
+            roots.sort_by(|a, b| a.0.total_cmp(&b.0));
+            for (w, d) in roots {
+                let dup = states.iter().any(|(w0, a0)| {
+                    let t = (-a0[1] - d).rem_euclid(2.0 * PI);
+                    (w0 - w).abs() <= 1e-9 * w && t.min(2.0 * PI - t) <= 1e-6
+                });
+                if !dup {
+                    states.push((w, vec![0.0, -d]));
+                }
+            }
+            cfg.search.note = format!(
+                "every root of F(omega) = cos^2 Delta + sin^2 Delta - 1 with (cos Delta, sin Delta) solving R_1 = R_2 = 0: sign changes and dips between the nodes of a grid of {} speeds, refined by Brent's method",
+                grid.len()
+            );
+        }
+        _ => {
+            let (found, starts) = newton_search(p, on, [lo, hi], opts);
+            cfg.search.points = starts;
+            states = found
+                .into_iter()
+                .map(|(w, d)| (w, alphas(&std::iter::once(w).chain(d).collect::<Vec<_>>())))
+                .collect();
+            cfg.search.note = format!(
+                "multi-start damped Newton from {starts} deterministic starts: completeness is not guaranteed"
+            );
+        }
+    }
+    states.sort_by(|a, b| {
+        a.0.total_cmp(&b.0).then_with(|| {
+            let pa: Vec<f64> = a.1.iter().map(|v| (-v).rem_euclid(2.0 * PI)).collect();
+            let pb: Vec<f64> = b.1.iter().map(|v| (-v).rem_euclid(2.0 * PI)).collect();
+            pa.partial_cmp(&pb).unwrap_or(std::cmp::Ordering::Equal)
+        })
+    });
+    cfg.steady_states = states
+        .iter()
+        .map(|(w, a)| steady_state(model, p, on, *w, a, wn, opts))
+        .collect();
+    cfg.stable_index = cfg
+        .steady_states
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| s.stable)
+        .max_by(|a, b| a.1.omega.total_cmp(&b.1.omega))
+        .map(|(i, _)| i);
+    let incomplete = if p.n >= 3 {
+        " (multi-start search: not guaranteed complete)"
+    } else {
+        ""
+    };
+    cfg.verdict = match cfg.stable() {
+        Some(s) => {
+            let mut v = if p.n == 1 {
+                format!("steady running: stable state at {:.3} r/min", s.speed_rpm)
+            } else {
+                let ph: Vec<String> = s
+                    .phases_deg
+                    .iter()
+                    .enumerate()
+                    .map(|(k, a)| format!("phi_1 - phi_{} = {:.3} deg", k + 2, a))
+                    .collect();
+                format!(
+                    "synchronized: stable state at {:.3} r/min, {}",
+                    s.speed_rpm,
+                    ph.join(", ")
+                )
+            };
+            if s.averaging_weak {
+                v.push_str(&format!(
+                    " (averaging weak: the speed is only {:.2} times the highest natural frequency)",
+                    s.speed_over_highest_mode.unwrap_or(f64::NAN)
+                ));
+            }
+            v
+        }
+        None if cfg.steady_states.is_empty() => format!(
+            "no synchronized state: R_i = 0 has no solution in the operating range{incomplete}"
+        ),
+        None => format!(
+            "no stable synchronized state: every steady state found is unstable{incomplete}"
+        ),
+    };
+    cfg
+}
+
+/// The general theory (docs/theory.md §14) for each motor configuration the model's schedule
+/// visits: all steady states with their stability, torques, and the body's motion.
+///
+/// ```
+/// use vibrosync::theory::general::{analyze_general, GeneralOptions};
+/// let model = vibrosync::scenarios::builtin("paper-fig9")?.validate()?;
+/// let a = analyze_general(&model, &GeneralOptions::default())?;
+/// let both = a.configurations.iter().find(|c| c.motors_on == [true, true]).unwrap();
+/// let s = both.stable().expect("a stable state");
+/// // The paper's r_psi = 0.6: cone motion, phi_1 - phi_2 = 180 deg at 896 r/min.
+/// assert!((s.phases_deg[0] - 180.0).abs() < 0.01);
+/// assert!((s.speed_rpm - 896.0).abs() < 0.01);
+/// # Ok::<(), vibrosync::Error>(())
+/// ```
+pub fn analyze_general(model: &Model, opts: &GeneralOptions) -> Result<GeneralAnalysis> {
+    let n = model.machine().rotors().len();
+    if n == 0 {
+        return Err(Error::TheoryNotApplicable(
+            "the general theory needs at least one rotor; the model has none".into(),
+        ));
+    }
+    let p = Prep::new(model);
+    let mut bounds = vec![0.0];
+    bounds.extend(model.run().event_times());
+    bounds.push(model.run().duration());
+    let mut configurations: Vec<GeneralConfiguration> = vec![];
+    for iv in bounds.windows(2) {
+        let on = model.run().motors_on_at(iv[0]);
+        if let Some(c) = configurations.iter_mut().find(|c| c.motors_on == on) {
+            c.intervals.push([iv[0], iv[1]]);
+            continue;
+        }
+        let mut c = configuration_with(model, &p, &on, opts);
+        c.intervals.push([iv[0], iv[1]]);
+        configurations.push(c);
+    }
+    Ok(GeneralAnalysis {
+        scenario: model.name().to_string(),
+        rotors: n,
+        dofs: model
+            .machine()
+            .body()
+            .dofs
+            .iter()
+            .map(|d| d.name())
+            .collect(),
+        highest_mode: highest_mode(model),
+        options: *opts,
+        configurations,
+    })
+}
+
+/// R_i (eps = 0, §14.2) of a model at speed omega and phases alpha (rad, alpha_1 first; only
+/// the differences matter), for the motor configuration `on` (per model motor): zero at a
+/// steady state. For checks.
+pub fn residuals(model: &Model, on: &[bool], omega: f64, alpha: &[f64]) -> Vec<f64> {
+    let p = Prep::new(model);
+    let mut g = vec![Cx::ZERO; p.n * p.n];
+    if !p.coupling(omega, &mut g) {
+        return vec![f64::NAN; p.n];
+    }
+    let mut out = vec![0.0; p.n];
+    p.residuals(on, omega, alpha, &g, &mut out);
+    out
+}
