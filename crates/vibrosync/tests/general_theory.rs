@@ -1,7 +1,8 @@
 //! The general averaged theory (docs/theory.md §14) against the paper's theory, the
 //! simulator, textbook results and its own symmetries.
 
-use vibrosync::theory::general::{analyze_general, residuals, GeneralOptions, MotionClass};
+use vibrosync::motion::MotionClass;
+use vibrosync::theory::general::{analyze_general, residuals, GeneralOptions};
 use vibrosync::theory::{self, Options};
 use vibrosync::units::wrap_pm180;
 
@@ -177,8 +178,8 @@ fn a_single_rotor_on_a_free_body_moves_it_by_m_r_over_m() {
     }
     assert!(s.rotors[0].vibration_load.abs() < 1e-12);
     let g = s.points.iter().find(|p| p.name == "G").unwrap();
-    assert_eq!(g.class, MotionClass::Circular);
-    assert!(rel(g.semi_major, m * r / big_m) < 1e-12 && rel(g.semi_minor, m * r / big_m) < 1e-12);
+    assert_eq!(g.path.class, MotionClass::Circular);
+    assert!(rel(g.path.semi_axes_m[0], m * r / big_m) < 1e-12 && rel(g.path.semi_axes_m[1], m * r / big_m) < 1e-12);
     // The speed balances the motor against the shaft damping alone.
     let te = s.rotors[0].motor_torque;
     assert!(rel(te, 0.003 * s.omega) < 1e-9, "{te}");
@@ -223,11 +224,11 @@ fn counter_rotating_twins_about_g_shake_it_along_a_straight_line() {
     let g = s.points.iter().find(|p| p.name == "G").unwrap();
     println!(
         "{}: G moves along {:.3} deg, semi-axes {:.3e} / {:.3e} m",
-        c.verdict, g.major_axis_deg, g.semi_major, g.semi_minor
+        c.verdict, g.path.direction_deg, g.path.semi_axes_m[0], g.path.semi_axes_m[1]
     );
-    assert_eq!(g.class, MotionClass::StraightLine);
-    assert!(g.semi_minor < 1e-6 * g.semi_major);
-    assert!(g.semi_major > 0.0);
+    assert_eq!(g.path.class, MotionClass::StraightLine);
+    assert!(g.path.semi_axes_m[1] < 1e-6 * g.path.semi_axes_m[0]);
+    assert!(g.path.semi_axes_m[0] > 0.0);
 }
 
 fn states(model: &vibrosync::Model) -> Vec<(f64, Vec<f64>)> {

@@ -111,22 +111,6 @@ impl Default for GeneralOptions {
     }
 }
 
-/// The motion of a point in the x-y plane over a revolution: an ellipse.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum MotionClass {
-    /// Minor / major semi-axis > 0.9 (and no significant z motion).
-    Circular,
-    /// 0.05 <= minor / major <= 0.9.
-    Elliptic,
-    /// Minor / major < 0.05: a back-and-forth motion along `major_axis_deg`.
-    StraightLine,
-    /// The z amplitude exceeds 10 % of the major semi-axis: the motion is not planar.
-    Spatial,
-    /// No motion at all.
-    AtRest,
-}
-
 /// The steady motion of one body point (or rotor centre).
 #[derive(Debug, Clone, Serialize)]
 pub struct PointMotion {
@@ -138,16 +122,9 @@ pub struct PointMotion {
     pub displacement: [Cx; 3],
     /// |U_x|, |U_y|, |U_z|, m.
     pub amplitude: [f64; 3],
-    /// Semi-major axis of the x-y ellipse, m.
-    pub semi_major: f64,
-    /// Semi-minor axis of the x-y ellipse, m.
-    pub semi_minor: f64,
-    /// semi_minor / semi_major (0 at rest).
-    pub axes_ratio: f64,
-    /// Direction of the major axis from the x axis, deg in (-90, 90].
-    pub major_axis_deg: f64,
-    /// Motion class.
-    pub class: MotionClass,
+    /// Its path over a revolution: semi-axes, direction, tilt and class, by the rule the
+    /// simulator's windows use ([`crate::motion::from_harmonic`]).
+    pub path: crate::motion::PointMotion,
 }
 
 /// One rotor at a steady state.
@@ -1086,51 +1063,12 @@ fn eigen_at(p: &Prep, on: &[bool], omega: f64, alpha: &[f64], g: &[Cx]) -> Vec<[
 }
 
 fn ellipse(name: String, position: [f64; 3], u: [Cx; 3]) -> PointMotion {
-    // x(t) = p cos wt - q sin wt with p = Re U, q = Im U (x-y components).
-    let (px, py, qx, qy) = (u[0].0, u[1].0, u[0].1, u[1].1);
-    let (pp, qq, pq) = (px * px + py * py, qx * qx + qy * qy, px * qx + py * qy);
-    let s = pp + qq;
-    let d = ((pp - qq).powi(2) + 4.0 * pq * pq).sqrt();
-    let semi_major = (0.5 * (s + d)).max(0.0).sqrt();
-    // The smaller singular value of [p, -q] as |det| / major (no cancellation).
-    let det = (px * qy - py * qx).abs();
-    let semi_minor = if semi_major > 0.0 {
-        det / semi_major
-    } else {
-        0.0
-    };
-    let (sxx, syy, sxy) = (px * px + qx * qx, py * py + qy * qy, px * py + qx * qy);
-    let mut dir = 0.5 * (2.0 * sxy).atan2(sxx - syy);
-    if dir <= -0.5 * PI {
-        dir += PI;
-    }
-    let amplitude = u.map(|c| c.abs());
-    let ratio = if semi_major > 0.0 {
-        semi_minor / semi_major
-    } else {
-        0.0
-    };
-    let class = if semi_major == 0.0 && amplitude[2] == 0.0 {
-        MotionClass::AtRest
-    } else if amplitude[2] > 0.1 * semi_major {
-        MotionClass::Spatial
-    } else if ratio > 0.9 {
-        MotionClass::Circular
-    } else if ratio < 0.05 {
-        MotionClass::StraightLine
-    } else {
-        MotionClass::Elliptic
-    };
     PointMotion {
         name,
         position,
         displacement: u,
-        amplitude,
-        semi_major,
-        semi_minor,
-        axes_ratio: ratio,
-        major_axis_deg: dir.to_degrees(),
-        class,
+        amplitude: u.map(|c| c.abs()),
+        path: crate::motion::from_harmonic(&u.map(|c| (c.0, c.1))),
     }
 }
 
