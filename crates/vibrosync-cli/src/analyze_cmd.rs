@@ -4,6 +4,7 @@
 use anyhow::Result;
 use std::fmt::Write as _;
 use std::path::Path;
+use vibrosync::theory::general::{self, GeneralAnalysis, GeneralConfiguration};
 use vibrosync::theory::{
     self, Analysis, Branch, Configuration, Formulas, Motion, Options, SteadyState,
 };
@@ -16,6 +17,8 @@ pub struct AnalyzeArgs<'a> {
     pub json: Option<&'a Path>,
     /// Use the formulas as printed in the paper.
     pub as_printed: bool,
+    /// Use the general theory even for a machine of the paper's geometry.
+    pub general: bool,
 }
 
 /// Runs the command.
@@ -29,20 +32,158 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         },
         ..Options::default()
     };
-    let analysis = theory::analyze(&model, &opts)?;
+    let paper = if args.general {
+        None
+    } else {
+        match theory::analyze(&model, &opts) {
+            Ok(a) => Some(a),
+            Err(vibrosync::Error::TheoryNotApplicable(why)) if !args.as_printed => {
+                println!("The paper's theory does not apply ({why}): the general theory answers.");
+                None
+            }
+            Err(e) => return Err(e.into()),
+        }
+    };
+    if args.as_printed && paper.is_none() {
+        anyhow::bail!("--as-printed: the paper's printed formulas exist for the paper's theory only; leave out --general");
+    }
+    let general = general::analyze_general(&model, &general::GeneralOptions::default())?;
+    let text = match &paper {
+        Some(a) => {
+            let mut t = report(a);
+            t += &general_summary(&general);
+            t
+        }
+        None => general_report(&general),
+    };
     {
         use std::io::Write as _;
         // A closed pipe (e.g. `| head`) is not an error worth a panic.
-        let _ = std::io::stdout()
-            .lock()
-            .write_all(report(&analysis).as_bytes());
+        let _ = std::io::stdout().lock().write_all(text.as_bytes());
     }
     if let Some(path) = args.json {
-        let text = serde_json::to_string_pretty(&analysis)?;
+        let text = match &paper {
+            Some(a) => serde_json::to_string_pretty(a)?,
+            None => serde_json::to_string_pretty(&general)?,
+        };
         crate::output::write_atomic(path, text.as_bytes())?;
         println!("wrote {}", path.display());
     }
     Ok(())
+}
+
+/// One line per configuration: the general theory's stable state beside the paper's report.
+fn general_summary(a: &GeneralAnalysis) -> String {
+    let mut s = String::from(
+        "\nGeneral theory (docs/theory.md §14: any machine, with the (m1 - m2) l0 coupling of the mass matrix):\n",
+    );
+    for c in &a.configurations {
+        let _ = writeln!(s, "  on: {:<16} {}", names(c), c.verdict);
+    }
+    s
+}
+
+fn names(c: &GeneralConfiguration) -> String {
+    if c.motors_on_names.is_empty() {
+        "(none)".into()
+    } else {
+        c.motors_on_names.join(" + ")
+    }
+}
+
+fn fmt_eig(e: &[f64; 2]) -> String {
+    if e[1] == 0.0 {
+        format!("{:.5}", e[0])
+    } else {
+        format!("{:.5}{:+.5}i", e[0], e[1])
+    }
+}
+
+/// The general theory's report: every configuration, every steady state.
+fn general_report(a: &GeneralAnalysis) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "scenario {}: general averaged theory (docs/theory.md §14), {} rotor(s), body DOFs {}, highest body mode {:.3} Hz",
+        a.scenario,
+        a.rotors,
+        a.dofs.join(", "),
+        a.highest_mode / (2.0 * std::f64::consts::PI)
+    );
+    for c in &a.configurations {
+        let iv: Vec<String> = c
+            .intervals
+            .iter()
+            .map(|i| format!("[{}, {}] s", i[0], i[1]))
+            .collect();
+        let _ = writeln!(s, "\nmotors on: {} ({})", names(c), iv.join(", "));
+        if c.speed_range[0].is_finite() {
+            let _ = writeln!(
+                s,
+                "  speeds searched {:.2} to {:.2} r/min; search: {} ({})",
+                vibrosync::units::rpm(c.speed_range[0]),
+                vibrosync::units::rpm(c.speed_range[1]),
+                c.search.method,
+                c.search.note
+            );
+        }
+        let _ = writeln!(s, "  verdict: {}", c.verdict);
+        for (k, st) in c.steady_states.iter().enumerate() {
+            let phases = if st.phases_deg.is_empty() {
+                "no phase difference (one rotor)".to_string()
+            } else if st.phases_deg.len() == 1 {
+                format!("phi_1 - phi_2 = {:.3} deg", st.phases_deg[0])
+            } else {
+                let p: Vec<String> = st.phases_deg.iter().map(|v| format!("{v:.3}")).collect();
+                format!(
+                    "phi_1 - phi_k (k = 2..{}) = {} deg",
+                    st.phases_deg.len() + 1,
+                    p.join(" / ")
+                )
+            };
+            let _ = writeln!(
+                s,
+                "  state {}{}: {:.3} r/min, {phases}, {}",
+                k + 1,
+                if Some(k) == c.stable_index { " (the stable state with the highest speed)" } else { "" },
+                st.speed_rpm,
+                if st.stable { "stable" } else { "unstable" }
+            );
+            let eig: Vec<String> = st.eigenvalues.iter().map(fmt_eig).collect();
+            let _ = writeln!(s, "      eigenvalues: {}", eig.join(", "));
+            if let Some(r) = st.speed_over_highest_mode {
+                let _ = writeln!(
+                    s,
+                    "      speed / highest body mode = {r:.2}{}",
+                    if st.averaging_weak { " (close to resonance: the averaging is weak)" } else { "" }
+                );
+            }
+            for (i, r) in st.rotors.iter().enumerate() {
+                let _ = writeln!(
+                    s,
+                    "      rotor[{i}]: motor {} torque {:.4} N m, current {:.3} A; vibration load {:.4} N m; synchronization torque {:.4} N m (amplitude {:.4})",
+                    if r.motor_on { "on," } else { "off," },
+                    r.motor_torque,
+                    r.motor_current,
+                    r.vibration_load,
+                    r.sync_torque,
+                    r.sync_torque_amplitude
+                );
+            }
+            if let Some(p) = &st.pair {
+                let _ = writeln!(
+                    s,
+                    "      T_C = {:.5} N m, T_D = {:.5} N m, T_L = {:.5} N m, zeta = {:.5}",
+                    p.T_C, p.T_D, p.T_L, p.zeta
+                );
+            }
+            let _ = writeln!(s, "      body: {}", st.body.describe());
+            for p in &st.points {
+                let _ = writeln!(s, "      {}: {}", p.name, p.path.describe());
+            }
+        }
+    }
+    s
 }
 
 fn motion_name(m: Motion) -> &'static str {

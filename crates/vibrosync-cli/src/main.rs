@@ -84,6 +84,10 @@ enum Command {
         /// Use the formulas as printed in the paper (for comparison only).
         #[arg(long)]
         as_printed: bool,
+        /// Use the general theory (any machine, docs/theory.md §14) even where the paper's
+        /// applies; machines beyond the paper's geometry always get it.
+        #[arg(long)]
+        general: bool,
     },
     /// Data (CSV) and pictures (PNG, SVG) of the paper's Figs. 2-7 from the averaged theory.
     Figures {
@@ -192,10 +196,12 @@ fn run() -> Result<()> {
             scenario,
             json,
             as_printed,
+            general,
         } => analyze_cmd::run(&analyze_cmd::AnalyzeArgs {
             scenario: &scenario,
             json: json.as_deref(),
             as_printed,
+            general,
         }),
         Command::Bench {
             scenario,

@@ -212,6 +212,9 @@ pub struct GeneralSteadyState {
     pub response: Vec<DofAmplitude>,
     /// The motion of every named point, then of every rotor centre.
     pub points: Vec<PointMotion>,
+    /// The body's motion as a whole: G's path and whether it rocks
+    /// ([`crate::motion::body_motion`], the simulator's rule).
+    pub body: crate::motion::BodyMotion,
 }
 
 /// How the steady states were searched.
@@ -1189,6 +1192,19 @@ fn steady_state(
         .map(|k| crate::units::wrap_360((alpha[0] - alpha[k]).to_degrees()))
         .collect();
     let ratio = (highest_mode > 0.0).then(|| omega / highest_mode);
+    let centre = motion("G".into(), [0.0; 3]).path;
+    let rocking = p
+        .dofs
+        .iter()
+        .enumerate()
+        .filter(|(_, &d)| d >= 3)
+        .map(|(j, &d)| {
+            let dof = crate::model::Dof::ALL[d];
+            let gyration = (mach.body().diagonal_inertia(dof) / mach.body().mass).sqrt();
+            (dof.name().to_string(), q[j].abs() * gyration)
+        })
+        .collect();
+    let body = crate::motion::body_motion(centre, rocking);
     GeneralSteadyState {
         omega,
         speed_rpm: crate::units::rpm(omega),
@@ -1206,6 +1222,7 @@ fn steady_state(
         coupling: g,
         response,
         points,
+        body,
     }
 }
 
