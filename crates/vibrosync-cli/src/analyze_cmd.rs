@@ -145,7 +145,11 @@ fn general_report(a: &GeneralAnalysis) -> String {
                 s,
                 "  state {}{}: {:.3} r/min, {phases}, {}",
                 k + 1,
-                if Some(k) == c.stable_index { " (the stable state with the highest speed)" } else { "" },
+                if Some(k) == c.stable_index {
+                    " (the stable state with the highest speed)"
+                } else {
+                    ""
+                },
                 st.speed_rpm,
                 if st.stable { "stable" } else { "unstable" }
             );
@@ -155,7 +159,11 @@ fn general_report(a: &GeneralAnalysis) -> String {
                 let _ = writeln!(
                     s,
                     "      speed / highest body mode = {r:.2}{}",
-                    if st.averaging_weak { " (close to resonance: the averaging is weak)" } else { "" }
+                    if st.averaging_weak {
+                        " (close to resonance: the averaging is weak)"
+                    } else {
+                        ""
+                    }
                 );
             }
             for (i, r) in st.rotors.iter().enumerate() {

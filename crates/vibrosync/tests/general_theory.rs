@@ -179,7 +179,10 @@ fn a_single_rotor_on_a_free_body_moves_it_by_m_r_over_m() {
     assert!(s.rotors[0].vibration_load.abs() < 1e-12);
     let g = s.points.iter().find(|p| p.name == "G").unwrap();
     assert_eq!(g.path.class, MotionClass::Circular);
-    assert!(rel(g.path.semi_axes_m[0], m * r / big_m) < 1e-12 && rel(g.path.semi_axes_m[1], m * r / big_m) < 1e-12);
+    assert!(
+        rel(g.path.semi_axes_m[0], m * r / big_m) < 1e-12
+            && rel(g.path.semi_axes_m[1], m * r / big_m) < 1e-12
+    );
     // The speed balances the motor against the shaft damping alone.
     let te = s.rotors[0].motor_torque;
     assert!(rel(te, 0.003 * s.omega) < 1e-9, "{te}");

@@ -388,7 +388,11 @@ impl Machine {
                 let mut shape: Vec<f64> = (0..nb).map(|r| vectors[r * nb + c]).collect();
                 // The vectors are M-orthonormal: the modal damping is v^T C v = 2 xi omega.
                 let vcv: f64 = (0..nb)
-                    .map(|r| (0..nb).map(|q| shape[r] * damp[r * nb + q] * shape[q]).sum::<f64>())
+                    .map(|r| {
+                        (0..nb)
+                            .map(|q| shape[r] * damp[r * nb + q] * shape[q])
+                            .sum::<f64>()
+                    })
                     .sum();
                 let big = shape
                     .iter()
@@ -399,7 +403,11 @@ impl Machine {
                 let w = values[c].max(0.0).sqrt();
                 Mode {
                     frequency_hz: w / (2.0 * std::f64::consts::PI),
-                    damping_ratio: if w > 0.0 { vcv / (2.0 * w) } else { f64::INFINITY },
+                    damping_ratio: if w > 0.0 {
+                        vcv / (2.0 * w)
+                    } else {
+                        f64::INFINITY
+                    },
                     shape: self
                         .body
                         .dofs
