@@ -143,13 +143,23 @@ fn deg360(a: f64) -> f64 {
 
 fn brief(s: &Option<vibrosync::design::StateBrief>) -> String {
     match s {
-        Some(b) => format!(
-            "2alpha={:.2}deg {:.2}rpm {:?}",
-            deg360(b.two_alpha_deg),
-            b.speed_rpm,
-            b.motion
-        )
-        .to_lowercase(),
+        Some(b) => {
+            let phases: Vec<String> = b
+                .phases_deg
+                .iter()
+                .map(|p| format!("{:.2}", deg360(*p)))
+                .collect();
+            let motion = match (b.motion, &b.body_motion) {
+                (Some(m), _) => format!("{m:?}").to_lowercase(),
+                (None, Some(d)) => d.replace(' ', "-"),
+                (None, None) => "-".into(),
+            };
+            format!(
+                "phases={}deg {:.2}rpm {motion}",
+                phases.join("/"),
+                b.speed_rpm
+            )
+        }
         None => "none".into(),
     }
 }
@@ -173,13 +183,7 @@ fn compact(f: &DesignFindings) -> Vec<String> {
     let mut v = vec![format!(
         "check {}: sync theory={} margin={} zeta={} | sim {}",
         f.scenario,
-        if t.stable.is_some() {
-            "yes"
-        } else if t.applies {
-            "no"
-        } else {
-            "n/a"
-        },
+        if t.stable.is_some() { "yes" } else { "no" },
         t.margin.map_or("-".into(), |m| if m.is_finite() {
             format!("{m:.2}")
         } else {

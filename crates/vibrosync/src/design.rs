@@ -5,6 +5,7 @@
 
 use crate::check::SimulatedCheck;
 use crate::model::Model;
+use crate::theory::general::{self, GeneralOptions, GeneralSteadyState};
 use crate::theory::{self, Configuration, Motion, Options, TwoRotorMachine};
 use serde::Serialize;
 
@@ -26,17 +27,46 @@ pub struct Boundary {
 pub struct StateBrief {
     /// Speed, r/min.
     pub speed_rpm: f64,
-    /// 2alpha in [0, 360), deg.
+    /// 2alpha = phi_1 - phi_2 in [0, 360), deg (NaN for one rotor).
     pub two_alpha_deg: f64,
-    /// Motion type.
-    pub motion: Motion,
+    /// Every phase difference phi_1 - phi_k, k = 2..N, in [0, 360), deg.
+    pub phases_deg: Vec<f64>,
+    /// The paper's motion type (its geometry only).
+    pub motion: Option<Motion>,
+    /// The body's motion from the computed response ([`crate::motion`]; general theory).
+    pub body_motion: Option<String>,
+}
+
+impl StateBrief {
+    fn paper(s: &theory::SteadyState) -> StateBrief {
+        StateBrief {
+            speed_rpm: s.quantities.speed_rpm,
+            two_alpha_deg: s.quantities.two_alpha_deg,
+            phases_deg: vec![s.quantities.two_alpha_deg],
+            motion: Some(s.motion),
+            body_motion: None,
+        }
+    }
+
+    fn general(s: &GeneralSteadyState) -> StateBrief {
+        StateBrief {
+            speed_rpm: s.speed_rpm,
+            two_alpha_deg: s.phases_deg.first().copied().unwrap_or(f64::NAN),
+            phases_deg: s.phases_deg.clone(),
+            motion: None,
+            body_motion: Some(s.body.describe()),
+        }
+    }
 }
 
 /// The theory's side of the design check, as sentences and numbers.
 #[derive(Debug, Clone, Serialize, Default)]
 pub struct TheoryFindings {
-    /// Whether the theory applies (paper's geometry).
+    /// Whether the paper's theory applies (its geometry); otherwise the general theory answers
+    /// (docs/theory.md §14).
     pub applies: bool,
+    /// Which theory answered: `paper` or `general`.
+    pub which: String,
     /// Answer to "will it synchronize?".
     pub synchronize_text: String,
     /// Answer to "in which state?".
@@ -141,17 +171,10 @@ fn scan(
 fn theory_findings(model: &Model, sim: &SimulatedCheck) -> TheoryFindings {
     let machine = match TwoRotorMachine::from_model(model) {
         Ok(m) => m,
-        Err(e) => {
-            let t = format!("The averaged theory does not apply to this machine ({e}); only the time-domain answers below hold.");
-            return TheoryFindings {
-                synchronize_text: t.clone(),
-                state_text: "Theory: not applicable.".into(),
-                robust_text: "Theory: not applicable.".into(),
-                failure_text: vec!["Theory: not applicable.".into(); sim.motor_failure.len()],
-                change_text: "The theory-based directions need the paper's geometry (two co-rotating rotors at z = +-l0).".into(),
-                ..Default::default()
-            };
+        Err(crate::error::Error::TheoryNotApplicable(why)) => {
+            return general_findings(model, sim, &why)
         }
+        Err(e) => return general_findings(model, sim, &e.to_string()),
     };
     let opts = Options::default();
     let fast = Options {
@@ -162,6 +185,7 @@ fn theory_findings(model: &Model, sim: &SimulatedCheck) -> TheoryFindings {
     let cfg: Configuration = theory::configuration(&machine, all_on, &opts);
     let mut f = TheoryFindings {
         applies: true,
+        which: "paper".into(),
         ..Default::default()
     };
     let r_psi = machine.r_psi();
@@ -169,11 +193,7 @@ fn theory_findings(model: &Model, sim: &SimulatedCheck) -> TheoryFindings {
     match cfg.stable() {
         Some(s) => {
             let q = &s.quantities;
-            f.stable = Some(StateBrief {
-                speed_rpm: q.speed_rpm,
-                two_alpha_deg: q.two_alpha_deg,
-                motion: s.motion,
-            });
+            f.stable = Some(StateBrief::paper(s));
             let margin = if q.T_D.abs() > 0.0 {
                 q.T_C.abs() / q.T_D.abs()
             } else {
@@ -313,11 +333,7 @@ fn theory_findings(model: &Model, sim: &SimulatedCheck) -> TheoryFindings {
             "Theory (vibratory synchronization transmission): {}.",
             c.verdict
         ));
-        f.failure_states.push(c.stable().map(|s| StateBrief {
-            speed_rpm: s.quantities.speed_rpm,
-            two_alpha_deg: s.quantities.two_alpha_deg,
-            motion: s.motion,
-        }));
+        f.failure_states.push(c.stable().map(StateBrief::paper));
     }
     // What to change.
     let here = cfg.stable().map(|s| (s.motion, s.quantities.two_alpha_deg));
@@ -380,6 +396,120 @@ fn theory_findings(model: &Model, sim: &SimulatedCheck) -> TheoryFindings {
     f
 }
 
+/// The phases in words: `2alpha = 180.00 deg` (two rotors) or `phi_1 - phi_k = a / b deg`.
+fn phases_text(p: &[f64]) -> String {
+    let v: Vec<String> = p
+        .iter()
+        .map(|a| format!("{:.2}", crate::units::for_display_360(*a, 2)))
+        .collect();
+    match v.len() {
+        0 => "no phase difference (one rotor)".into(),
+        1 => format!("2alpha = phi_1 - phi_2 = {} deg", v[0]),
+        n => format!("phi_1 - phi_k (k = 2..{}) = {} deg", n + 1, v.join(" / ")),
+    }
+}
+
+/// The general theory's answers (docs/theory.md §14), for machines beyond the paper's geometry.
+fn general_findings(model: &Model, sim: &SimulatedCheck, why: &str) -> TheoryFindings {
+    let opts = GeneralOptions::default();
+    let nm = model.machine().motors().len();
+    let mut f = TheoryFindings {
+        applies: false,
+        which: "general".into(),
+        ..Default::default()
+    };
+    let prefix = format!(
+        "Theory (general averaged theory, docs/theory.md §14; the paper's does not apply: {why}):"
+    );
+    let cfg = general::general_configuration(model, &vec![true; nm], &opts);
+    let search = if cfg.search.method == "speed-scan" {
+        String::new()
+    } else {
+        format!(" ({})", cfg.search.note)
+    };
+    match cfg.stable() {
+        Some(st) => {
+            f.stable = Some(StateBrief::general(st));
+            let weak = if st.averaging_weak {
+                format!(
+                    " The speed is only {:.2} times the highest body mode: the averaging is weak here.",
+                    st.speed_over_highest_mode.unwrap_or(f64::NAN)
+                )
+            } else {
+                String::new()
+            };
+            let pair = match &st.pair {
+                Some(p) => {
+                    let margin = if p.T_D.abs() > 0.0 {
+                        p.T_C.abs() / p.T_D.abs()
+                    } else {
+                        f64::INFINITY
+                    };
+                    f.margin = Some(margin);
+                    f.zeta = Some(p.zeta);
+                    format!(
+                        " Synchronization torque |T_C| = {:.4} N m against the torque difference |T_D| = {} N m: margin {}; ability coefficient zeta = {:.3}.",
+                        p.T_C.abs(),
+                        crate::units::fmt_num(p.T_D.abs()),
+                        if margin.is_finite() { format!("{margin:.1}") } else { "infinite (T_D = 0)".into() },
+                        p.zeta
+                    )
+                }
+                None => {
+                    let amps: Vec<String> = st
+                        .rotors
+                        .iter()
+                        .map(|r| format!("{:.3}", r.sync_torque_amplitude))
+                        .collect();
+                    format!(
+                        " Synchronization torque amplitudes per rotor: {} N m.",
+                        amps.join(" / ")
+                    )
+                }
+            };
+            f.synchronize_text = format!(
+                "{prefix} yes: {} of the steady states found is stable{search}.{pair}{weak}",
+                cfg.steady_states.iter().filter(|s| s.stable).count()
+            );
+            let w = &sim.startup.result;
+            f.state_text = format!(
+                "Theory: stable state at {:.2} r/min, {}, body {}. Simulation: {} at {:.2} r/min, body {}.",
+                st.speed_rpm,
+                phases_text(&st.phases_deg),
+                st.body.describe(),
+                if w.synchronized == Some(true) { phases_text(&w.phase_deg) } else { "not synchronized".into() },
+                w.speed_rpm.first().copied().unwrap_or(f64::NAN),
+                w.body_motion.as_ref().map_or("-".into(), |b| b.describe())
+            );
+            f.eigenvalues = st.eigenvalues.clone();
+            let slowest = st.eigenvalues.first().map_or(f64::NAN, |e| e[0]);
+            f.robust_text = format!(
+                "Theory: the slowest eigenvalue of the averaged slow equations has real part {slowest:.3} 1/s (phase disturbances decay with a time constant of {:.2} s); {} other steady state(s), {} of them stable (the state reported is the stable one with the highest speed). To find the nearest change of state along a design parameter, sweep it: vibrosync figures {} --vs PATH.",
+                -1.0 / slowest,
+                cfg.steady_states.len() - 1,
+                cfg.steady_states.iter().filter(|s| s.stable).count() - 1,
+                model.name()
+            );
+        }
+        None => {
+            f.synchronize_text = format!("{prefix} no. {}{search}.", cfg.verdict);
+            f.state_text = "Theory: no stable synchronized state.".into();
+            f.robust_text = "Theory: no stable state to be robust.".into();
+        }
+    }
+    for k in 0..sim.motor_failure.len() {
+        let on: Vec<bool> = (0..nm).map(|j| j != k).collect();
+        let c = general::general_configuration(model, &on, &opts);
+        f.failure_text.push(format!(
+            "Theory (general, the rotor of the failed motor carried by the vibration): {}.",
+            c.verdict
+        ));
+        f.failure_states.push(c.stable().map(StateBrief::general));
+    }
+    f.change_text = "The paper's design rules (r_psi, eta) do not apply to this machine. Vary the parameters you can change with vibrosync figures SCENARIO --vs PATH (theory) or vibrosync sweep (theory and simulation) to see where the stable state changes.".into();
+    f
+}
+
 /// Combines the theory with the time-domain experiments.
 pub fn design_findings(model: &Model, sim: SimulatedCheck) -> DesignFindings {
     let theory = theory_findings(model, &sim);
@@ -410,17 +540,28 @@ pub fn design_findings(model: &Model, sim: SimulatedCheck) -> DesignFindings {
         decay_max,
         if decay_max < 2.0 { "the body settles quickly" } else { "lightly damped: start-up transients and switching take long to settle, and the steady windows must be long" }
     ));
-    if theory.applies {
-        if let (Some(tp), Some(sp)) = (&theory.stable, sim.startup.result.phase_deg.first()) {
-            let dphi = crate::units::wrap_pm180(tp.two_alpha_deg - sp).abs();
-            let dn = (tp.speed_rpm - sim.startup.result.speed_rpm[0]).abs();
+    if let Some(tp) = &theory.stable {
+        let w = &sim.startup.result;
+        if w.synchronized == Some(true) && !w.speed_rpm.is_empty() {
+            let dphi = tp
+                .phases_deg
+                .iter()
+                .zip(&w.phase_deg)
+                .map(|(a, b)| crate::units::wrap_pm180(a - b).abs())
+                .fold(0.0, f64::max);
+            let dn = (tp.speed_rpm - w.speed_rpm[0]).abs();
             assumptions.push(format!(
-                "Theory against simulation (all motors on): speed differs by {dn:.3} r/min, 2alpha by {dphi:.3} deg ({}).",
+                "Theory ({}) against simulation (all motors on): speed differs by {dn:.3} r/min, the phases by up to {dphi:.3} deg ({}).",
+                theory.which,
                 if dn < 0.05 && dphi < 0.1 { "agree" } else { "the averaged theory's assumptions are weak here" }
             ));
         }
     }
-    assumptions.push("Motion types: circle within 45 deg of 2alpha = 0, cone within 45 deg of 180, mixed in between (theory and time domain alike).".into());
+    if theory.applies {
+        assumptions.push("Motion types: circle within 45 deg of 2alpha = 0, cone within 45 deg of 180, mixed in between (the paper's rule, theory and time domain alike); the body's motion from the response is given beside them.".into());
+    } else {
+        assumptions.push("Motion types from the computed response (theory and time domain alike): a point's path is circular (axes ratio > 0.9), straight-line (< 0.05) or elliptic; the body rocks about a rotation DOF when that rotation times its radius of gyration exceeds three times G's amplitude.".into());
+    }
     DesignFindings {
         scenario: model.name().to_string(),
         theory,

@@ -69,7 +69,7 @@
 //! | | [`trajectory_table`] | units, model, dynamics, simulate |
 //! | applications | [`bench`](mod@bench) | units, error, model, integrator, dynamics, simulate, analysis |
 //! | | [`check`] | units, error, spec, model, simulate, analysis, theory |
-//! | | [`design`] | units, model, theory, check |
+//! | | [`design`] | units, error, model, theory, check |
 //! | | [`sweep`] | units, error, spec, model, scenarios, dynamics, simulate, analysis, theory |
 //!
 //! (Unit tests inside a module may use any module.)

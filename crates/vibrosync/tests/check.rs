@@ -19,7 +19,7 @@ fn findings(name: &str) -> vibrosync::design::DesignFindings {
 fn paper_fig9_is_cone_motion_and_survives_a_motor_failure() {
     let f = findings("paper-fig9");
     let t = f.theory.stable.as_ref().expect("theory: stable state");
-    assert_eq!(t.motion, Motion::Cone);
+    assert_eq!(t.motion, Some(Motion::Cone));
     assert_eq!(f.simulated.startup.motion, Some(Motion::Cone));
     assert_eq!(f.simulated.startup.result.synchronized, Some(true));
     // Theory and simulation agree on the state.
@@ -53,14 +53,14 @@ fn paper_fig9_is_cone_motion_and_survives_a_motor_failure() {
 fn paper_fig10_is_circle_motion() {
     let f = findings("paper-fig10");
     let t = f.theory.stable.as_ref().expect("theory: stable state");
-    assert_eq!(t.motion, Motion::Circle);
+    assert_eq!(t.motion, Some(Motion::Circle));
     assert_eq!(f.simulated.startup.motion, Some(Motion::Circle));
     assert!(f.theory.change_text.contains("cone"));
 }
 
 #[test]
-fn a_machine_outside_the_theory_gets_time_domain_answers_only() {
-    // One rotor: the averaged theory of the paper needs two.
+fn a_machine_outside_the_papers_theory_gets_the_general_theory() {
+    // One rotor: the paper's theory needs two; the general theory gives the speed.
     let mut spec = builtin("paper-fig9").unwrap();
     spec.rotors.truncate(1);
     spec.motors.truncate(1);
@@ -69,8 +69,47 @@ fn a_machine_outside_the_theory_gets_time_domain_answers_only() {
     let (sim, _) = simulated_check(&model).unwrap();
     let f = design_findings(&model, sim);
     assert!(!f.theory.applies);
-    assert!(f.theory.synchronize_text.contains("does not apply"));
+    assert_eq!(f.theory.which, "general");
+    assert!(f
+        .theory
+        .synchronize_text
+        .contains("the paper's does not apply"));
     assert_eq!(f.simulated.startup.result.synchronized, None);
+    let t = f
+        .theory
+        .stable
+        .as_ref()
+        .expect("the single rotor's running state");
+    assert!(t.phases_deg.is_empty());
+    assert!((t.speed_rpm - f.simulated.startup.result.speed_rpm[0]).abs() < 0.05);
+}
+
+#[test]
+fn the_linear_screen_is_checked_with_the_general_theory() {
+    let f = findings("linear-screen");
+    assert_eq!(f.theory.which, "general");
+    let t = f.theory.stable.as_ref().expect("theory: stable state");
+    let w = &f.simulated.startup.result;
+    assert_eq!(w.synchronized, Some(true));
+    assert!((t.speed_rpm - w.speed_rpm[0]).abs() < 0.05);
+    assert!(vibrosync::units::wrap_pm180(t.phases_deg[0] - w.phase_deg[0]).abs() < 0.1);
+    assert!(t
+        .body_motion
+        .as_deref()
+        .unwrap()
+        .contains("straight-line at 90.0 deg"));
+    // Identical motors: T_D = 0, infinite margin; the state text names both sides.
+    assert_eq!(f.theory.margin, Some(f64::INFINITY));
+    assert!(f
+        .theory
+        .state_text
+        .contains("Simulation: 2alpha = phi_1 - phi_2 = 180.00 deg"));
+    // One motor off: the theory's answer for each failure, beside the simulated one.
+    assert_eq!(f.theory.failure_states.len(), 2);
+    assert!(f
+        .assumptions
+        .iter()
+        .any(|a| a.starts_with("Theory (general) against simulation")));
 }
 
 #[test]

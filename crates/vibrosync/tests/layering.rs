@@ -85,7 +85,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
             "units", "error", "spec", "model", "simulate", "analysis", "theory",
         ],
     ),
-    ("design", &["units", "model", "theory", "check"]),
+    ("design", &["units", "error", "model", "theory", "check"]),
     (
         "sweep",
         &[
