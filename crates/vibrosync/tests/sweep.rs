@@ -823,3 +823,45 @@ fn an_invalid_base_or_override_is_refused_before_the_first_point_with_the_scenar
     assert!(e.contains("duration") && e.contains("-2"), "{e}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn rotor_and_support_positions_are_sweepable_and_the_general_theory_answers() {
+    // The planar co-rotating pair with one exciter moved outwards (anti-phase while symmetric,
+    // 190 deg once asymmetric), and a support moved up: positions are parameters like any
+    // other, and the general theory answers where the paper's does not apply.
+    let text = r#"
+base = "planar-corotating"
+compute = "both"
+[overrides]
+duration = 20.0
+[[axis]]
+path = "rotor[1].position[0]"
+values = [0.25, 0.6]
+[[axis]]
+path = "support[0].position[1]"
+values = [0.0, 0.1]
+"#;
+    let p = plan(text);
+    assert_eq!(p.len(), 4);
+    let m = p.model(&p.values(3)).expect("valid machine");
+    assert_eq!(m.machine().rotors()[1].position[0], 0.6);
+    assert_eq!(m.machine().body().supports[0].position[1], 0.1);
+    let rep = sweep::run(&p, &RunOptions::default(), &Silent).expect("sweep runs");
+    let t = &rep.table;
+    let status = t.texts("status").unwrap();
+    assert!(status.iter().all(|s| s == "ok"), "{status:?}");
+    let theory = t.texts("w1_theory_2alpha_deg").unwrap();
+    let sim = t.texts("w1_2alpha_deg").unwrap();
+    for (k, expected) in [(0, 180.0), (1, 180.0), (2, 190.0), (3, 190.0)] {
+        let th: f64 = theory[k].parse().unwrap();
+        let si: f64 = sim[k].parse().unwrap();
+        assert!(
+            vibrosync::units::wrap_pm180(th - expected).abs() < 2.0,
+            "point {k}: theory {th}"
+        );
+        assert!(
+            vibrosync::units::wrap_pm180(si - th).abs() < 0.5,
+            "point {k}: simulation {si} vs theory {th}"
+        );
+    }
+}

@@ -98,7 +98,11 @@ impl Region {
 /// at the stable state (or, without one, the first steady state); with no steady state at all it
 /// is the best over the operating range, 1 / min |T_D / T_C|.
 pub fn evaluate(model: &Model, on: &[bool]) -> Result<TheoryPoint, String> {
-    let machine = theory::TwoRotorMachine::from_model(model).map_err(|e| e.to_string())?;
+    let machine = match theory::TwoRotorMachine::from_model(model) {
+        Ok(m) => m,
+        Err(crate::Error::TheoryNotApplicable(_)) => return evaluate_general(model, on),
+        Err(e) => return Err(e.to_string()),
+    };
     let er_on = [
         on.get(model.machine().rotors()[0].motor)
             .copied()
@@ -136,6 +140,53 @@ pub fn evaluate(model: &Model, on: &[bool]) -> Result<TheoryPoint, String> {
             zeta: f64::NAN,
             h0: f64::NAN,
             best_margin: Some(1.0 / cfg.min_sync_ratio),
+        },
+    })
+}
+
+/// The general theory's answer ([`crate::theory::general`], docs/theory.md §14) for machines
+/// beyond the paper's geometry: the stable state with the highest speed, its first phase
+/// difference phi_1 - phi_2, and for two rotors T_C, T_D and zeta in their general form (H0'
+/// has no general counterpart: NaN). Without a stable state the first steady state found is
+/// reported as unstable; without any, the point is "no synchronized motion" with an unknown
+/// margin.
+fn evaluate_general(model: &Model, on: &[bool]) -> Result<TheoryPoint, String> {
+    let cfg = theory::general::general_configuration(
+        model,
+        on,
+        &theory::general::GeneralOptions::default(),
+    );
+    let stable = cfg.stable().is_some();
+    let state = cfg.stable().or(cfg.steady_states.first());
+    Ok(match state {
+        Some(s) => {
+            let pair = s.pair.as_ref();
+            TheoryPoint {
+                synchronizable: true,
+                stable,
+                two_alpha_deg: if stable {
+                    s.phases_deg.first().copied()
+                } else {
+                    None
+                },
+                speed_rpm: s.speed_rpm,
+                tc_nm: pair.map_or(f64::NAN, |p| p.T_C),
+                td_nm: pair.map_or(f64::NAN, |p| p.T_D),
+                zeta: pair.map_or(f64::NAN, |p| p.zeta),
+                h0: f64::NAN,
+                best_margin: None,
+            }
+        }
+        None => TheoryPoint {
+            synchronizable: false,
+            stable: false,
+            two_alpha_deg: None,
+            speed_rpm: f64::NAN,
+            tc_nm: f64::NAN,
+            td_nm: f64::NAN,
+            zeta: f64::NAN,
+            h0: f64::NAN,
+            best_margin: Some(f64::NAN),
         },
     })
 }
