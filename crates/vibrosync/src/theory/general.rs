@@ -297,6 +297,8 @@ struct Prep {
 }
 
 /// Complex LU with partial pivoting of the leading n x n block; false when singular.
+/// Always inlined: called with a constant `n` ([`Prep::coupling`]) its loops unroll.
+#[inline(always)]
 fn lu(a: &mut [[Cx; MAXB]; MAXB], piv: &mut [usize; MAXB], n: usize) -> bool {
     for col in 0..n {
         let mut p = col;
@@ -321,7 +323,8 @@ fn lu(a: &mut [[Cx; MAXB]; MAXB], piv: &mut [usize; MAXB], n: usize) -> bool {
     true
 }
 
-/// Solves with the factors of [`lu`], in place.
+/// Solves with the factors of [`lu`], in place (always inlined, as [`lu`]).
+#[inline(always)]
 fn lu_solve(a: &[[Cx; MAXB]; MAXB], piv: &[usize; MAXB], n: usize, b: &mut [Cx; MAXB]) {
     for col in 0..n {
         b.swap(col, piv[col]);
@@ -430,25 +433,48 @@ impl Prep {
         }
     }
 
-    /// Factors D = K - omega^2 M_b + i omega C; false when singular (undamped resonance).
-    fn factor(&self, omega: f64, a: &mut [[Cx; MAXB]; MAXB], piv: &mut [usize; MAXB]) -> bool {
+    /// Factors D = K - omega^2 M_b + i omega C of `nb` active DOFs; false when singular
+    /// (undamped resonance). Always inlined, so that a constant `nb` unrolls it.
+    #[inline(always)]
+    fn factor(
+        &self,
+        omega: f64,
+        nb: usize,
+        a: &mut [[Cx; MAXB]; MAXB],
+        piv: &mut [usize; MAXB],
+    ) -> bool {
         let w2 = omega * omega;
-        for r in 0..self.nb {
-            for q in 0..self.nb {
+        for r in 0..nb {
+            for q in 0..nb {
                 a[r][q] = Cx(self.k[r][q] - w2 * self.m[r][q], omega * self.c[r][q]);
             }
         }
-        lu(a, piv, self.nb)
+        lu(a, piv, nb)
     }
 
-    /// G_ik = w_i^H H(omega) w_k into `g` (N x N row-major); false at a singular D.
+    /// G_ik = w_i^H H(omega) w_k into `g` (N x N row-major); false at a singular D. Dispatches
+    /// to [`Prep::coupling_nb`] with the number of active DOFs as a constant (the same
+    /// operations in the same order, unrolled).
     fn coupling(&self, omega: f64, g: &mut [Cx]) -> bool {
+        match self.nb {
+            1 => self.coupling_nb::<1>(omega, g),
+            2 => self.coupling_nb::<2>(omega, g),
+            3 => self.coupling_nb::<3>(omega, g),
+            4 => self.coupling_nb::<4>(omega, g),
+            5 => self.coupling_nb::<5>(omega, g),
+            _ => self.coupling_nb::<MAXB>(omega, g),
+        }
+    }
+
+    /// [`Prep::coupling`] for `NB` = `self.nb` active DOFs.
+    fn coupling_nb<const NB: usize>(&self, omega: f64, g: &mut [Cx]) -> bool {
+        debug_assert_eq!(NB, self.nb);
         let mut a = [[Cx::ZERO; MAXB]; MAXB];
         let mut piv = [0usize; MAXB];
-        if !self.factor(omega, &mut a, &mut piv) {
+        if !self.factor(omega, NB, &mut a, &mut piv) {
             return false;
         }
-        let (n, nb) = (self.n, self.nb);
+        let (n, nb) = (self.n, NB);
         for k in 0..n {
             let mut x = self.w[k];
             lu_solve(&a, &piv, nb, &mut x);
@@ -467,7 +493,7 @@ impl Prep {
     fn responses(&self, omega: f64) -> Option<Vec<[Cx; MAXB]>> {
         let mut a = [[Cx::ZERO; MAXB]; MAXB];
         let mut piv = [0usize; MAXB];
-        if !self.factor(omega, &mut a, &mut piv) {
+        if !self.factor(omega, self.nb, &mut a, &mut piv) {
             return None;
         }
         Some(
@@ -492,6 +518,16 @@ impl Prep {
         }
     }
 
+    /// T_e,i of rotor i's motor at omega (zero when off; eq. 17), without its slope.
+    fn torque(&self, on: &[bool], i: usize, omega: f64) -> f64 {
+        let k = self.motor[i];
+        if on[k] {
+            self.params[k].steady_torque(omega)
+        } else {
+            0.0
+        }
+    }
+
     /// c_ik = (omega^4/2) m_i r_i m_k r_k.
     fn cik(&self, omega: f64, i: usize, k: usize) -> f64 {
         0.5 * omega.powi(4) * self.mr[i] * self.mr[k]
@@ -501,7 +537,7 @@ impl Prep {
     fn residuals(&self, on: &[bool], omega: f64, alpha: &[f64], g: &[Cx], out: &mut [f64]) {
         let n = self.n;
         for i in 0..n {
-            let te = self.motor(on, i, omega).0;
+            let te = self.torque(on, i, omega);
             let mut s = 0.0;
             for k in 0..n {
                 let gik = g[i * n + k];
@@ -652,7 +688,7 @@ fn node2(p: &Prep, on: &[bool], omega: f64) -> Node {
     }
     let c = p.cik(omega, 0, 1);
     let tr = |i: usize| {
-        p.motor(on, i, omega).0 - p.f[i] * omega - p.tf[i] + p.cik(omega, i, i) * g[i * 2 + i].1
+        p.torque(on, i, omega) - p.f[i] * omega - p.tf[i] + p.cik(omega, i, i) * g[i * 2 + i].1
     };
     let (tr1, tr2) = (tr(0), tr(1));
     let (g12, g21) = (g[1], g[2]);
@@ -731,7 +767,10 @@ fn grid_roots(mut f: impl FnMut(f64) -> f64, grid: &[f64], vals: &[f64]) -> Vec<
     roots
 }
 
-/// Brent's minimization (golden section with parabolic steps) of f on [a, b].
+/// Brent's minimization (golden section with parabolic steps) of f on [a, b], to a bracket of
+/// about 1e-10 relative: finer than the 1e-9 relative speed at which two steady states count
+/// as one, so that no dip the search could report is missed; it stops at the first point
+/// below zero.
 fn golden_min(mut f: impl FnMut(f64) -> f64, mut a: f64, mut b: f64) -> (f64, f64) {
     const CG: f64 = 0.381_966_011_250_105_1;
     let mut x = a + CG * (b - a);
@@ -744,7 +783,7 @@ fn golden_min(mut f: impl FnMut(f64) -> f64, mut a: f64, mut b: f64) -> (f64, f6
             break; // a point below zero is all the root bracketing needs
         }
         let xm = 0.5 * (a + b);
-        let tol1 = 1e-14 * x.abs() + 1e-300;
+        let tol1 = 1e-10 * x.abs() + 1e-300;
         let tol2 = 2.0 * tol1;
         if (x - xm).abs() <= tol2 - 0.5 * (b - a) {
             break;
