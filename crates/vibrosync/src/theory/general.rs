@@ -83,8 +83,9 @@ pub struct GeneralOptions {
     /// supported body (as [`crate::theory::Options::min_speed_ratio`]; 0 searches from 1 % of
     /// the highest no-load speed, near and below resonance too).
     pub min_speed_ratio: f64,
-    /// Uniform grid points of the speed scan (N = 1, 2); a quarter as many more are clustered
-    /// near each running motor's no-load speed, where its torque curve is steep.
+    /// Uniform grid points of the speed scan (N = 1, 2); a quarter as many more, and at least
+    /// 16, are clustered geometrically in slip below each running motor's no-load speed, where
+    /// its torque curve is steep (the uniform points cover the smooth rest of the range).
     pub grid_points: usize,
     /// A steady state below this multiple of the highest natural frequency is flagged
     /// `averaging_weak` (the averaging assumes omega well above the body's modes).
@@ -102,7 +103,7 @@ impl Default for GeneralOptions {
     fn default() -> Self {
         GeneralOptions {
             min_speed_ratio: 1.2,
-            grid_points: 64,
+            grid_points: 32,
             weak_averaging_ratio: 2.0,
             max_starts: 4096,
             omega_starts: 4,
@@ -626,14 +627,14 @@ fn brent(mut f: impl FnMut(f64) -> f64, mut a: f64, mut b: f64, mut fa: f64, mut
     b
 }
 
-/// The speed grid: `n` uniform points on [lo, hi] plus n/4 points clustered geometrically in
-/// slip below each no-load speed inside the range.
+/// The speed grid: `n` uniform points on [lo, hi] plus max(n/4, 16) points clustered
+/// geometrically in slip (1e-6 to 0.25) below each no-load speed inside the range.
 fn speed_grid(lo: f64, hi: f64, n: usize, no_load: &[f64]) -> Vec<f64> {
     let n = n.max(8);
     let mut g: Vec<f64> = (0..n)
         .map(|k| lo + (hi - lo) * k as f64 / (n - 1) as f64)
         .collect();
-    let nc = (n / 4).max(4);
+    let nc = (n / 4).max(16);
     for &w0 in no_load {
         for j in 0..nc {
             let s = 1e-6 * (0.25f64 / 1e-6).powf(j as f64 / (nc - 1) as f64);
