@@ -1,6 +1,8 @@
 //! The cost of one theory point: the general averaged theory (docs/theory.md §14) for one motor
 //! configuration of the paper's two-rotor rig (`paper-fig9`, both motors on) and of the
-//! four-rotor, six-DOF `four-exciter` (all motors on), and for the ratio the paper-specific
+//! four-rotor, six-DOF `four-exciter` (all motors on) — each through `general_configuration`
+//! (the machine prepared on every call) and on a `GeneralMachine` prepared once — and for the
+//! ratio the paper-specific
 //! theory's configuration on the same two-rotor rig (its 4000-point speed scan).
 //!
 //! Run with `cargo bench -p vibrosync --bench general_theory -- --warm-up-time 1
@@ -9,7 +11,7 @@
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use std::time::Duration;
-use vibrosync::theory::general::{general_configuration, GeneralOptions};
+use vibrosync::theory::general::{general_configuration, GeneralMachine, GeneralOptions};
 use vibrosync::theory::{self, TwoRotorMachine};
 use vibrosync::{scenarios, Model};
 
@@ -44,6 +46,12 @@ fn general(c: &mut Criterion) {
         });
         g.bench_function(case, |b| {
             b.iter(|| general_configuration(black_box(&m), black_box(&on), &opts))
+        });
+        // The same point on a machine prepared once (what a sweep over configurations or
+        // settings pays per point).
+        let machine = GeneralMachine::new(&m);
+        g.bench_function(format!("{case}_prepared"), |b| {
+            b.iter(|| machine.configuration(black_box(&on), &opts))
         });
     }
     g.finish();

@@ -1266,14 +1266,55 @@ fn steady_state(
     }
 }
 
-/// The general theory for one motor configuration (`on`: per model motor).
+/// A machine prepared for the general theory: its constant data (active-DOF matrices, force
+/// directions, rotor and motor constants) and its highest natural frequency, computed once, so
+/// that sweeps and benchmarks evaluate many configurations without rebuilding them.
+///
+/// ```
+/// use vibrosync::theory::general::{GeneralMachine, GeneralOptions};
+/// let model = vibrosync::scenarios::builtin("paper-fig9")?.validate()?;
+/// let machine = GeneralMachine::new(&model);
+/// let both = machine.configuration(&[true, true], &GeneralOptions::default());
+/// assert!((both.stable().expect("a stable state").phases_deg[0] - 180.0).abs() < 0.01);
+/// # Ok::<(), vibrosync::Error>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct GeneralMachine<'a> {
+    model: &'a Model,
+    prep: Prep,
+    highest_mode: f64,
+}
+
+impl<'a> GeneralMachine<'a> {
+    /// Prepares `model` (its body modes are computed here, once).
+    pub fn new(model: &'a Model) -> GeneralMachine<'a> {
+        GeneralMachine {
+            model,
+            prep: Prep::new(model),
+            highest_mode: highest_mode(model),
+        }
+    }
+
+    /// Highest undamped natural frequency of the supported body, rad/s (0 when none).
+    pub fn highest_mode(&self) -> f64 {
+        self.highest_mode
+    }
+
+    /// The general theory for one motor configuration (`on`: per model motor), as
+    /// [`general_configuration`].
+    pub fn configuration(&self, on: &[bool], opts: &GeneralOptions) -> GeneralConfiguration {
+        configuration_with(self.model, &self.prep, on, self.highest_mode, opts)
+    }
+}
+
+/// The general theory for one motor configuration (`on`: per model motor). Prepares the
+/// machine on every call; [`GeneralMachine`] prepares it once for many calls.
 pub fn general_configuration(
     model: &Model,
     on: &[bool],
     opts: &GeneralOptions,
 ) -> GeneralConfiguration {
-    let p = Prep::new(model);
-    configuration_with(model, &p, on, opts)
+    GeneralMachine::new(model).configuration(on, opts)
 }
 
 fn highest_mode(model: &Model) -> f64 {
@@ -1289,6 +1330,7 @@ fn configuration_with(
     model: &Model,
     p: &Prep,
     on: &[bool],
+    wn: f64,
     opts: &GeneralOptions,
 ) -> GeneralConfiguration {
     let mach = model.machine();
@@ -1321,7 +1363,6 @@ fn configuration_with(
         .map(|i| p.params[p.motor[i]].no_load_speed())
         .collect();
     let hi = no_load.iter().copied().fold(f64::NAN, f64::max);
-    let wn = highest_mode(model);
     let lo = (opts.min_speed_ratio * wn).max(0.01 * hi);
     let hi = hi * (1.0 - 1e-9);
     if !hi.is_finite() || lo >= hi {
@@ -1462,7 +1503,7 @@ pub fn analyze_general(model: &Model, opts: &GeneralOptions) -> Result<GeneralAn
             "the general theory needs at least one rotor; the model has none".into(),
         ));
     }
-    let p = Prep::new(model);
+    let machine = GeneralMachine::new(model);
     let mut bounds = vec![0.0];
     bounds.extend(model.run().event_times());
     bounds.push(model.run().duration());
@@ -1473,7 +1514,7 @@ pub fn analyze_general(model: &Model, opts: &GeneralOptions) -> Result<GeneralAn
             c.intervals.push([iv[0], iv[1]]);
             continue;
         }
-        let mut c = configuration_with(model, &p, &on, opts);
+        let mut c = machine.configuration(&on, opts);
         c.intervals.push([iv[0], iv[1]]);
         configurations.push(c);
     }
@@ -1487,7 +1528,7 @@ pub fn analyze_general(model: &Model, opts: &GeneralOptions) -> Result<GeneralAn
             .iter()
             .map(|d| d.name())
             .collect(),
-        highest_mode: highest_mode(model),
+        highest_mode: machine.highest_mode(),
         options: *opts,
         configurations,
     })
