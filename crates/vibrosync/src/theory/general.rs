@@ -752,11 +752,13 @@ fn grid_roots(mut f: impl FnMut(f64) -> f64, grid: &[f64], vals: &[f64]) -> Vec<
         if !(v * s <= left && v * s <= right) || left <= 0.0 || right <= 0.0 {
             continue;
         }
-        let (a, b) = (grid[j.saturating_sub(1)], grid[(j + 1).min(n - 1)]);
+        let (ja, jb) = (j.saturating_sub(1), (j + 1).min(n - 1));
+        let (a, b) = (grid[ja], grid[jb]);
         let (wm, fm) = golden_min(|w| s * f(w), a, b);
         if fm < 0.0 {
-            let fa = s * f(a);
-            let fb = s * f(b);
+            // f at the grid nodes is known (f is deterministic: the same values).
+            let fa = s * vals[ja];
+            let fb = s * vals[jb];
             if a < wm {
                 roots.push(brent(|w| s * f(w), a, wm, fa, fm));
             }
