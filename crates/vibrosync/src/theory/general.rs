@@ -83,8 +83,9 @@ pub struct GeneralOptions {
     /// supported body (as [`crate::theory::Options::min_speed_ratio`]; 0 searches from 1 % of
     /// the highest no-load speed, near and below resonance too).
     pub min_speed_ratio: f64,
-    /// Uniform grid points of the speed scan (N = 1, 2); a quarter as many more are clustered
-    /// near each running motor's no-load speed, where its torque curve is steep.
+    /// Uniform grid points of the speed scan (N = 1, 2); a quarter as many more, and at least
+    /// 16, are clustered geometrically in slip below each running motor's no-load speed, where
+    /// its torque curve is steep (the uniform points cover the smooth rest of the range).
     pub grid_points: usize,
     /// A steady state below this multiple of the highest natural frequency is flagged
     /// `averaging_weak` (the averaging assumes omega well above the body's modes).
@@ -102,7 +103,7 @@ impl Default for GeneralOptions {
     fn default() -> Self {
         GeneralOptions {
             min_speed_ratio: 1.2,
-            grid_points: 64,
+            grid_points: 32,
             weak_averaging_ratio: 2.0,
             max_starts: 4096,
             omega_starts: 4,
@@ -297,6 +298,8 @@ struct Prep {
 }
 
 /// Complex LU with partial pivoting of the leading n x n block; false when singular.
+/// Always inlined: called with a constant `n` ([`Prep::coupling`]) its loops unroll.
+#[inline(always)]
 fn lu(a: &mut [[Cx; MAXB]; MAXB], piv: &mut [usize; MAXB], n: usize) -> bool {
     for col in 0..n {
         let mut p = col;
@@ -321,7 +324,8 @@ fn lu(a: &mut [[Cx; MAXB]; MAXB], piv: &mut [usize; MAXB], n: usize) -> bool {
     true
 }
 
-/// Solves with the factors of [`lu`], in place.
+/// Solves with the factors of [`lu`], in place (always inlined, as [`lu`]).
+#[inline(always)]
 fn lu_solve(a: &[[Cx; MAXB]; MAXB], piv: &[usize; MAXB], n: usize, b: &mut [Cx; MAXB]) {
     for col in 0..n {
         b.swap(col, piv[col]);
@@ -430,25 +434,48 @@ impl Prep {
         }
     }
 
-    /// Factors D = K - omega^2 M_b + i omega C; false when singular (undamped resonance).
-    fn factor(&self, omega: f64, a: &mut [[Cx; MAXB]; MAXB], piv: &mut [usize; MAXB]) -> bool {
+    /// Factors D = K - omega^2 M_b + i omega C of `nb` active DOFs; false when singular
+    /// (undamped resonance). Always inlined, so that a constant `nb` unrolls it.
+    #[inline(always)]
+    fn factor(
+        &self,
+        omega: f64,
+        nb: usize,
+        a: &mut [[Cx; MAXB]; MAXB],
+        piv: &mut [usize; MAXB],
+    ) -> bool {
         let w2 = omega * omega;
-        for r in 0..self.nb {
-            for q in 0..self.nb {
+        for r in 0..nb {
+            for q in 0..nb {
                 a[r][q] = Cx(self.k[r][q] - w2 * self.m[r][q], omega * self.c[r][q]);
             }
         }
-        lu(a, piv, self.nb)
+        lu(a, piv, nb)
     }
 
-    /// G_ik = w_i^H H(omega) w_k into `g` (N x N row-major); false at a singular D.
+    /// G_ik = w_i^H H(omega) w_k into `g` (N x N row-major); false at a singular D. Dispatches
+    /// to [`Prep::coupling_nb`] with the number of active DOFs as a constant (the same
+    /// operations in the same order, unrolled).
     fn coupling(&self, omega: f64, g: &mut [Cx]) -> bool {
+        match self.nb {
+            1 => self.coupling_nb::<1>(omega, g),
+            2 => self.coupling_nb::<2>(omega, g),
+            3 => self.coupling_nb::<3>(omega, g),
+            4 => self.coupling_nb::<4>(omega, g),
+            5 => self.coupling_nb::<5>(omega, g),
+            _ => self.coupling_nb::<MAXB>(omega, g),
+        }
+    }
+
+    /// [`Prep::coupling`] for `NB` = `self.nb` active DOFs.
+    fn coupling_nb<const NB: usize>(&self, omega: f64, g: &mut [Cx]) -> bool {
+        debug_assert_eq!(NB, self.nb);
         let mut a = [[Cx::ZERO; MAXB]; MAXB];
         let mut piv = [0usize; MAXB];
-        if !self.factor(omega, &mut a, &mut piv) {
+        if !self.factor(omega, NB, &mut a, &mut piv) {
             return false;
         }
-        let (n, nb) = (self.n, self.nb);
+        let (n, nb) = (self.n, NB);
         for k in 0..n {
             let mut x = self.w[k];
             lu_solve(&a, &piv, nb, &mut x);
@@ -467,7 +494,7 @@ impl Prep {
     fn responses(&self, omega: f64) -> Option<Vec<[Cx; MAXB]>> {
         let mut a = [[Cx::ZERO; MAXB]; MAXB];
         let mut piv = [0usize; MAXB];
-        if !self.factor(omega, &mut a, &mut piv) {
+        if !self.factor(omega, self.nb, &mut a, &mut piv) {
             return None;
         }
         Some(
@@ -492,6 +519,16 @@ impl Prep {
         }
     }
 
+    /// T_e,i of rotor i's motor at omega (zero when off; eq. 17), without its slope.
+    fn torque(&self, on: &[bool], i: usize, omega: f64) -> f64 {
+        let k = self.motor[i];
+        if on[k] {
+            self.params[k].steady_torque(omega)
+        } else {
+            0.0
+        }
+    }
+
     /// c_ik = (omega^4/2) m_i r_i m_k r_k.
     fn cik(&self, omega: f64, i: usize, k: usize) -> f64 {
         0.5 * omega.powi(4) * self.mr[i] * self.mr[k]
@@ -501,7 +538,7 @@ impl Prep {
     fn residuals(&self, on: &[bool], omega: f64, alpha: &[f64], g: &[Cx], out: &mut [f64]) {
         let n = self.n;
         for i in 0..n {
-            let te = self.motor(on, i, omega).0;
+            let te = self.torque(on, i, omega);
             let mut s = 0.0;
             for k in 0..n {
                 let gik = g[i * n + k];
@@ -590,14 +627,14 @@ fn brent(mut f: impl FnMut(f64) -> f64, mut a: f64, mut b: f64, mut fa: f64, mut
     b
 }
 
-/// The speed grid: `n` uniform points on [lo, hi] plus n/4 points clustered geometrically in
-/// slip below each no-load speed inside the range.
+/// The speed grid: `n` uniform points on [lo, hi] plus max(n/4, 16) points clustered
+/// geometrically in slip (1e-6 to 0.25) below each no-load speed inside the range.
 fn speed_grid(lo: f64, hi: f64, n: usize, no_load: &[f64]) -> Vec<f64> {
     let n = n.max(8);
     let mut g: Vec<f64> = (0..n)
         .map(|k| lo + (hi - lo) * k as f64 / (n - 1) as f64)
         .collect();
-    let nc = (n / 4).max(4);
+    let nc = (n / 4).max(16);
     for &w0 in no_load {
         for j in 0..nc {
             let s = 1e-6 * (0.25f64 / 1e-6).powf(j as f64 / (nc - 1) as f64);
@@ -652,7 +689,7 @@ fn node2(p: &Prep, on: &[bool], omega: f64) -> Node {
     }
     let c = p.cik(omega, 0, 1);
     let tr = |i: usize| {
-        p.motor(on, i, omega).0 - p.f[i] * omega - p.tf[i] + p.cik(omega, i, i) * g[i * 2 + i].1
+        p.torque(on, i, omega) - p.f[i] * omega - p.tf[i] + p.cik(omega, i, i) * g[i * 2 + i].1
     };
     let (tr1, tr2) = (tr(0), tr(1));
     let (g12, g21) = (g[1], g[2]);
@@ -715,11 +752,13 @@ fn grid_roots(mut f: impl FnMut(f64) -> f64, grid: &[f64], vals: &[f64]) -> Vec<
         if !(v * s <= left && v * s <= right) || left <= 0.0 || right <= 0.0 {
             continue;
         }
-        let (a, b) = (grid[j.saturating_sub(1)], grid[(j + 1).min(n - 1)]);
+        let (ja, jb) = (j.saturating_sub(1), (j + 1).min(n - 1));
+        let (a, b) = (grid[ja], grid[jb]);
         let (wm, fm) = golden_min(|w| s * f(w), a, b);
         if fm < 0.0 {
-            let fa = s * f(a);
-            let fb = s * f(b);
+            // f at the grid nodes is known (f is deterministic: the same values).
+            let fa = s * vals[ja];
+            let fb = s * vals[jb];
             if a < wm {
                 roots.push(brent(|w| s * f(w), a, wm, fa, fm));
             }
@@ -731,7 +770,10 @@ fn grid_roots(mut f: impl FnMut(f64) -> f64, grid: &[f64], vals: &[f64]) -> Vec<
     roots
 }
 
-/// Brent's minimization (golden section with parabolic steps) of f on [a, b].
+/// Brent's minimization (golden section with parabolic steps) of f on [a, b], to a bracket of
+/// about 1e-10 relative: finer than the 1e-9 relative speed at which two steady states count
+/// as one, so that no dip the search could report is missed; it stops at the first point
+/// below zero.
 fn golden_min(mut f: impl FnMut(f64) -> f64, mut a: f64, mut b: f64) -> (f64, f64) {
     const CG: f64 = 0.381_966_011_250_105_1;
     let mut x = a + CG * (b - a);
@@ -744,7 +786,7 @@ fn golden_min(mut f: impl FnMut(f64) -> f64, mut a: f64, mut b: f64) -> (f64, f6
             break; // a point below zero is all the root bracketing needs
         }
         let xm = 0.5 * (a + b);
-        let tol1 = 1e-14 * x.abs() + 1e-300;
+        let tol1 = 1e-10 * x.abs() + 1e-300;
         let tol2 = 2.0 * tol1;
         if (x - xm).abs() <= tol2 - 0.5 * (b - a) {
             break;
@@ -1226,14 +1268,55 @@ fn steady_state(
     }
 }
 
-/// The general theory for one motor configuration (`on`: per model motor).
+/// A machine prepared for the general theory: its constant data (active-DOF matrices, force
+/// directions, rotor and motor constants) and its highest natural frequency, computed once, so
+/// that sweeps and benchmarks evaluate many configurations without rebuilding them.
+///
+/// ```
+/// use vibrosync::theory::general::{GeneralMachine, GeneralOptions};
+/// let model = vibrosync::scenarios::builtin("paper-fig9")?.validate()?;
+/// let machine = GeneralMachine::new(&model);
+/// let both = machine.configuration(&[true, true], &GeneralOptions::default());
+/// assert!((both.stable().expect("a stable state").phases_deg[0] - 180.0).abs() < 0.01);
+/// # Ok::<(), vibrosync::Error>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct GeneralMachine<'a> {
+    model: &'a Model,
+    prep: Prep,
+    highest_mode: f64,
+}
+
+impl<'a> GeneralMachine<'a> {
+    /// Prepares `model` (its body modes are computed here, once).
+    pub fn new(model: &'a Model) -> GeneralMachine<'a> {
+        GeneralMachine {
+            model,
+            prep: Prep::new(model),
+            highest_mode: highest_mode(model),
+        }
+    }
+
+    /// Highest undamped natural frequency of the supported body, rad/s (0 when none).
+    pub fn highest_mode(&self) -> f64 {
+        self.highest_mode
+    }
+
+    /// The general theory for one motor configuration (`on`: per model motor), as
+    /// [`general_configuration`].
+    pub fn configuration(&self, on: &[bool], opts: &GeneralOptions) -> GeneralConfiguration {
+        configuration_with(self.model, &self.prep, on, self.highest_mode, opts)
+    }
+}
+
+/// The general theory for one motor configuration (`on`: per model motor). Prepares the
+/// machine on every call; [`GeneralMachine`] prepares it once for many calls.
 pub fn general_configuration(
     model: &Model,
     on: &[bool],
     opts: &GeneralOptions,
 ) -> GeneralConfiguration {
-    let p = Prep::new(model);
-    configuration_with(model, &p, on, opts)
+    GeneralMachine::new(model).configuration(on, opts)
 }
 
 fn highest_mode(model: &Model) -> f64 {
@@ -1249,6 +1332,7 @@ fn configuration_with(
     model: &Model,
     p: &Prep,
     on: &[bool],
+    wn: f64,
     opts: &GeneralOptions,
 ) -> GeneralConfiguration {
     let mach = model.machine();
@@ -1281,7 +1365,6 @@ fn configuration_with(
         .map(|i| p.params[p.motor[i]].no_load_speed())
         .collect();
     let hi = no_load.iter().copied().fold(f64::NAN, f64::max);
-    let wn = highest_mode(model);
     let lo = (opts.min_speed_ratio * wn).max(0.01 * hi);
     let hi = hi * (1.0 - 1e-9);
     if !hi.is_finite() || lo >= hi {
@@ -1422,7 +1505,7 @@ pub fn analyze_general(model: &Model, opts: &GeneralOptions) -> Result<GeneralAn
             "the general theory needs at least one rotor; the model has none".into(),
         ));
     }
-    let p = Prep::new(model);
+    let machine = GeneralMachine::new(model);
     let mut bounds = vec![0.0];
     bounds.extend(model.run().event_times());
     bounds.push(model.run().duration());
@@ -1433,7 +1516,7 @@ pub fn analyze_general(model: &Model, opts: &GeneralOptions) -> Result<GeneralAn
             c.intervals.push([iv[0], iv[1]]);
             continue;
         }
-        let mut c = configuration_with(model, &p, &on, opts);
+        let mut c = machine.configuration(&on, opts);
         c.intervals.push([iv[0], iv[1]]);
         configurations.push(c);
     }
@@ -1447,7 +1530,7 @@ pub fn analyze_general(model: &Model, opts: &GeneralOptions) -> Result<GeneralAn
             .iter()
             .map(|d| d.name())
             .collect(),
-        highest_mode: highest_mode(model),
+        highest_mode: machine.highest_mode(),
         options: *opts,
         configurations,
     })
