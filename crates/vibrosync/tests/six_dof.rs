@@ -210,9 +210,9 @@ fn corner_springs_assemble_to_the_closed_form_stiffness() {
     let kpt = sum(&|s| -s.stiffness[2] * s.position[0] * s.position[1]);
     assert!((k[3][4] - kpt).abs() < 1e-6 * (1.0 + kpt.abs()));
     // Symmetric and positive definite on all six DOFs.
-    for r in 0..6 {
-        for c in 0..6 {
-            assert_eq!(k[r][c], k[c][r]);
+    for (r, row) in k.iter().enumerate() {
+        for (c, v) in row.iter().enumerate() {
+            assert_eq!(*v, k[c][r]);
         }
     }
     assert!(vibrosync::linalg::cholesky(k.as_flattened(), 6, 1e-12).is_some());
