@@ -9,7 +9,11 @@
 //! the final [`Table`], sorted by point index, identical for any number of threads.
 //!
 //! Progress is reported through [`Observer`]; the library prints nothing.
+//!
+//! [`curves::curves_vs`] is the one-axis companion for the general theory alone: its curves
+//! (synchronization torque, phase, stability, amplitudes) for any machine against one path.
 
+pub mod curves;
 pub mod description;
 pub mod path;
 pub(crate) mod point;

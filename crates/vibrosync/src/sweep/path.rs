@@ -11,12 +11,14 @@
 //! - `r_psi`: `rotor[0].axial_r_psi` = +v and `rotor[1].axial_r_psi` = -v (the rotors sit on
 //!   opposite sides of the centre of mass, l0 = r_psi l_psi, eq. (14));
 //! - `eta`: `rotor[1].mass` = v * `rotor[0].mass` (eta = m2 / m1, eq. (14));
-//! - `radius`: the eccentric radius r of every rotor.
+//! - `radius`: the eccentric radius r of every rotor;
+//! - `spacing`: the distance along x between `rotor[0]` and `rotor[1]`, their midpoint and order
+//!   along x kept (both exciters move symmetrically, e.g. Blekhman's planar spacing 2l).
 
 use toml::Value;
 
 /// The derived (non-scenario) parameter names.
-pub const DERIVED: &[&str] = &["r_psi", "eta", "radius"];
+pub const DERIVED: &[&str] = &["r_psi", "eta", "radius", "spacing"];
 
 /// One step of a parsed path.
 #[derive(Debug, Clone, PartialEq)]
@@ -221,6 +223,44 @@ pub fn set_number(root: &mut Value, path: &str, v: f64) -> Result<(), String> {
             }
             Ok(())
         }
+        "spacing" => {
+            if rotor_count(root) < 2 {
+                return Err("needs two rotors (rotor[0] and rotor[1])".into());
+            }
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("must be a distance >= 0, got {v}"));
+            }
+            let x0 = get_f64(root, "rotor[0].position[0]")?;
+            let x1 = get_f64(root, "rotor[1].position[0]")?;
+            let (mid, s) = (0.5 * (x0 + x1), if x0 <= x1 { 0.5 } else { -0.5 });
+            set_value(root, "rotor[0].position[0]", Value::Float(mid - s * v))?;
+            set_value(root, "rotor[1].position[0]", Value::Float(mid + s * v))
+        }
         _ => set_value(root, path, Value::Float(v)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn x(v: &Value, i: usize) -> f64 {
+        get_f64(v, &format!("rotor[{i}].position[0]")).unwrap()
+    }
+
+    #[test]
+    fn spacing_keeps_midpoint_and_order() {
+        let spec = crate::scenarios::builtin("planar-corotating").unwrap();
+        let mut v = Value::try_from(&spec).unwrap();
+        // Exciters at x = -0.25 and +0.25 m: a spacing of 1 m puts them at -0.5 and +0.5 m.
+        set_number(&mut v, "spacing", 1.0).unwrap();
+        assert_eq!((x(&v, 0), x(&v, 1)), (-0.5, 0.5));
+        // Off-centre and in reverse order: the midpoint 0.2 m and the order stay.
+        set_value(&mut v, "rotor[0].position[0]", Value::Float(0.5)).unwrap();
+        set_value(&mut v, "rotor[1].position[0]", Value::Float(-0.1)).unwrap();
+        set_number(&mut v, "spacing", 0.2).unwrap();
+        assert!((x(&v, 0) - 0.3).abs() < 1e-12 && (x(&v, 1) - 0.1).abs() < 1e-12);
+        let e = set_number(&mut v, "spacing", -1.0).unwrap_err();
+        assert!(e.contains(">= 0"), "{e}");
     }
 }
