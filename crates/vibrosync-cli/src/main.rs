@@ -4,6 +4,7 @@ mod analyze_cmd;
 mod bench_cmd;
 mod check_cmd;
 mod figures_cmd;
+mod figures_vs_cmd;
 mod output;
 mod plot;
 mod scenario_arg;
@@ -89,12 +90,30 @@ enum Command {
         #[arg(long)]
         general: bool,
     },
-    /// Data (CSV) and pictures (PNG, SVG) of the paper's Figs. 2-7 from the averaged theory.
+    /// Data (CSV) and pictures (PNG, SVG) of the paper's Figs. 2-7 from the averaged theory;
+    /// with SCENARIO --vs PATH, the same kind of curves for that machine against one parameter
+    /// from the general theory (DIR/vs-PATH.csv, .png, .svg).
     Figures {
+        /// Built-in scenario name or path to a scenario TOML file (with --vs).
+        scenario: Option<String>,
+        /// Parameter path to vary, as in sweeps: rotor[1].mass, body.stiffness.x, r_psi, eta,
+        /// radius, spacing (with SCENARIO).
+        #[arg(long)]
+        vs: Option<String>,
+        /// First value of the parameter (with --vs).
+        #[arg(long, allow_negative_numbers = true)]
+        from: Option<f64>,
+        /// Last value of the parameter, > --from (with --vs).
+        #[arg(long, allow_negative_numbers = true)]
+        to: Option<f64>,
+        /// Number of evenly spaced values, 2 to 2000 (with --vs; default 101).
+        #[arg(long)]
+        count: Option<usize>,
         /// Output directory.
         #[arg(long, default_value = "out/figures")]
         out: PathBuf,
-        /// Use the formulas as printed in the paper where they differ from the corrected ones.
+        /// Use the formulas as printed in the paper where they differ from the corrected ones
+        /// (the paper's figures only).
         #[arg(long)]
         as_printed: bool,
     },
@@ -222,10 +241,56 @@ fn run() -> Result<()> {
             work_precision,
             out: &out,
         }),
-        Command::Figures { out, as_printed } => figures_cmd::run(&figures_cmd::FiguresArgs {
-            out: &out,
+        Command::Figures {
+            scenario,
+            vs,
+            from,
+            to,
+            count,
+            out,
             as_printed,
-        }),
+        } => match (scenario, vs) {
+            (None, None) => {
+                let given = [
+                    (from.is_some(), "--from"),
+                    (to.is_some(), "--to"),
+                    (count.is_some(), "--count"),
+                ];
+                if let Some((_, o)) = given.iter().find(|g| g.0) {
+                    anyhow::bail!("{o}: needs SCENARIO and --vs PATH (curves against a parameter)");
+                }
+                figures_cmd::run(&figures_cmd::FiguresArgs {
+                    out: &out,
+                    as_printed,
+                })
+            }
+            (Some(scenario), Some(path)) => {
+                anyhow::ensure!(
+                    !as_printed,
+                    "--as-printed: applies to the paper's figures only, not to the general theory of --vs"
+                );
+                let from = from.ok_or_else(|| {
+                    anyhow::anyhow!("--from: the first value of {path} is needed with --vs")
+                })?;
+                let to = to.ok_or_else(|| {
+                    anyhow::anyhow!("--to: the last value of {path} is needed with --vs")
+                })?;
+                figures_vs_cmd::run(&figures_vs_cmd::VsArgs {
+                    scenario: &scenario,
+                    path: &path,
+                    from,
+                    to,
+                    count: count.unwrap_or(figures_vs_cmd::DEFAULT_COUNT),
+                    out: &out,
+                })
+            }
+            (Some(scenario), None) => anyhow::bail!(
+                "--vs: needed with SCENARIO '{scenario}' (the parameter path to vary, e.g. --vs r_psi); without SCENARIO, figures draws the paper's Figs. 2-7"
+            ),
+            (None, Some(path)) => anyhow::bail!(
+                "SCENARIO: needed with --vs {path} (a built-in scenario name or a scenario file)"
+            ),
+        },
         Command::Scenarios { name } => {
             match name {
                 Some(n) => print!("{}", vibrosync::scenarios::builtin_text(&n)?),

@@ -252,6 +252,13 @@ pub fn curves_vs(model: &Model, path: &str, from: f64, to: f64, count: usize) ->
                 format!("is not a scenario parameter ({e})"),
             ));
         }
+        if e.contains("invalid type") {
+            return Err(settings(
+                "path",
+                format!("\"{path}\""),
+                format!("must name a number of the scenario ({e})"),
+            ));
+        }
     }
     let values = super::description::range(from, to, count, false);
     let points: Vec<CurvePoint> = values
@@ -263,7 +270,7 @@ pub fn curves_vs(model: &Model, path: &str, from: f64, to: f64, count: usize) ->
             "path",
             format!("\"{path}\""),
             format!(
-                "no value from {from} to {to} gives a valid scenario (at {from}: {})",
+                "no value in [from, to] = [{from}, {to}] gives a valid scenario (at {from}: {})",
                 points[0].status.trim_start_matches("invalid: ")
             ),
         ));
@@ -507,10 +514,12 @@ mod tests {
         let e = rule(curves_vs(&m, "rotor[1].mass", -2.0, -1.0, 3).unwrap_err());
         assert_eq!(e[0].path, "path");
         assert!(
-            e[0].rule.contains("no value from -2 to -1"),
+            e[0].rule.contains("no value in [from, to] = [-2, -1]"),
             "{}",
             e[0].rule
         );
+        let e = rule(curves_vs(&m, "name", 0.0, 1.0, 3).unwrap_err());
+        assert!(e[0].rule.starts_with("must name a number"), "{}", e[0].rule);
     }
 
     #[test]
