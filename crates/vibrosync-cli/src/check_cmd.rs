@@ -16,6 +16,8 @@ pub struct CheckArgs<'a> {
     pub out: &'a Path,
     /// One line per question (for CI logs).
     pub compact: bool,
+    /// Parameters to find the nearest change of the stable state along.
+    pub along: &'a [String],
 }
 
 /// The motion of a window: the paper's type where it applies, else the body's motion from the
@@ -349,8 +351,30 @@ fn pictures(
 /// The command.
 pub fn run(args: &CheckArgs) -> Result<()> {
     let (_spec, model) = crate::scenario_arg::load(args.scenario)?;
+    // A bad --along is refused before the runs (its value is read from the scenario).
+    for path in args.along {
+        vibrosync::sweep::path::get_number(&model, path)
+            .map_err(|e| anyhow::anyhow!("--along {path}: {e}"))?;
+    }
     let (sim, runs) = simulated_check(&model)?;
-    let findings = design_findings(&model, sim);
+    let mut findings = design_findings(&model, sim);
+    for path in args.along {
+        let b = vibrosync::design::nearest_change_along(&model, path)?;
+        findings.theory.robust_text.push_str(&format!(
+            " Along {} (design value {}): {}.",
+            b.parameter,
+            vibrosync::units::fmt_num(b.design_value),
+            match b.nearest {
+                Some(v) => format!(
+                    "the nearest change is at {}: {}",
+                    vibrosync::units::fmt_num(v),
+                    b.what
+                ),
+                None => format!("no change within +-100 %: {}", b.what),
+            }
+        ));
+        findings.theory.boundaries.push(b);
+    }
     let qa = answers(&findings);
     if args.compact {
         for line in compact(&findings) {

@@ -58,6 +58,11 @@ enum Command {
         /// One line per question (for CI logs).
         #[arg(long)]
         compact: bool,
+        /// A scenario parameter to look for the nearest change of the stable state along (the
+        /// sweep's path syntax: rotor[1].position[0], support[0].stiffness[1], spacing, ...);
+        /// repeatable. Scanned +-100 % of its value with the general theory.
+        #[arg(long = "along", value_name = "PATH")]
+        along: Vec<String>,
     },
     /// Sweep a grid of machines (theory and/or simulation) in parallel; DIR/points.csv and maps.
     Sweep {
@@ -195,10 +200,12 @@ fn run() -> Result<()> {
             scenario,
             out,
             compact,
+            along,
         } => check_cmd::run(&check_cmd::CheckArgs {
             scenario: &scenario,
             out: &out,
             compact,
+            along: &along,
         }),
         Command::Sweep {
             sweep,

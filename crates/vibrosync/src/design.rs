@@ -510,6 +510,90 @@ fn general_findings(model: &Model, sim: &SimulatedCheck, why: &str) -> TheoryFin
     f
 }
 
+/// Relative steps of the scan along a named parameter: 1 % to 100 % of its value each way (in
+/// steps of 1 %; a parameter at 0 is scanned over +-1 in its unit).
+const ALONG_STEPS: usize = 100;
+
+/// The nearest change of the stable state along any scenario parameter `path` (the sweep's path
+/// syntax: `rotor[1].position[0]`, `support[0].stiffness[1]`, `spacing`, ...), from the general
+/// theory with all motors on ([`crate::sweep::curves::curves_vs`]): scanned outwards from the
+/// design value each way in steps of 1 % of it up to 100 %, the first value where the stable
+/// state with the highest speed disappears or appears, or where a phase difference moves more
+/// than 45 deg from the design's (or, for one rotor, the speed more than 1 %).
+pub fn nearest_change_along(model: &Model, path: &str) -> crate::error::Result<Boundary> {
+    let bad = |rule: String, value: String| {
+        crate::error::Error::InvalidSettings(vec![crate::error::FieldError {
+            path: "--along".into(),
+            value,
+            rule,
+        }])
+    };
+    let v0 = crate::sweep::path::get_number(model, path).map_err(|e| bad(e, path.into()))?;
+    let span = if v0 != 0.0 { v0.abs() } else { 1.0 };
+    let step = span / ALONG_STEPS as f64;
+    let up = crate::sweep::curves::curves_vs(model, path, v0, v0 + span, ALONG_STEPS + 1)?;
+    let down = crate::sweep::curves::curves_vs(model, path, v0 - span, v0, ALONG_STEPS + 1)?;
+    let here = up.values[0].stable.clone();
+    let describe = |s: &Option<crate::sweep::curves::CurveState>| match s {
+        Some(c) => format!(
+            "stable at {:.2} r/min, {}",
+            c.speed_rpm,
+            phases_text(&c.phases_deg)
+        ),
+        None => "no stable synchronized state".into(),
+    };
+    let changed = |s: &Option<crate::sweep::curves::CurveState>| match (&here, s) {
+        (None, None) => false,
+        (Some(a), Some(b)) if a.phases_deg.is_empty() => {
+            (a.speed_rpm - b.speed_rpm).abs() > 0.01 * a.speed_rpm
+        }
+        (Some(a), Some(b)) => a
+            .phases_deg
+            .iter()
+            .zip(&b.phases_deg)
+            .any(|(x, y)| crate::units::wrap_pm180(x - y).abs() > 45.0),
+        _ => true,
+    };
+    let mut best: Option<(f64, String)> = None;
+    let ups = up.values.iter().skip(1);
+    let downs = down.values.iter().rev().skip(1);
+    for (k, (u, d)) in ups.zip(downs).enumerate() {
+        for p in [u, d] {
+            if p.status.starts_with("invalid") {
+                continue;
+            }
+            if changed(&p.stable) && best.is_none() {
+                best = Some((
+                    p.value,
+                    format!(
+                        "{} becomes {} (within {:.3} of it)",
+                        describe(&here),
+                        describe(&p.stable),
+                        step
+                    ),
+                ));
+            }
+        }
+        if best.is_some() {
+            let _ = k;
+            break;
+        }
+    }
+    Ok(Boundary {
+        parameter: path.to_string(),
+        design_value: v0,
+        nearest: best.as_ref().map(|b| b.0),
+        what: best.map(|b| b.1).unwrap_or_else(|| {
+            format!(
+                "{} throughout {:.4} .. {:.4}",
+                describe(&here),
+                v0 - span,
+                v0 + span
+            )
+        }),
+    })
+}
+
 /// Combines the theory with the time-domain experiments.
 pub fn design_findings(model: &Model, sim: SimulatedCheck) -> DesignFindings {
     let theory = theory_findings(model, &sim);

@@ -69,8 +69,8 @@
 //! | | [`trajectory_table`] | units, model, dynamics, simulate |
 //! | applications | [`bench`](mod@bench) | units, error, model, integrator, dynamics, simulate, analysis |
 //! | | [`check`] | units, error, spec, model, simulate, analysis, theory |
-//! | | [`design`] | units, error, model, theory, check |
 //! | | [`sweep`] | units, error, spec, model, scenarios, dynamics, simulate, analysis, theory |
+//! | | [`design`] | units, error, model, theory, check, sweep |
 //!
 //! (Unit tests inside a module may use any module.)
 //!

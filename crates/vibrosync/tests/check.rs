@@ -121,3 +121,30 @@ fn lock_time_is_when_the_phase_stays_near_its_final_value() {
     let t = lock_time(&r, 5.0).unwrap();
     assert!(t > 30.0 && t < 36.0, "{t}");
 }
+
+#[test]
+fn the_nearest_change_along_any_parameter_is_found_with_the_general_theory() {
+    // paper-fig9 (r_psi = 0.6) along r_psi: the cone state gives way to the circle near 1.
+    let model = builtin("paper-fig9").unwrap().validate().unwrap();
+    let b = vibrosync::design::nearest_change_along(&model, "r_psi").unwrap();
+    assert!((b.design_value - 0.6).abs() < 1e-12);
+    let at = b.nearest.expect("a change within +-100 %");
+    assert!((at - 1.0).abs() < 0.02, "{at}: {}", b.what);
+    assert!(
+        b.what.contains("180.00 deg") && b.what.contains("0.00 deg"),
+        "{}",
+        b.what
+    );
+    // Along a spring position of the planar machine: a plain path, read from the scenario.
+    let planar = builtin("planar-corotating").unwrap().validate().unwrap();
+    let s = vibrosync::design::nearest_change_along(&planar, "support[0].position[0]").unwrap();
+    assert_eq!(s.design_value, -0.7);
+    // A path the scenario does not give, or that does not exist, is an error naming it.
+    let e = vibrosync::design::nearest_change_along(&model, "rotor[0].position[0]")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("--along") && e.contains("rotor[0].position[0]"),
+        "{e}"
+    );
+}

@@ -85,7 +85,6 @@ const ALLOWED: &[(&str, &[&str])] = &[
             "units", "error", "spec", "model", "simulate", "analysis", "theory",
         ],
     ),
-    ("design", &["units", "error", "model", "theory", "check"]),
     (
         "sweep",
         &[
@@ -99,6 +98,10 @@ const ALLOWED: &[(&str, &[&str])] = &[
             "analysis",
             "theory",
         ],
+    ),
+    (
+        "design",
+        &["units", "error", "model", "theory", "check", "sweep"],
     ),
 ];
 

@@ -173,6 +173,43 @@ fn get_f64(root: &Value, path: &str) -> Result<f64, String> {
     }
 }
 
+/// The present value of a parameter (plain or derived) for a model: plain paths are read from
+/// the scenario as written (a value the scenario leaves to a default is refused with the path),
+/// derived ones from the validated machine: `r_psi` = z_1 / l_psi, `eta` = m_2 / m_1, `radius`
+/// of rotor[0], `spacing` = |x_2 - x_1|.
+pub fn get_number(model: &crate::model::Model, path: &str) -> Result<f64, String> {
+    let rotors = model.machine().rotors();
+    let two = || {
+        if rotors.len() < 2 {
+            Err("needs two rotors (rotor[0] and rotor[1])".to_string())
+        } else {
+            Ok(())
+        }
+    };
+    match path {
+        "r_psi" => {
+            two()?;
+            Ok(rotors[0].position[2] / model.machine().l_psi())
+        }
+        "eta" => {
+            two()?;
+            Ok(rotors[1].mass / rotors[0].mass)
+        }
+        "radius" => rotors
+            .first()
+            .map(|r| r.radius)
+            .ok_or_else(|| "needs at least one rotor".to_string()),
+        "spacing" => {
+            two()?;
+            Ok((rotors[1].position[0] - rotors[0].position[0]).abs())
+        }
+        _ => {
+            let root = Value::try_from(model.spec()).map_err(|e| e.to_string())?;
+            get_f64(&root, path)
+        }
+    }
+}
+
 fn rotor_count(root: &Value) -> usize {
     root.get("rotor")
         .and_then(Value::as_array)
