@@ -57,7 +57,7 @@ fn compare(model: &Model, duration: f64) -> Option<(f64, f64, bool, String)> {
     let ratio = st.speed_over_highest_mode.unwrap_or(f64::INFINITY);
     let holds = ratio >= MIN_SPEED_RATIO && w.synchronized == Some(true) && w.settled == Some(true);
     let what = format!(
-        "{} ({duration:.0} s): theory {:.4} r/min {:?} deg, simulation {:.4} r/min {:?} deg, speed/mode {ratio:.2}, settled {:?}",
+        "{} ({duration:.0} s): theory {:.4} r/min {:?} deg, simulation {:.4} r/min {:?} deg, speed/mode {ratio:.2}, slowest phase mode {slowest:.3}/s, settled {:?}",
         model.name(),
         st.speed_rpm,
         st.phases_deg,
