@@ -176,7 +176,7 @@ fn get_f64(root: &Value, path: &str) -> Result<f64, String> {
 /// The present value of a parameter (plain or derived) for a model: plain paths are read from
 /// the scenario as written (a value the scenario leaves to a default is refused with the path),
 /// derived ones from the validated machine: `r_psi` = z_1 / l_psi, `eta` = m_2 / m_1, `radius`
-/// of rotor[0], `spacing` = |x_2 - x_1|.
+/// of `rotor[0]`, `spacing` = |x_2 - x_1|.
 pub fn get_number(model: &crate::model::Model, path: &str) -> Result<f64, String> {
     let rotors = model.machine().rotors();
     let two = || {

@@ -34,6 +34,21 @@ pub struct TheoryPoint {
 }
 
 impl TheoryPoint {
+    /// No steady state at all, with the best margin over the operating range (NaN: unknown).
+    fn no_state(best_margin: f64) -> TheoryPoint {
+        TheoryPoint {
+            synchronizable: false,
+            stable: false,
+            two_alpha_deg: None,
+            speed_rpm: f64::NAN,
+            tc_nm: f64::NAN,
+            td_nm: f64::NAN,
+            zeta: f64::NAN,
+            h0: f64::NAN,
+            best_margin: Some(best_margin),
+        }
+    }
+
     /// |T_C| / |T_D|: > 1 where the synchronization condition (22) holds (infinite for T_D = 0).
     pub fn margin(&self) -> f64 {
         self.best_margin
@@ -130,17 +145,7 @@ pub fn evaluate(model: &Model, on: &[bool]) -> Result<TheoryPoint, String> {
             }
         }
         // Eq. (22) fails over the whole operating range (or u_1 = 0 has no root there).
-        None => TheoryPoint {
-            synchronizable: false,
-            stable: false,
-            two_alpha_deg: None,
-            speed_rpm: f64::NAN,
-            tc_nm: f64::NAN,
-            td_nm: f64::NAN,
-            zeta: f64::NAN,
-            h0: f64::NAN,
-            best_margin: Some(1.0 / cfg.min_sync_ratio),
-        },
+        None => TheoryPoint::no_state(1.0 / cfg.min_sync_ratio),
     })
 }
 
@@ -177,16 +182,6 @@ fn evaluate_general(model: &Model, on: &[bool]) -> Result<TheoryPoint, String> {
                 best_margin: None,
             }
         }
-        None => TheoryPoint {
-            synchronizable: false,
-            stable: false,
-            two_alpha_deg: None,
-            speed_rpm: f64::NAN,
-            tc_nm: f64::NAN,
-            td_nm: f64::NAN,
-            zeta: f64::NAN,
-            h0: f64::NAN,
-            best_margin: Some(f64::NAN),
-        },
+        None => TheoryPoint::no_state(f64::NAN),
     })
 }
