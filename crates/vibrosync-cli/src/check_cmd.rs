@@ -153,7 +153,7 @@ fn brief(s: &Option<vibrosync::design::StateBrief>) -> String {
                 .collect();
             let motion = match (b.motion, &b.body_motion) {
                 (Some(m), _) => format!("{m:?}").to_lowercase(),
-                (None, Some(d)) => d.replace(' ', "-"),
+                (None, Some(d)) => d.replace(' ', "_"),
                 (None, None) => "-".into(),
             };
             format!(

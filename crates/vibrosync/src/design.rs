@@ -484,7 +484,7 @@ fn general_findings(model: &Model, sim: &SimulatedCheck, why: &str) -> TheoryFin
             f.eigenvalues = st.eigenvalues.clone();
             let slowest = st.eigenvalues.first().map_or(f64::NAN, |e| e[0]);
             f.robust_text = format!(
-                "Theory: the slowest eigenvalue of the averaged slow equations has real part {slowest:.3} 1/s (phase disturbances decay with a time constant of {:.2} s); {} other steady state(s), {} of them stable (the state reported is the stable one with the highest speed). To find the nearest change of state along a design parameter, sweep it: vibrosync figures {} --vs PATH.",
+                "Theory: the slowest eigenvalue of the averaged slow equations has real part {slowest:.3} 1/s (phase disturbances decay with a time constant of {:.2} s); {} other steady state(s), {} of them stable (the state reported is the stable one with the highest speed). For the nearest change of state along a design parameter: check --along PATH, or vibrosync figures {} --vs PATH.",
                 -1.0 / slowest,
                 cfg.steady_states.len() - 1,
                 cfg.steady_states.iter().filter(|s| s.stable).count() - 1,
@@ -506,7 +506,7 @@ fn general_findings(model: &Model, sim: &SimulatedCheck, why: &str) -> TheoryFin
         ));
         f.failure_states.push(c.stable().map(StateBrief::general));
     }
-    f.change_text = "The paper's design rules (r_psi, eta) do not apply to this machine. Vary the parameters you can change with vibrosync figures SCENARIO --vs PATH (theory) or vibrosync sweep (theory and simulation) to see where the stable state changes.".into();
+    f.change_text = "The paper's design rules (r_psi, eta) do not apply to this machine. Name the parameters you can change with check --along PATH (the nearest change of the stable state along each), or draw them with vibrosync figures SCENARIO --vs PATH (theory) or vibrosync sweep (theory and simulation).".into();
     f
 }
 
