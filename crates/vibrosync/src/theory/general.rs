@@ -752,6 +752,9 @@ fn grid_roots(mut f: impl FnMut(f64) -> f64, grid: &[f64], vals: &[f64]) -> Vec<
         if !(v * s <= left && v * s <= right) || left <= 0.0 || right <= 0.0 {
             continue;
         }
+        if n >= 2 && (j == 0 || j + 1 == n) && !end_dip_possible(&mut f, s, grid, j, v) {
+            continue;
+        }
         let (ja, jb) = (j.saturating_sub(1), (j + 1).min(n - 1));
         let (a, b) = (grid[ja], grid[jb]);
         let (wm, fm) = golden_min(|w| s * f(w), a, b);
@@ -768,6 +771,33 @@ fn grid_roots(mut f: impl FnMut(f64) -> f64, grid: &[f64], vals: &[f64]) -> Vec<
         }
     }
     roots
+}
+
+/// Whether s F can dip below its value at the end node `j` (0 or n - 1) of the grid inside the
+/// end interval (between that node and its neighbour), where s F is smallest among the two
+/// nodes: the one-sided analogue of an interior node whose grid neighbours are both higher.
+///
+/// An interior grid minimum brackets a minimum of s F between its neighbours; at an end node
+/// the grid alone does not: s F has a minimum inside the end interval only when it decreases
+/// from the end into the interval. So the test is s F slightly inside (1e-7 of the interval
+/// from the end; F is smooth there and the step far above its round-off) against its value at
+/// the end, and, for a dip that does not start at the end, s F at the interval's golden point
+/// (the first point [`golden_min`] would try there). When s F rises from the end and the golden
+/// point is higher than the end, a unimodal s F (what [`golden_min`] assumes) has its smallest
+/// value on the interval at the end itself, which is > 0: no root. This replaces running
+/// [`golden_min`] there, which then only confirmed, in about 40 evaluations, that the minimum
+/// is the end; any other case still goes to [`golden_min`] as before.
+fn end_dip_possible(mut f: impl FnMut(f64) -> f64, s: f64, grid: &[f64], j: usize, v: f64) -> bool {
+    let n = grid.len();
+    let (x0, x1) = if j == 0 {
+        (grid[0], grid[1])
+    } else {
+        (grid[n - 1], grid[n - 2])
+    };
+    let end = s * v;
+    // NaN (a failed evaluation) counts as "may dip": the search then runs as before.
+    let mut rises = |x: f64| (s * f(x)).partial_cmp(&end) == Some(std::cmp::Ordering::Greater);
+    !(rises(x0 + 1e-7 * (x1 - x0)) && rises(x0 + 0.381_966_011_250_105_1 * (x1 - x0)))
 }
 
 /// Brent's minimization (golden section with parabolic steps) of f on [a, b], to a bracket of
