@@ -661,28 +661,60 @@ fn speed_grid(lo: f64, hi: f64, n: usize, no_load: &[f64]) -> Vec<f64> {
 /// defined at every speed (no branches) and smooth; where the determinant vanishes (an
 /// undamped body: G_21 = conj G_12) the phase terms cancel from R_1 + R_2 and `degenerate`
 /// is set.
+///
+/// A node keeps the raw quantities; the phase and the degenerate case's ratios (two atan2 and
+/// hypot calls, needed only at the roots) are computed on demand, so that the scan and the
+/// root refinement, which need only F, do not pay for them.
 #[derive(Debug, Clone, Copy)]
 struct Node {
     ok: bool,
     degenerate: bool,
     f: f64,
-    delta: f64,
-    /// T_R,1 + T_R,2 (the degenerate case's speed equation) and T_R,1 / (c |G_12|).
-    sum: f64,
-    rho: f64,
-    arg12: f64,
+    /// (cos Delta, sin Delta) solving the linear system.
+    u: f64,
+    v: f64,
+    /// T_R,1 and T_R,2.
+    tr1: f64,
+    tr2: f64,
+    /// c_12 and G_12.
+    c: f64,
+    g12: Cx,
 }
 
-fn node2(p: &Prep, on: &[bool], omega: f64) -> Node {
+impl Node {
+    /// Delta = atan2(v, u).
+    fn delta(&self) -> f64 {
+        self.v.atan2(self.u)
+    }
+    /// T_R,1 + T_R,2 (the degenerate case's speed equation).
+    fn sum(&self) -> f64 {
+        self.tr1 + self.tr2
+    }
+    /// T_R,1 / (c |G_12|).
+    fn rho(&self) -> f64 {
+        self.tr1 / (self.c * self.g12.abs())
+    }
+    /// arg G_12.
+    fn arg12(&self) -> f64 {
+        self.g12.arg()
+    }
+}
+
+/// The quantities of [`Node`] at omega; `degenerate` only where `need_degenerate` or F is not
+/// finite (the flag decides whether a non-finite F is a failed node), so that the root
+/// refinement, which needs only F, skips its two hypot calls.
+fn node2_with(p: &Prep, on: &[bool], omega: f64, need_degenerate: bool) -> Node {
     let mut g = [Cx::ZERO; 4];
     let bad = Node {
         ok: false,
         degenerate: false,
         f: f64::NAN,
-        delta: f64::NAN,
-        sum: f64::NAN,
-        rho: f64::NAN,
-        arg12: f64::NAN,
+        u: f64::NAN,
+        v: f64::NAN,
+        tr1: f64::NAN,
+        tr2: f64::NAN,
+        c: f64::NAN,
+        g12: Cx(f64::NAN, f64::NAN),
     };
     if !p.coupling(omega, &mut g) {
         return bad;
@@ -694,11 +726,12 @@ fn node2(p: &Prep, on: &[bool], omega: f64) -> Node {
     let (tr1, tr2) = (tr(0), tr(1));
     let (g12, g21) = (g[1], g[2]);
     let det = g12.mul(g21).1;
-    let degenerate = det.is_nan() || det.abs() <= 1e-12 * g12.abs() * g21.abs();
     let (b1, b2) = (-tr1 / c, -tr2 / c);
     let u = (b1 * g21.0 + g12.0 * b2) / det;
     let v = (g12.1 * b2 - g21.1 * b1) / det;
     let f = u * u + v * v - 1.0;
+    let degenerate = (need_degenerate || !f.is_finite())
+        && (det.is_nan() || det.abs() <= 1e-12 * g12.abs() * g21.abs());
     if c == 0.0 || (!degenerate && !f.is_finite()) {
         return bad;
     }
@@ -706,11 +739,23 @@ fn node2(p: &Prep, on: &[bool], omega: f64) -> Node {
         ok: true,
         degenerate,
         f,
-        delta: v.atan2(u),
-        sum: tr1 + tr2,
-        rho: tr1 / (c * g12.abs()),
-        arg12: g12.arg(),
+        u,
+        v,
+        tr1,
+        tr2,
+        c,
+        g12,
     }
+}
+
+/// [`node2_with`] with the degenerate flag.
+fn node2(p: &Prep, on: &[bool], omega: f64) -> Node {
+    node2_with(p, on, omega, true)
+}
+
+/// F(omega) of [`node2`] alone (NaN where the node fails): the function the scan refines.
+fn f2(p: &Prep, on: &[bool], omega: f64) -> f64 {
+    node2_with(p, on, omega, false).f
 }
 
 /// The roots of `f` on a grid (values `vals`): every sign change, and a pair of roots wherever
@@ -890,23 +935,23 @@ fn scan2(p: &Prep, on: &[bool], grid: &[f64]) -> Vec<(f64, f64)> {
     if nodes.iter().filter(|n| n.ok).all(|n| n.degenerate) {
         // Undamped body: omega from T_R,1 + T_R,2 = 0, then R_1 = 0 gives
         // sin(arg G_12 - Delta) = -T_R,1 / (c |G_12|): two phases.
-        let vals: Vec<f64> = nodes.iter().map(|n| n.sum).collect();
-        for w in grid_roots(|w| node2(p, on, w).sum, grid, &vals) {
+        let vals: Vec<f64> = nodes.iter().map(|n| n.sum()).collect();
+        for w in grid_roots(|w| node2(p, on, w).sum(), grid, &vals) {
             let nd = node2(p, on, w);
-            let rho = -nd.rho;
+            let rho = -nd.rho();
             if rho.abs() <= 1.0 {
                 let a = rho.asin();
-                out.push((w, nd.arg12 - a));
-                out.push((w, nd.arg12 - PI + a));
+                out.push((w, nd.arg12() - a));
+                out.push((w, nd.arg12() - PI + a));
             }
         }
         return out;
     }
     let vals: Vec<f64> = nodes.iter().map(|n| n.f).collect();
-    for w in grid_roots(|w| node2(p, on, w).f, grid, &vals) {
+    for w in grid_roots(|w| f2(p, on, w), grid, &vals) {
         let nd = node2(p, on, w);
         if nd.ok && !nd.degenerate {
-            out.push((w, nd.delta));
+            out.push((w, nd.delta()));
         }
     }
     out
