@@ -129,7 +129,7 @@ enum Command {
         #[arg(default_value = vibrosync::scenarios::DEFAULT)]
         scenario: String,
         /// Timed repetitions in this process.
-        #[arg(long, default_value_t = 20)]
+        #[arg(long, default_value_t = 20, allow_negative_numbers = true, value_parser = parse_repeat)]
         repeat: usize,
         /// Also write the results as JSON to this file.
         #[arg(long)]
@@ -156,6 +156,17 @@ enum Command {
         /// Name of a built-in scenario to print.
         name: Option<String>,
     },
+}
+
+/// `--repeat`: a whole number; a negative one is read as a value, not as an unknown option, and
+/// refused with the rule that the bench command applies to every value ([1, MAX_REPEAT]).
+fn parse_repeat(s: &str) -> Result<usize, String> {
+    let rule = format!("must lie within [1, {}]", vibrosync::bench::MAX_REPEAT);
+    match s.trim().parse::<i128>() {
+        Ok(v) if v >= 0 => usize::try_from(v).map_err(|_| format!("{rule}, got {v}")),
+        Ok(v) => Err(format!("{rule}, got {v}")),
+        Err(_) => Err(format!("{rule}, got '{s}'")),
+    }
 }
 
 fn main() {

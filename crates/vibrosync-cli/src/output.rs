@@ -6,7 +6,13 @@ use std::path::Path;
 /// Writes `bytes` to `path` through a temporary file in the same directory and a rename.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     with_temp_file(path, |tmp| {
-        std::fs::write(tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))
+        std::fs::write(tmp, bytes).with_context(|| {
+            format!(
+                "cannot write {} (through the temporary file {} beside it)",
+                path.display(),
+                tmp.display()
+            )
+        })
     })
 }
 

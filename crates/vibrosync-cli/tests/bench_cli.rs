@@ -123,6 +123,11 @@ fn bad_arguments_name_the_option_the_value_and_the_rule() {
             "--repeat: must lie within [1, 100000], got 1000000000000",
         ),
         (
+            // A negative number is a value, not an unknown option.
+            vec!["--repeat", "-1"],
+            "invalid value '-1' for '--repeat <REPEAT>': must lie within [1, 100000], got -1",
+        ),
+        (
             vec!["--rtol", "0.5"],
             "--rtol: must lie within [1e-14, 1e-2], got 0.5",
         ),

@@ -91,9 +91,20 @@ pub fn read(arg: &str, dir: Option<&Path>) -> Result<Spec> {
         Location::Builtin(name) => builtin(name),
         Location::File(path) => {
             let shown = path.display().to_string();
-            let text = std::fs::read_to_string(&path).map_err(|e| Error::ScenarioRead {
+            let bytes = std::fs::read(&path).map_err(|e| Error::ScenarioRead {
                 path: shown.clone(),
                 reason: e.to_string(),
+            })?;
+            let text = String::from_utf8(bytes).map_err(|e| {
+                let at = e.utf8_error().valid_up_to();
+                let line = 1 + e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count();
+                Error::ScenarioRead {
+                    path: shown.clone(),
+                    reason: format!(
+                        "not UTF-8 text: invalid byte 0x{:02x} at byte offset {at} (line {line})",
+                        e.as_bytes()[at]
+                    ),
+                }
             })?;
             Spec::from_toml(&text).map_err(|e| Error::InScenarioFile {
                 path: shown,
@@ -184,6 +195,22 @@ mod tests {
         let e = load(arg).unwrap_err();
         assert!(matches!(e, Error::ScenarioNotFound { .. }), "{e:?}");
         assert!(e.to_string().contains(arg), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_file_that_is_not_utf8_names_the_byte_and_the_line() {
+        let dir = fresh_dir("utf8");
+        let path = dir.join("latin1.toml");
+        std::fs::write(&path, b"name = \"rig\"\n# caf\xe9\nduration = 1.0\n").unwrap();
+        let arg = path.to_str().unwrap();
+        let e = load(arg).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "cannot read scenario file {arg}: not UTF-8 text: invalid byte 0xe9 at byte offset 18 (line 2)"
+            )
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 
