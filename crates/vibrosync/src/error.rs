@@ -91,3 +91,43 @@ fn format_list(errors: &[FieldError]) -> String {
 
 /// Result alias of the library.
 pub type Result<T> = std::result::Result<T, Error>;
+
+/// Longest line an error message echoes, in characters.
+pub const MAX_ECHO_CHARS: usize = 160;
+
+/// A parser's message with every line longer than [`MAX_ECHO_CHARS`] cut, saying how much was
+/// left out: an error about a 200 KB line or a 300-digit number stays readable.
+pub fn shorten_lines(text: &str) -> String {
+    text.lines()
+        .map(|l| {
+            let n = l.chars().count();
+            if n > MAX_ECHO_CHARS {
+                let head: String = l.chars().take(MAX_ECHO_CHARS).collect();
+                format!("{head}... ({} more characters)", n - MAX_ECHO_CHARS)
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn long_lines_are_cut_and_say_how_much() {
+        let long = format!("x = 1e{}", "9".repeat(300));
+        let s = super::shorten_lines(&format!("short\n{long}"));
+        let lines: Vec<&str> = s.lines().collect();
+        assert_eq!(lines[0], "short");
+        assert_eq!(
+            lines[1].chars().count(),
+            160 + " (146 more characters)".len() + 3
+        );
+        assert!(
+            lines[1].ends_with("... (146 more characters)"),
+            "{}",
+            lines[1]
+        );
+    }
+}

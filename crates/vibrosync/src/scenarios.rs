@@ -91,6 +91,14 @@ pub fn read(arg: &str, dir: Option<&Path>) -> Result<Spec> {
         Location::Builtin(name) => builtin(name),
         Location::File(path) => {
             let shown = path.display().to_string();
+            if path.is_dir() {
+                return Err(Error::ScenarioRead {
+                    path: shown,
+                    reason:
+                        "is a directory, not a scenario file (give a built-in name or a .toml file)"
+                            .into(),
+                });
+            }
             let bytes = std::fs::read(&path).map_err(|e| Error::ScenarioRead {
                 path: shown.clone(),
                 reason: e.to_string(),

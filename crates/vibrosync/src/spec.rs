@@ -421,7 +421,8 @@ pub struct AnalysisSpec {
 impl Spec {
     /// Parses a scenario from TOML text.
     pub fn from_toml(text: &str) -> crate::Result<Spec> {
-        toml::from_str(text).map_err(|e| crate::Error::Parse(e.to_string()))
+        toml::from_str(text)
+            .map_err(|e| crate::Error::Parse(crate::error::shorten_lines(&e.to_string())))
     }
 
     /// Serializes the scenario back to TOML.

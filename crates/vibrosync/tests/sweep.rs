@@ -865,3 +865,30 @@ values = [0.0, 0.1]
         );
     }
 }
+
+#[test]
+fn fractional_values_of_an_integer_parameter_are_refused_at_their_place() {
+    let e = plan_err(&short_with_axes(
+        "[[axis]]\npath = \"motor[0].pole_pairs\"\nvalues = [2.0, 2.5, 3.0]\n",
+    ));
+    assert_eq!(
+        e,
+        "sweep description is invalid:\n  - axis[0].values[1]: must be a whole number (motor[0].pole_pairs is an integer parameter), got 2.5"
+    );
+}
+
+#[test]
+fn a_base_that_is_a_directory_is_named_as_such() {
+    let dir = scratch("base-dir");
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = format!(
+        "base = \"{}\"\ncompute = \"theory\"\n[[axis]]\npath = \"eta\"\nvalues = [1.0]\n",
+        dir.display()
+    );
+    let e = plan_err(&text);
+    assert!(
+        e.contains("base: cannot be read: is a directory, not a scenario file"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -126,7 +126,8 @@ fn fe(path: impl Into<String>, value: impl ToString, rule: impl Into<String>) ->
 impl SweepSpec {
     /// Parses a sweep description from TOML text.
     pub fn from_toml(text: &str) -> Result<SweepSpec, SweepError> {
-        toml::from_str(text).map_err(|e| SweepError::Parse(e.to_string()))
+        toml::from_str(text)
+            .map_err(|e| SweepError::Parse(crate::error::shorten_lines(&e.to_string())))
     }
 
     /// The compute mode, checked.
@@ -222,7 +223,11 @@ impl SweepSpec {
                 )]))
             }
             Err(crate::Error::ScenarioRead { path, reason }) => {
-                return Err(SweepError::Io { path, reason })
+                return Err(SweepError::Invalid(vec![fe(
+                    "base",
+                    format!("\"{path}\""),
+                    format!("cannot be read: {reason}"),
+                )]))
             }
             Err(e) => return Err(SweepError::Scenario(e)),
         };

@@ -201,6 +201,36 @@ impl Plan {
         }
         // Every axis path must be settable; checked once on the base with the first value.
         for (i, a) in axes.iter().enumerate() {
+            // An integer parameter (pole pairs) takes whole numbers only: each fractional value
+            // is refused at its own place, not blamed on the path.
+            let mut probe = base.clone();
+            let integer = path::set_number(&mut probe, &a.path, 0.5)
+                .is_err_and(|e| e.starts_with("must be a whole number"));
+            if integer {
+                let bad: Vec<usize> = (0..a.values.len())
+                    .filter(|&k| a.values[k].fract() != 0.0 || !a.values[k].is_finite())
+                    .collect();
+                for &k in bad.iter().take(3) {
+                    errors.push(FieldError {
+                        path: format!("axis[{i}].values[{k}]"),
+                        value: crate::sweep::point::fmt_f64(a.values[k]),
+                        rule: format!(
+                            "must be a whole number ({} is an integer parameter)",
+                            a.path
+                        ),
+                    });
+                }
+                if bad.len() > 3 {
+                    errors.push(FieldError {
+                        path: format!("axis[{i}].values"),
+                        value: format!("{} more fractional values", bad.len() - 3),
+                        rule: "must be whole numbers".into(),
+                    });
+                }
+                if !bad.is_empty() {
+                    continue;
+                }
+            }
             let mut v = base.clone();
             if let Err(rule) = path::set_number(&mut v, &a.path, a.values[0]) {
                 errors.push(FieldError {
