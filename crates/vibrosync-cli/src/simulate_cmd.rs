@@ -35,6 +35,23 @@ pub fn run_model(model: &Model, rtol: Option<f64>) -> Result<(SimulationResult, 
     Ok((result, summary))
 }
 
+/// Why a window is not synchronized: the rotors that do not run (a rotor at rest is never
+/// synchronized), else a drifting or slipping phase.
+pub fn not_synchronized(w: &vibrosync::analysis::WindowSummary) -> String {
+    let idle: Vec<String> = w
+        .running
+        .iter()
+        .enumerate()
+        .filter(|(_, &r)| !r)
+        .map(|(i, _)| format!("rotor {} at {:.2} r/min", i + 1, w.speed_rpm[i]))
+        .collect();
+    if idle.is_empty() {
+        "NOT synchronized (phase drifts or slips)".to_string()
+    } else {
+        format!("NOT synchronized: not running ({})", idle.join(", "))
+    }
+}
+
 /// Short human-readable summary.
 pub fn print_summary(model: &Model, s: &Summary) {
     println!(
@@ -87,7 +104,7 @@ pub fn print_summary(model: &Model, s: &Summary) {
                     "synchronized, still settling (phase spread {:.1} deg in the window)",
                     w.phase_spread_deg.iter().fold(0.0, |a: f64, &b| a.max(b))
                 ),
-                (Some(false), _) => "NOT synchronized (phase drifts or slips)".to_string(),
+                (Some(false), _) => not_synchronized(w),
                 (None, _) if w.speed_rpm.is_empty() => "too few samples in the window".to_string(),
                 (None, _) => "single rotor".to_string(),
             }
