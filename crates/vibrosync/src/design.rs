@@ -557,7 +557,7 @@ pub fn nearest_change_along(model: &Model, path: &str) -> crate::error::Result<B
     let mut best: Option<(f64, String)> = None;
     let ups = up.values.iter().skip(1);
     let downs = down.values.iter().rev().skip(1);
-    for (k, (u, d)) in ups.zip(downs).enumerate() {
+    for (u, d) in ups.zip(downs) {
         for p in [u, d] {
             if p.status.starts_with("invalid") {
                 continue;
@@ -575,7 +575,6 @@ pub fn nearest_change_along(model: &Model, path: &str) -> crate::error::Result<B
             }
         }
         if best.is_some() {
-            let _ = k;
             break;
         }
     }

@@ -157,9 +157,11 @@ impl Layout {
 pub struct Workspace {
     /// b_i and M_b^-1 b_i in four compact body coordinates, per rotor (machines of more than
     /// 8 rotors; smaller ones use stack arrays).
-    bw4: Vec<[[f64; 4]; 2]>,
+    b4: Vec<[f64; 4]>,
+    w4: Vec<[f64; 4]>,
     /// The same in six.
-    bw6: Vec<[[f64; NDOF]; 2]>,
+    b6: Vec<[f64; NDOF]>,
+    w6: Vec<[f64; NDOF]>,
     /// Rotor right-hand sides, then the rotor accelerations (N).
     r: Vec<f64>,
     /// Schur complement S = diag J_0 - B^T W, then its Cholesky factor (N x N).
@@ -247,13 +249,8 @@ impl<'m> Dynamics<'m> {
         let six = body.has(crate::model::Dof::Z) || body.has(crate::model::Dof::Rz);
         let full_mass = machine.body_mass_matrix();
         let body_mass = machine.active(&full_mass);
-        let compact = |full: usize| -> usize {
-            if six {
-                full
-            } else {
-                [0, 1, usize::MAX, 2, 3, usize::MAX][full]
-            }
-        };
+        // Active DOFs are never z or rz when `six` is false, so the index exists.
+        let compact = |full: usize| compact_index(six, full).unwrap_or(usize::MAX);
         let embed = |m: &Mat6| -> Mat6 {
             let mut out = [[0.0; NDOF]; NDOF];
             for &dr in &layout.dof_index {
@@ -357,8 +354,10 @@ impl<'m> Dynamics<'m> {
         let nr = self.layout.nr;
         let nm = self.model.machine().motors().len();
         Workspace {
-            bw4: vec![[[0.0; 4]; 2]; if nr > 8 { nr } else { 0 }],
-            bw6: vec![[[0.0; NDOF]; 2]; if nr > 8 { nr } else { 0 }],
+            b4: vec![[0.0; 4]; if nr > 8 { nr } else { 0 }],
+            w4: vec![[0.0; 4]; if nr > 8 { nr } else { 0 }],
+            b6: vec![[0.0; NDOF]; if nr > 8 { nr } else { 0 }],
+            w6: vec![[0.0; NDOF]; if nr > 8 { nr } else { 0 }],
             r: vec![0.0; nr],
             s: vec![0.0; nr * nr],
             torque: vec![0.0; nm],
@@ -451,14 +450,12 @@ impl<'m> Dynamics<'m> {
         let (support_power, shaft_power) = match (self.six, self.layout.nr) {
             (false, 1..=8) => self.mechanics_n::<4>(y, dy, &ws.torque),
             (true, 1..=8) => self.mechanics_n::<NDOF>(y, dy, &ws.torque),
-            (false, _) => {
-                let (b, w) = split_bw(&mut ws.bw4);
-                self.mechanics::<4>(y, dy, &ws.torque, b, w, &mut ws.r, &mut ws.s)
-            }
-            (true, _) => {
-                let (b, w) = split_bw(&mut ws.bw6);
-                self.mechanics::<NDOF>(y, dy, &ws.torque, b, w, &mut ws.r, &mut ws.s)
-            }
+            (false, _) => self.mechanics::<4>(
+                y, dy, &ws.torque, &mut ws.b4, &mut ws.w4, &mut ws.r, &mut ws.s,
+            ),
+            (true, _) => self.mechanics::<NDOF>(
+                y, dy, &ws.torque, &mut ws.b6, &mut ws.w6, &mut ws.r, &mut ws.s,
+            ),
         };
         let l = &self.layout;
         if l.with_energy {
@@ -761,13 +758,14 @@ fn coupling_full(rc: &RotorConst, phi: f64) -> ([f64; NDOF], f64, f64) {
     )
 }
 
-/// The workspace's (b_i, W_i) pairs as two slices of equal length (scratch of
-/// [`Dynamics::mechanics`]).
-fn split_bw<const D: usize>(bw: &mut [[[f64; D]; 2]]) -> (&mut [[f64; D]], &mut [[f64; D]]) {
-    let flat = bw.as_flattened_mut();
-    // Even entries b_i, odd W_i would interleave; keep them as two halves instead.
-    let n = flat.len() / 2;
-    flat.split_at_mut(n)
+/// Index of full coordinate `full` (x, y, z, psi, theta, rz) among the compact coordinates:
+/// itself with all six, else its place in (x, y, psi, theta) (`None` for z and rz).
+fn compact_index(six: bool, full: usize) -> Option<usize> {
+    if six {
+        Some(full)
+    } else {
+        [Some(0), Some(1), None, Some(2), Some(3), None][full]
+    }
 }
 
 /// The full coordinates kept in D compact ones.
@@ -885,7 +883,7 @@ pub fn cholesky_solve(a: &mut [f64], f: &mut [f64], n: usize) {
 fn embedded_inverse(layout: &Layout, body_mass: &[f64], six: bool) -> Mat6 {
     let nb = layout.nb;
     let inv = spd_inverse(body_mass, nb);
-    let compact = |full: usize| if six { full } else { [0, 1, 9, 2, 3, 9][full] };
+    let compact = |full: usize| compact_index(six, full).unwrap_or(usize::MAX);
     let mut minv = [[0.0; NDOF]; NDOF];
     for (r, &ir) in layout.dof_index.iter().enumerate() {
         for (c, &ic) in layout.dof_index.iter().enumerate() {

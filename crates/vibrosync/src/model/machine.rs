@@ -165,6 +165,18 @@ impl Body {
         }
     }
 
+    /// A 6 x 6 matrix restricted to the active DOFs, row-major n_b x n_b.
+    pub fn active(&self, m: &Mat6) -> Vec<f64> {
+        let nb = self.dofs.len();
+        let mut a = vec![0.0; nb * nb];
+        for (r, dr) in self.dofs.iter().enumerate() {
+            for (c, dc) in self.dofs.iter().enumerate() {
+                a[r * nb + c] = m[dr.index()][dc.index()];
+            }
+        }
+        a
+    }
+
     /// Whether a degree of freedom is active.
     pub fn has(&self, d: Dof) -> bool {
         self.dofs.contains(&d)
@@ -361,15 +373,7 @@ impl Machine {
 
     /// A 6 x 6 matrix restricted to the active DOFs, row-major n_b x n_b.
     pub fn active(&self, m: &Mat6) -> Vec<f64> {
-        let d = &self.body.dofs;
-        let nb = d.len();
-        let mut a = vec![0.0; nb * nb];
-        for (r, dr) in d.iter().enumerate() {
-            for (c, dc) in d.iter().enumerate() {
-                a[r * nb + c] = m[dr.index()][dc.index()];
-            }
-        }
-        a
+        self.body.active(m)
     }
 
     /// The undamped natural modes of the supported body on its active DOFs (K v = omega^2 M_b v,

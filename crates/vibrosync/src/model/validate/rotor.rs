@@ -238,16 +238,7 @@ pub(super) fn body_with_rotors(c: &mut Checker, spec: &Spec, body: &mut Body, ro
     }
     let machine_mass = crate::model::Machine::mass_matrix_of(body, rotors);
     let nb = body.dofs.len();
-    let active = |m: &crate::model::Mat6| -> Vec<f64> {
-        let mut a = vec![0.0; nb * nb];
-        for (r, dr) in body.dofs.iter().enumerate() {
-            for (cc, dc) in body.dofs.iter().enumerate() {
-                a[r * nb + cc] = m[dr.index()][dc.index()];
-            }
-        }
-        a
-    };
-    if crate::linalg::cholesky(&active(&machine_mass), nb, 1e-12).is_none() {
+    if crate::linalg::cholesky(&body.active(&machine_mass), nb, 1e-12).is_none() {
         c.err(
             "body.inertia",
             format!(
@@ -259,7 +250,7 @@ pub(super) fn body_with_rotors(c: &mut Checker, spec: &Spec, body: &mut Body, ro
         return;
     }
     if body.has_supports() {
-        let k = active(&body.stiffness_matrix());
+        let k = body.active(&body.stiffness_matrix());
         if crate::linalg::cholesky(&k, nb, 1e-12).is_none() {
             let (values, vectors) = crate::linalg::symmetric_eigen(&k, nb);
             // The softest direction, described by its largest components.
