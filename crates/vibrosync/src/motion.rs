@@ -96,16 +96,28 @@ pub fn from_covariance(cov: &[[f64; 3]; 3]) -> PointMotion {
     // Ascending eigenvalues: the major axis is the last.
     let axis = |c: usize| [vectors[c], vectors[3 + c], vectors[6 + c]];
     let semi = |v: f64| (2.0 * v.max(0.0)).sqrt();
-    let semi_axes_m = [semi(values[2]), semi(values[1]), semi(values[0])];
-    let mut major_axis = axis(2);
-    let first = major_axis
-        .iter()
-        .copied()
-        .find(|v| v.abs() > 1e-12)
-        .unwrap_or(1.0);
+    classify(
+        [semi(values[2]), semi(values[1]), semi(values[0])],
+        axis(2),
+        axis(0),
+    )
+}
+
+/// A unit vector with the sign convention of [`PointMotion::major_axis`] and
+/// [`PointMotion::normal`]: its first component of magnitude above 1e-12 is positive.
+fn signed(v: [f64; 3]) -> [f64; 3] {
+    let first = v.iter().copied().find(|c| c.abs() > 1e-12).unwrap_or(1.0);
     if first < 0.0 {
-        major_axis = major_axis.map(|v| -v);
+        v.map(|c| -c)
+    } else {
+        v
     }
+}
+
+/// The path from its semi-axes (a >= b >= c), major axis and normal.
+fn classify(semi_axes_m: [f64; 3], major: [f64; 3], normal: [f64; 3]) -> PointMotion {
+    let major_axis = signed(major);
+    let normal = signed(normal);
     let mut direction_deg = major_axis[1].atan2(major_axis[0]).to_degrees();
     if direction_deg <= -90.0 {
         direction_deg += 180.0;
@@ -122,7 +134,6 @@ pub fn from_covariance(cov: &[[f64; 3]; 3]) -> PointMotion {
     } else {
         MotionClass::Elliptic
     };
-    let normal = axis(0);
     let tilt_deg = if class == MotionClass::StraightLine {
         major_axis[2].abs().min(1.0).asin().to_degrees()
     } else {
@@ -140,14 +151,63 @@ pub fn from_covariance(cov: &[[f64; 3]; 3]) -> PointMotion {
 
 /// The path of a point moving harmonically, u(t) = Re(U e^{i w t}), from its complex amplitude
 /// U = (re, im) per axis: covariance Re(U U^H) / 2.
+///
+/// With a = Re U and b = Im U the covariance (a a^T + b b^T) / 2 has rank two, and its nonzero
+/// eigenpairs lie in span{a, b}: v = x a + y b with (x, y) an eigenvector of half the Gram
+/// matrix [[a.a, a.b], [a.b, b.b]], eigenvalues (a.a + b.b +- sqrt((a.a - b.b)^2 + 4 (a.b)^2)) / 4,
+/// and the normal is a x b. That closed form is used; a path with |a x b| at round-off of
+/// |a|^2 + |b|^2 (a line, or at rest) goes to [`from_covariance`], whose eigenvectors span the
+/// degenerate directions.
 pub fn from_harmonic(u: &[(f64, f64); 3]) -> PointMotion {
-    let mut cov = [[0.0; 3]; 3];
-    for r in 0..3 {
-        for c in 0..3 {
-            cov[r][c] = 0.5 * (u[r].0 * u[c].0 + u[r].1 * u[c].1);
+    let a = [u[0].0, u[1].0, u[2].0];
+    let b = [u[0].1, u[1].1, u[2].1];
+    let dot = |x: &[f64; 3], y: &[f64; 3]| x[0] * y[0] + x[1] * y[1] + x[2] * y[2];
+    let (g11, g12, g22) = (dot(&a, &a), dot(&a, &b), dot(&b, &b));
+    let n = [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ];
+    let nn = dot(&n, &n).sqrt();
+    let scale = g11 + g22;
+    if !(scale.is_finite() && scale > 0.0 && nn > 1e-6 * scale) {
+        let mut cov = [[0.0; 3]; 3];
+        for r in 0..3 {
+            for c in 0..3 {
+                cov[r][c] = 0.5 * (u[r].0 * u[c].0 + u[r].1 * u[c].1);
+            }
+        }
+        return from_covariance(&cov);
+    }
+    let root = ((g11 - g22) * (g11 - g22) + 4.0 * g12 * g12).sqrt();
+    let (l1, l2) = (0.25 * (scale + root), 0.25 * (scale - root));
+    // Eigenvector of the Gram matrix for 2 l1: the better conditioned of its two forms.
+    let (x, y) = if g11 >= g22 {
+        (2.0 * l1 - g22, g12)
+    } else {
+        (g12, 2.0 * l1 - g11)
+    };
+    let mut v = [
+        x * a[0] + y * b[0],
+        x * a[1] + y * b[1],
+        x * a[2] + y * b[2],
+    ];
+    let mut vn = dot(&v, &v).sqrt();
+    if vn <= 1e-9 * scale {
+        // A circle: every direction in its plane is a major axis; a, the position at t = 0.
+        v = a;
+        vn = g11.sqrt();
+        if vn <= 0.0 {
+            v = b;
+            vn = g22.sqrt();
         }
     }
-    from_covariance(&cov)
+    let semi = |l: f64| (2.0 * l.max(0.0)).sqrt();
+    classify(
+        [semi(l1), semi(l2), 0.0],
+        v.map(|c| c / vn),
+        n.map(|c| c / nn),
+    )
 }
 
 /// The path of a point from samples of its displacement (one or more whole revolutions).
@@ -272,5 +332,71 @@ mod tests {
             assert!((a.semi_axes_m[k] - b.semi_axes_m[k]).abs() < 1e-12);
         }
         assert!((a.direction_deg - b.direction_deg).abs() < 1e-6);
+    }
+
+    /// The closed form of [`from_harmonic`] against the covariance eigen-decomposition it
+    /// replaces, on ellipses of every shape and orientation (a seeded generator), circles and
+    /// lines: the same semi-axes, class, direction, tilt and axes.
+    #[test]
+    fn the_closed_form_ellipse_equals_the_covariance_eigen_decomposition() {
+        let mut state = 0x1234_5678_u64;
+        let mut rnd = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let mut cases: Vec<[(f64, f64); 3]> = (0..300)
+            .map(|k| {
+                let z = if k % 3 == 0 { 0.0 } else { 1.0 };
+                [(rnd(), rnd()), (rnd(), rnd()), (z * rnd(), z * rnd())]
+            })
+            .collect();
+        cases.push([(1.0, 0.0), (0.0, 1.0), (0.0, 0.0)]); // circle
+        cases.push([(0.0, 1.0), (-1.0, 0.0), (0.0, 0.0)]); // circle, other sense
+        cases.push([(1.0, 2.0), (0.5, 1.0), (0.0, 0.0)]); // line
+        cases.push([(0.0, 0.0); 3]); // at rest
+        for u in cases {
+            let mut cov = [[0.0; 3]; 3];
+            for r in 0..3 {
+                for c in 0..3 {
+                    cov[r][c] = 0.5 * (u[r].0 * u[c].0 + u[r].1 * u[c].1);
+                }
+            }
+            let (h, e) = (from_harmonic(&u), from_covariance(&cov));
+            assert_eq!(h.class, e.class, "{u:?}");
+            for k in 0..2 {
+                assert!(
+                    (h.semi_axes_m[k] - e.semi_axes_m[k]).abs() < 1e-9,
+                    "{u:?} {h:?} {e:?}"
+                );
+            }
+            // The third is 0 (a harmonic path is planar); the eigen-decomposition gives the
+            // square root of its round-off, about 1e-8 of the major axis.
+            assert!(h.semi_axes_m[2] == 0.0 || e.class == MotionClass::Still);
+            assert!(e.semi_axes_m[2] < 1e-7 * e.semi_axes_m[0].max(1e-300));
+            assert!((h.tilt_deg - e.tilt_deg).abs() < 1e-6, "{u:?}");
+            let ratio = e.semi_axes_m[1] / e.semi_axes_m[0].max(1e-300);
+            if e.class != MotionClass::Still && ratio < 0.999 {
+                // The major axis is defined (not a circle): the same direction and vector.
+                let dd = (h.direction_deg - e.direction_deg).rem_euclid(180.0);
+                assert!(dd.min(180.0 - dd) < 1e-6, "{u:?}: {h:?} {e:?}");
+                for k in 0..3 {
+                    assert!(
+                        (h.major_axis[k] - e.major_axis[k]).abs() < 1e-6,
+                        "{u:?} {h:?} {e:?}"
+                    );
+                }
+            }
+            if e.semi_axes_m[1] > 1e-6 * e.semi_axes_m[0] {
+                // A planar path: the same normal, sign convention included.
+                for k in 0..3 {
+                    assert!(
+                        (h.normal[k] - e.normal[k]).abs() < 1e-6,
+                        "{u:?}: {h:?} {e:?}"
+                    );
+                }
+            }
+        }
     }
 }

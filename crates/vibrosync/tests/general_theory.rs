@@ -1,6 +1,8 @@
 //! The general averaged theory (docs/theory.md §14) against the paper's theory, the
 //! simulator, textbook results and its own symmetries.
 
+mod common;
+use common::Lcg;
 use vibrosync::motion::MotionClass;
 use vibrosync::theory::general::{analyze_general, residuals, GeneralOptions};
 use vibrosync::theory::{self, Options};
@@ -309,4 +311,82 @@ fn three_exciters_steady_states_solve_the_averaged_equations_deterministically()
         );
         assert_eq!(s.eigenvalues.len(), 5);
     }
+}
+
+/// The two-rotor speed search with its default grid (16 uniform speeds and 16 clustered in slip
+/// below each no-load speed) finds exactly the steady states that a dense grid of 2000 uniform
+/// speeds finds: on the paper's rig over a grid of eta and r_psi, and on seeded random planar
+/// machines (positions, directions, masses, springs, motors' voltages) — each both in the
+/// default operating range (above 1.2 times the highest natural frequency) and from 1 % of the
+/// no-load speed, through the body's resonances.
+#[test]
+fn the_default_speed_search_finds_every_state_of_a_dense_one() {
+    let mut rng = Lcg(77);
+    let mut machines: Vec<(String, vibrosync::Model)> = vec![];
+    for eta in [0.5, 0.8, 1.0] {
+        for r_psi in [0.3, 0.6, 0.9, 1.1, 1.4] {
+            machines.push((format!("paper eta {eta} r_psi {r_psi}"), paper(eta, r_psi)));
+        }
+    }
+    for k in 0..24 {
+        let mut t = String::from(
+            "name = \"random\"\nduration = 5.0\n\n[body]\nmass = 300.0\ndofs = [\"x\", \"y\", \"rz\"]\n[body.inertia]\nrz = 40.0\n\n",
+        );
+        for (x, y) in [(0.5, 0.3), (-0.5, 0.3), (-0.5, -0.3), (0.5, -0.3)] {
+            let kv = 40e3 * (1.0 + 0.5 * rng.next());
+            t.push_str(&format!(
+                "[[support]]\nposition = [{x}, {y}, 0.0]\nstiffness = [{kv}, {}, 0.0]\ndamping = [{}, {}, 0.0]\n\n",
+                kv * (1.0 + 0.3 * rng.next()),
+                150.0 * (1.0 + 0.8 * rng.next()),
+                150.0 * (1.0 + 0.8 * rng.next()),
+            ));
+        }
+        for i in 0..2 {
+            t.push_str(&format!(
+                "[[rotor]]\nmass = {}\nradius = 0.042\nposition = [{}, {}, 0.0]\ndirection = {}\ninertia = 0.005\nshaft_damping = 0.003473\nmotor = \"m{i}\"\n\n",
+                6.0 + 3.0 * rng.next(),
+                0.5 * rng.next(),
+                0.4 * rng.next(),
+                if rng.next() < 0.0 { -1 } else { 1 },
+            ));
+            let volts = 198.0 * (1.0 + 0.05 * rng.next());
+            t.push_str(&motor_toml(&format!("m{i}")).replace("198.0", &format!("{volts}")));
+        }
+        machines.push((format!("random {k}"), model_of(&t)));
+    }
+    let mut compared = 0;
+    for (what, m) in &machines {
+        for min_speed_ratio in [1.2, 0.0] {
+            let opts = GeneralOptions {
+                min_speed_ratio,
+                ..GeneralOptions::default()
+            };
+            let dense = GeneralOptions {
+                grid_points: 2000,
+                ..opts
+            };
+            let found = |o: &GeneralOptions| -> Vec<(f64, f64)> {
+                analyze_general(m, o).unwrap().configurations[0]
+                    .steady_states
+                    .iter()
+                    .map(|s| (s.omega, s.phases_deg[0]))
+                    .collect()
+            };
+            let (a, b) = (found(&opts), found(&dense));
+            assert_eq!(
+                a.len(),
+                b.len(),
+                "{what}, min_speed_ratio {min_speed_ratio}: {a:?} against the dense {b:?}"
+            );
+            for ((w0, p0), (w1, p1)) in a.iter().zip(&b) {
+                assert!(
+                    rel(*w0, *w1) < 1e-9 && wrap_pm180(p0 - p1).abs() < 1e-6,
+                    "{what}: {a:?} against the dense {b:?}"
+                );
+            }
+            compared += a.len();
+        }
+    }
+    println!("{compared} steady states found alike by both searches");
+    assert!(compared > 60, "only {compared} steady states compared");
 }

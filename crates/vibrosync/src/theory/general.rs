@@ -53,6 +53,10 @@ impl Cx {
     fn conj(self) -> Cx {
         Cx(self.0, -self.1)
     }
+    fn recip(self) -> Cx {
+        let d = 1.0 / (self.0 * self.0 + self.1 * self.1);
+        Cx(self.0 * d, -self.1 * d)
+    }
     fn div(self, o: Cx) -> Cx {
         let d = o.0 * o.0 + o.1 * o.1;
         Cx(
@@ -67,6 +71,10 @@ impl Cx {
     /// arg z, rad.
     pub fn arg(self) -> f64 {
         self.1.atan2(self.0)
+    }
+    /// |z|^2.
+    fn norm2(self) -> f64 {
+        self.0 * self.0 + self.1 * self.1
     }
     fn l1(self) -> f64 {
         self.0.abs() + self.1.abs()
@@ -103,7 +111,7 @@ impl Default for GeneralOptions {
     fn default() -> Self {
         GeneralOptions {
             min_speed_ratio: 1.2,
-            grid_points: 32,
+            grid_points: 16,
             weak_averaging_ratio: 2.0,
             max_starts: 4096,
             omega_starts: 4,
@@ -295,6 +303,12 @@ struct Prep {
     tf: Vec<f64>,
     motor: Vec<usize>,
     params: Vec<MotorParams>,
+    /// Undamped natural frequencies of the supported body, rad/s, ascending (K phi = w^2 M_b phi
+    /// on the active DOFs, as [`crate::model::Machine::modes`]).
+    modes: Vec<f64>,
+    /// Two rotors whose motors have equal parameters (the same torque curve: one evaluation
+    /// serves both).
+    same_motors: bool,
 }
 
 /// Complex LU with partial pivoting of the leading n x n block; false when singular.
@@ -417,9 +431,16 @@ impl Prep {
                 w
             })
             .collect();
+        let (kf, mf): (Vec<f64>, Vec<f64>) = (0..nb * nb)
+            .map(|e| (k[e / nb][e % nb], m[e / nb][e % nb]))
+            .unzip();
+        let modes = crate::linalg::generalized_eigen(&kf, &mf, nb)
+            .map(|(values, _)| values.iter().map(|v| v.max(0.0).sqrt()).collect())
+            .unwrap_or_default();
         Prep {
             nb,
             n: rotors.len(),
+            modes,
             dofs,
             k,
             m,
@@ -431,6 +452,8 @@ impl Prep {
             tf: rotors.iter().map(|r| r.friction(f64::INFINITY)).collect(),
             motor: rotors.iter().map(|r| r.motor).collect(),
             params: mach.motors().iter().map(|m| m.params).collect(),
+            same_motors: rotors.len() == 2
+                && mach.motors()[rotors[0].motor].params == mach.motors()[rotors[1].motor].params,
         }
     }
 
@@ -457,25 +480,129 @@ impl Prep {
     /// to [`Prep::coupling_nb`] with the number of active DOFs as a constant (the same
     /// operations in the same order, unrolled).
     fn coupling(&self, omega: f64, g: &mut [Cx]) -> bool {
+        macro_rules! by_rotors {
+            ($nb:literal) => {
+                match self.n {
+                    1 => self.coupling_nb::<$nb, 1>(omega, g),
+                    2 => self.coupling_nb::<$nb, 2>(omega, g),
+                    3 => self.coupling_nb::<$nb, 3>(omega, g),
+                    4 => self.coupling_nb::<$nb, 4>(omega, g),
+                    _ => self.coupling_lu(omega, g),
+                }
+            };
+        }
         match self.nb {
-            1 => self.coupling_nb::<1>(omega, g),
-            2 => self.coupling_nb::<2>(omega, g),
-            3 => self.coupling_nb::<3>(omega, g),
-            4 => self.coupling_nb::<4>(omega, g),
-            5 => self.coupling_nb::<5>(omega, g),
-            _ => self.coupling_nb::<MAXB>(omega, g),
+            1 => by_rotors!(1),
+            2 => by_rotors!(2),
+            3 => by_rotors!(3),
+            4 => by_rotors!(4),
+            5 => by_rotors!(5),
+            _ => by_rotors!(6),
         }
     }
 
-    /// [`Prep::coupling`] for `NB` = `self.nb` active DOFs.
-    fn coupling_nb<const NB: usize>(&self, omega: f64, g: &mut [Cx]) -> bool {
-        debug_assert_eq!(NB, self.nb);
+    /// [`Prep::coupling`] for `NB` = `self.nb` active DOFs and `NR` = `self.n` rotors (both
+    /// constants, so that every loop unrolls; more than 4 rotors take [`Prep::coupling_lu`]).
+    ///
+    /// D is complex symmetric (K, M_b and C are), so it is factored as D = L Diag(d) L^T
+    /// without pivoting, and G_ik = w_i^H D^-1 w_k = (L^-1 conj w_i)^T Diag(d)^-1 (L^-1 w_k):
+    /// half the factorization work of an LU and one division per column. Gaussian elimination
+    /// without pivoting is stable for a complex symmetric matrix whose real part is definite
+    /// (K - omega^2 M_b above the highest natural frequency, the operating range); elsewhere a
+    /// pivot that fails the threshold test |d_j| >= 0.1 max_r |D_rj| (the growth bound of
+    /// threshold pivoting) hands the point to the pivoted LU of [`Prep::coupling_lu`].
+    fn coupling_nb<const NB: usize, const NR: usize>(&self, omega: f64, g: &mut [Cx]) -> bool {
+        debug_assert_eq!((NB, NR), (self.nb, self.n));
+        // Loops over constant ranges (triangles by conditions), and the rotors' force
+        // directions and the result as fixed-size arrays: the compiler unrolls everything.
+        let (Some(w), Some(g)) = (self.w.get(..NR), g.get_mut(..NR * NR)) else {
+            return self.coupling_lu(omega, g);
+        };
+        let w2 = omega * omega;
+        let mut a = [[Cx::ZERO; NB]; NB];
+        for r in 0..NB {
+            for q in 0..NB {
+                if q <= r {
+                    a[r][q] = Cx(self.k[r][q] - w2 * self.m[r][q], omega * self.c[r][q]);
+                }
+            }
+        }
+        let mut inv = [Cx::ZERO; NB];
+        for j in 0..NB {
+            let d = a[j][j];
+            let dl = d.l1();
+            let mut colmax = 0.0f64;
+            for r in 0..NB {
+                if r > j {
+                    colmax = colmax.max(a[r][j].l1());
+                }
+            }
+            if !(dl.is_finite() && dl > 0.0 && dl >= 0.1 * colmax) {
+                return self.coupling_lu(omega, g);
+            }
+            let dinv = d.recip();
+            inv[j] = dinv;
+            for r in 0..NB {
+                if r > j {
+                    let l = a[r][j].mul(dinv);
+                    for q in 0..NB {
+                        if q > j && q <= r {
+                            a[r][q] = a[r][q].sub(l.mul(a[q][j]));
+                        }
+                    }
+                }
+            }
+            for r in 0..NB {
+                if r > j {
+                    a[r][j] = a[r][j].mul(dinv);
+                }
+            }
+        }
+        // y_k = Diag(d)^-1 L^-1 w_k (the diagonal folded in at the end) and z_k = L^-1 conj w_k,
+        // all 2N forward substitutions advanced together row by row (independent chains the
+        // processor overlaps).
+        let mut y = [[Cx::ZERO; NR]; NB];
+        let mut z = [[Cx::ZERO; NR]; NB];
+        for r in 0..NB {
+            for k in 0..NR {
+                let mut sy = w[k][r];
+                let mut sz = sy.conj();
+                for q in 0..NB {
+                    if q < r {
+                        sy = sy.sub(a[r][q].mul(y[q][k]));
+                        sz = sz.sub(a[r][q].mul(z[q][k]));
+                    }
+                }
+                y[r][k] = sy;
+                z[r][k] = sz;
+            }
+        }
+        for r in 0..NB {
+            for k in 0..NR {
+                y[r][k] = y[r][k].mul(inv[r]);
+            }
+        }
+        for i in 0..NR {
+            for k in 0..NR {
+                let mut s = Cx::ZERO;
+                for j in 0..NB {
+                    s = s.add(z[j][i].mul(y[j][k]));
+                }
+                g[i * NR + k] = s;
+            }
+        }
+        true
+    }
+
+    /// [`Prep::coupling`] by the pivoted LU of D (any speed, any number of rotors).
+    fn coupling_lu(&self, omega: f64, g: &mut [Cx]) -> bool {
         let mut a = [[Cx::ZERO; MAXB]; MAXB];
         let mut piv = [0usize; MAXB];
-        if !self.factor(omega, NB, &mut a, &mut piv) {
+        let nb = self.nb;
+        if !self.factor(omega, nb, &mut a, &mut piv) {
             return false;
         }
-        let (n, nb) = (self.n, NB);
+        let n = self.n;
         for k in 0..n {
             let mut x = self.w[k];
             lu_solve(&a, &piv, nb, &mut x);
@@ -565,8 +692,17 @@ impl Prep {
     }
 }
 
-/// Brent's root finder on [a, b] with f(a) f(b) < 0, to a few ulps of the root.
+/// Relative tolerance of the speed roots: 1e-13, four orders below the 1e-9 relative at which
+/// two steady states count as one and at which the general theory is held to the paper's, and
+/// about 450 ulps above round-off, where Brent's method spends its last steps.
+const BRENT_RTOL: f64 = 1e-13;
+
+/// Brent's root finder on [a, b] with f(a) f(b) < 0, to [`BRENT_RTOL`] of the root or |f| at
+/// 1e-14 of its larger value at the ends.
 fn brent(mut f: impl FnMut(f64) -> f64, mut a: f64, mut b: f64, mut fa: f64, mut fb: f64) -> f64 {
+    // Also converged when |f| is at the round-off of the bracket's values (1e-14 of the larger):
+    // the root is then as accurate as f allows, and the last confirming step is saved.
+    let f_tol = 1e-14 * fa.abs().max(fb.abs());
     let mut c = b;
     let mut fc = fb;
     let (mut d, mut e) = (b - a, b - a);
@@ -585,9 +721,9 @@ fn brent(mut f: impl FnMut(f64) -> f64, mut a: f64, mut b: f64, mut fa: f64, mut
             fb = fc;
             fc = fa;
         }
-        let tol = 2.0 * f64::EPSILON * b.abs();
+        let tol = BRENT_RTOL * b.abs();
         let xm = 0.5 * (c - b);
-        if xm.abs() <= tol || fb == 0.0 {
+        if xm.abs() <= tol || fb.abs() <= f_tol {
             return b;
         }
         if e.abs() >= tol && fa.abs() > fb.abs() {
@@ -627,24 +763,43 @@ fn brent(mut f: impl FnMut(f64) -> f64, mut a: f64, mut b: f64, mut fa: f64, mut
     b
 }
 
-/// The speed grid: `n` uniform points on [lo, hi] plus max(n/4, 16) points clustered
-/// geometrically in slip (1e-6 to 0.25) below each no-load speed inside the range.
-fn speed_grid(lo: f64, hi: f64, n: usize, no_load: &[f64]) -> Vec<f64> {
+/// The speed grid: `n` uniform points on [lo, hi]; max(n/4, 16) points clustered geometrically
+/// in slip (1e-6 to 0.25) below each no-load speed inside the range, where the motor's torque
+/// curve is steep; and 16 points clustered geometrically in relative distance (1e-4 to 0.25)
+/// on both sides of each natural frequency of the body inside the range (only when the range
+/// reaches down to the body's modes, `min_speed_ratio` < 1), where the receptance peaks.
+fn speed_grid(lo: f64, hi: f64, n: usize, no_load: &[f64], modes: &[f64]) -> Vec<f64> {
     let n = n.max(8);
     let mut g: Vec<f64> = (0..n)
         .map(|k| lo + (hi - lo) * k as f64 / (n - 1) as f64)
         .collect();
     let nc = (n / 4).max(16);
-    for &w0 in no_load {
-        for j in 0..nc {
-            let s = 1e-6 * (0.25f64 / 1e-6).powf(j as f64 / (nc - 1) as f64);
+    // The slip ratio of successive clustered points, (0.25 / 1e-6)^(1 / (nc - 1)).
+    let ratio = (0.25f64 / 1e-6).powf(1.0 / (nc - 1) as f64);
+    for (k, &w0) in no_load.iter().enumerate() {
+        if no_load[..k].contains(&w0) {
+            continue; // equal motors: their points are there already
+        }
+        let mut s = 1e-6;
+        for _ in 0..nc {
             let w = w0 * (1.0 - s);
             if w > lo && w < hi {
                 g.push(w);
             }
+            s *= ratio;
         }
     }
-    g.sort_by(f64::total_cmp);
+    for &wr in modes.iter().filter(|&&w| w > lo && w < hi) {
+        for j in 0..8 {
+            let d = 1e-4 * (0.25f64 / 1e-4).powf(j as f64 / 7.0);
+            for w in [wr * (1.0 - d), wr * (1.0 + d)] {
+                if w > lo && w < hi {
+                    g.push(w);
+                }
+            }
+        }
+    }
+    g.sort_unstable_by(f64::total_cmp);
     g.dedup();
     g
 }
@@ -657,8 +812,12 @@ fn speed_grid(lo: f64, hi: f64, n: usize, no_load: &[f64]) -> Vec<f64> {
 /// Im G_21 u + Re G_21 v = -T_R,2 / c        (determinant Im(G_12 G_21))
 /// ```
 ///
-/// and a steady state is a root of F(omega) = u^2 + v^2 - 1 with Delta = atan2(v, u). F is
-/// defined at every speed (no branches) and smooth; where the determinant vanishes (an
+/// and a steady state is a root of F(omega) = sqrt(u^2 + v^2) - 1 with Delta = atan2(v, u). F
+/// is defined at every speed (no branches) and smooth near its roots (where |(u, v)| = 1); it
+/// has the roots, signs and extrema of u^2 + v^2 - 1, but, (u, v) being nearly linear in omega
+/// over a dip (the residual torques are), it is nearly linear on either side of the dip's
+/// minimum, where the square is a parabola: Brent's interpolation then converges in a few
+/// steps instead of bisecting down from the minimum. Where the determinant vanishes (an
 /// undamped body: G_21 = conj G_12) the phase terms cancel from R_1 + R_2 and `degenerate`
 /// is set.
 ///
@@ -720,18 +879,31 @@ fn node2_with(p: &Prep, on: &[bool], omega: f64, need_degenerate: bool) -> Node 
         return bad;
     }
     let c = p.cik(omega, 0, 1);
+    let w4 = 0.5 * omega.powi(4);
+    // T_e of both motors: one evaluation when their parameters are equal.
+    let t0 = p.params[p.motor[0]].steady_torque(omega);
+    let t1 = if p.same_motors {
+        t0
+    } else {
+        p.params[p.motor[1]].steady_torque(omega)
+    };
+    let te = [t0, t1];
     let tr = |i: usize| {
-        p.torque(on, i, omega) - p.f[i] * omega - p.tf[i] + p.cik(omega, i, i) * g[i * 2 + i].1
+        let te = if on[p.motor[i]] { te[i] } else { 0.0 };
+        te - p.f[i] * omega - p.tf[i] + w4 * p.mr[i] * p.mr[i] * g[i * 2 + i].1
     };
     let (tr1, tr2) = (tr(0), tr(1));
     let (g12, g21) = (g[1], g[2]);
     let det = g12.mul(g21).1;
-    let (b1, b2) = (-tr1 / c, -tr2 / c);
-    let u = (b1 * g21.0 + g12.0 * b2) / det;
-    let v = (g12.1 * b2 - g21.1 * b1) / det;
-    let f = u * u + v * v - 1.0;
+    // (u, v) = -(1 / (c det)) [[Re G_21, Re G_12], [-Im G_21, Im G_12]] (T_R,1, T_R,2).
+    let q = -1.0 / (c * det);
+    let u = (tr1 * g21.0 + g12.0 * tr2) * q;
+    let v = (g12.1 * tr2 - g21.1 * tr1) * q;
+    // F = |(u, v)| - 1 (see [`Node`]).
+    let f = (u * u + v * v).sqrt() - 1.0;
+    // |det| <= 1e-12 |G_12| |G_21|, squared (no square roots).
     let degenerate = (need_degenerate || !f.is_finite())
-        && (det.is_nan() || det.abs() <= 1e-12 * g12.abs() * g21.abs());
+        && (det.is_nan() || det * det <= 1e-24 * g12.norm2() * g21.norm2());
     if c == 0.0 || (!degenerate && !f.is_finite()) {
         return bad;
     }
@@ -1365,10 +1537,11 @@ pub struct GeneralMachine<'a> {
 impl<'a> GeneralMachine<'a> {
     /// Prepares `model` (its body modes are computed here, once).
     pub fn new(model: &'a Model) -> GeneralMachine<'a> {
+        let prep = Prep::new(model);
         GeneralMachine {
             model,
-            prep: Prep::new(model),
-            highest_mode: highest_mode(model),
+            highest_mode: prep.modes.iter().copied().fold(0.0, f64::max),
+            prep,
         }
     }
 
@@ -1392,15 +1565,6 @@ pub fn general_configuration(
     opts: &GeneralOptions,
 ) -> GeneralConfiguration {
     GeneralMachine::new(model).configuration(on, opts)
-}
-
-fn highest_mode(model: &Model) -> f64 {
-    model
-        .machine()
-        .modes()
-        .iter()
-        .map(|m| m.frequency_hz * 2.0 * PI)
-        .fold(0.0, f64::max)
 }
 
 fn configuration_with(
@@ -1459,7 +1623,7 @@ fn configuration_with(
     let mut states: Vec<(f64, Vec<f64>)> = vec![];
     match p.n {
         1 => {
-            let grid = speed_grid(lo, hi, opts.grid_points, &no_load);
+            let grid = speed_grid(lo, hi, opts.grid_points, &no_load, &p.modes);
             cfg.search.points = grid.len();
             states = scan1(p, on, &grid)
                 .into_iter()
@@ -1471,7 +1635,7 @@ fn configuration_with(
             );
         }
         2 => {
-            let grid = speed_grid(lo, hi, opts.grid_points, &no_load);
+            let grid = speed_grid(lo, hi, opts.grid_points, &no_load, &p.modes);
             cfg.search.points = grid.len();
             let mut roots = scan2(p, on, &grid);
             roots.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -1485,7 +1649,7 @@ fn configuration_with(
                 }
             }
             cfg.search.note = format!(
-                "every root of F(omega) = cos^2 Delta + sin^2 Delta - 1 with (cos Delta, sin Delta) solving R_1 = R_2 = 0: sign changes and dips between the nodes of a grid of {} speeds, refined by Brent's method",
+                "every root of F(omega) = |(cos Delta, sin Delta)| - 1 with (cos Delta, sin Delta) solving R_1 = R_2 = 0: sign changes and dips between the nodes of a grid of {} speeds, refined by Brent's method",
                 grid.len()
             );
         }
