@@ -9,6 +9,7 @@ mod output;
 mod plot;
 mod scenario_arg;
 mod simulate_cmd;
+mod stability_cmd;
 mod sweep_cmd;
 
 use anyhow::Result;
@@ -94,6 +95,17 @@ enum Command {
         /// applies; machines beyond the paper's geometry always get it.
         #[arg(long)]
         general: bool,
+    },
+    /// Exact stability of the synchronous motion (docs/stability.md): the periodic orbit of the
+    /// full model by Newton shooting and its Floquet multipliers, for each motor configuration
+    /// of the schedule, beside the averaged theory's eigenvalues.
+    Stability {
+        /// Built-in scenario name or path to a scenario TOML file.
+        #[arg(default_value = vibrosync::scenarios::DEFAULT)]
+        scenario: String,
+        /// Also write the results as JSON to this file.
+        #[arg(long)]
+        json: Option<PathBuf>,
     },
     /// Data (CSV) and pictures (PNG, SVG) of the paper's Figs. 2-7 from the averaged theory;
     /// with SCENARIO --vs PATH, the same kind of curves for that machine against one parameter
@@ -229,6 +241,7 @@ fn run() -> Result<()> {
             threads,
             no_plots,
         }),
+        Command::Stability { scenario, json } => stability_cmd::run(&scenario, json.as_deref()),
         Command::Analyze {
             scenario,
             json,

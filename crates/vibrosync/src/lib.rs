@@ -68,6 +68,7 @@
 //! | | [`analysis`] | units, motion, model, dynamics, simulate |
 //! | | [`trajectory_table`] | units, model, dynamics, simulate |
 //! | applications | [`bench`](mod@bench) | units, error, model, integrator, dynamics, simulate, analysis |
+//! | | [`stability`] (Floquet multipliers of the full model) | units, error, linalg, model, integrator, dynamics, simulate, analysis, theory |
 //! | | [`check`] | units, error, spec, model, simulate, analysis, theory |
 //! | | [`sweep`] | units, error, spec, model, scenarios, dynamics, simulate, analysis, theory |
 //! | | [`design`] | units, error, model, theory, check, sweep |
@@ -95,6 +96,7 @@ pub mod provenance;
 pub mod scenarios;
 pub mod simulate;
 pub mod spec;
+pub mod stability;
 pub mod sweep;
 pub mod theory;
 pub mod trajectory_table;

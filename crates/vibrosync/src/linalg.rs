@@ -162,6 +162,46 @@ pub fn eigenvalues(a: &[f64], n: usize) -> Vec<(f64, f64)> {
     ev
 }
 
+/// An eigenvector of the real n x n matrix `a` (row-major) for its eigenvalue `mu` = (re, im),
+/// by inverse iteration: three solves of (A - mu' I) v = v with mu' a hair (1e-10 relative)
+/// off mu, so that the complex LU (nalgebra's, with partial pivoting) is not exactly singular.
+/// Normalized to unit Euclidean norm with its largest component real and positive; `None` when
+/// the iteration breaks down (a non-finite solve).
+pub fn eigenvector(a: &[f64], n: usize, mu: (f64, f64)) -> Option<Vec<(f64, f64)>> {
+    use nalgebra::Complex;
+    let shift =
+        Complex::new(mu.0, mu.1) + Complex::new(1.0, 0.7) * 1e-10 * (1.0 + mu.0.hypot(mu.1));
+    let m = nalgebra::DMatrix::from_fn(n, n, |r, c| {
+        Complex::new(a[r * n + c], 0.0)
+            - if r == c {
+                shift
+            } else {
+                Complex::new(0.0, 0.0)
+            }
+    });
+    let lu = m.lu();
+    let mut v = nalgebra::DVector::from_fn(n, |i, _| Complex::new(1.0 + 0.1 * i as f64, 0.0));
+    for _ in 0..3 {
+        v = lu.solve(&v)?;
+        let norm = v.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
+        if !norm.is_finite() || norm == 0.0 {
+            return None;
+        }
+        v /= Complex::new(norm, 0.0);
+    }
+    let big = v
+        .iter()
+        .copied()
+        .max_by(|x, y| x.norm_sqr().total_cmp(&y.norm_sqr()))?;
+    let rot = big.conj() / big.norm();
+    Some(
+        v.iter()
+            .map(|z| (z * rot).re)
+            .zip(v.iter().map(|z| (z * rot).im))
+            .collect(),
+    )
+}
+
 /// Largest matrix of [`small_eigenvalues`].
 const SMALL_EIG: usize = 16;
 

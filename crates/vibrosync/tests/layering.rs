@@ -80,6 +80,20 @@ const ALLOWED: &[(&str, &[&str])] = &[
         ],
     ),
     (
+        "stability",
+        &[
+            "units",
+            "error",
+            "linalg",
+            "model",
+            "integrator",
+            "dynamics",
+            "simulate",
+            "analysis",
+            "theory",
+        ],
+    ),
+    (
         "check",
         &[
             "units", "error", "spec", "model", "simulate", "analysis", "theory",

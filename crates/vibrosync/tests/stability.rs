@@ -1,0 +1,142 @@
+//! The exact stability of the synchronous motion (docs/stability.md): the orbit, the trivial
+//! multiplier, agreement with the averaged theory where it is sound, independence of the
+//! discretization and of the Poincaré section, and the answer where there is no orbit.
+
+use vibrosync::stability::{
+    analyze_stability, configuration_stability, ModeKind, StabilityOptions,
+};
+
+fn paper_fig9() -> vibrosync::Model {
+    vibrosync::scenarios::builtin("paper-fig9")
+        .unwrap()
+        .validate()
+        .unwrap()
+}
+
+#[test]
+fn paper_fig9_orbits_are_stable_and_their_slow_modes_match_the_averaged_theory() {
+    let a = analyze_stability(&paper_fig9(), &StabilityOptions::default()).unwrap();
+    assert_eq!(a.configurations.len(), 2);
+    for c in &a.configurations {
+        let orbit = c
+            .orbit
+            .as_ref()
+            .unwrap_or_else(|| panic!("{:?}", c.no_orbit));
+        assert!(orbit.residual < 1e-9, "{}", orbit.residual);
+        assert!(
+            c.trivial_error < 1e-6,
+            "trivial multiplier {} off 1",
+            c.trivial_error
+        );
+        assert!(c.trivial_angle < 1e-3, "{}", c.trivial_angle);
+        let v = c.verdict.as_ref().unwrap();
+        assert_eq!(v.class, "stable", "{}", v.text);
+        assert!(c.comparison.starts_with("agree"), "{}", c.comparison);
+        // Exactly one multiplier along the orbit.
+        assert_eq!(
+            c.multipliers
+                .iter()
+                .filter(|m| m.kind == ModeKind::AlongOrbit)
+                .count(),
+            1
+        );
+        // The slowest rotor mode against the averaged theory's slowest eigenvalue.
+        let slow = c
+            .multipliers
+            .iter()
+            .find(|m| m.kind == ModeKind::Rotors)
+            .unwrap();
+        let e = slow.averaged.unwrap();
+        let rel_re = ((slow.rate - e[0]) / e[0]).abs();
+        println!(
+            "{:?}: Floquet {:.4} {:+.4}i, averaged {:.4} {:+.4}i ({:.1} % apart)",
+            c.motors_on,
+            slow.rate,
+            slow.frequency,
+            e[0],
+            e[1],
+            100.0 * rel_re
+        );
+        if c.motors_on == [true, true] {
+            // Both on: 180 deg, the phase mode -6.86/s against -7.28/s (the averaging's
+            // quasi-static body at omega / omega_n = 3.5).
+            assert!((orbit.phases_deg[0] - 180.0).abs() < 1e-3);
+            assert!(rel_re < 0.08, "{rel_re}");
+        } else {
+            // Motor 2 off, its rotor carried by the vibration: an oscillatory phase mode,
+            // -1.767 +- 12.42i against -1.776 +- 12.57i; motor 2's fluxes left out.
+            assert!(rel_re < 0.02, "{rel_re}");
+            assert!(((slow.frequency.abs() - e[1].abs()) / e[1]).abs() < 0.02);
+            assert_eq!(orbit.left_out.len(), 4, "{:?}", orbit.left_out);
+            assert!(orbit.left_out.iter().all(|s| s.starts_with("motor2.")));
+        }
+        // The body's free vibration: pairs near its natural frequency (26.4 rad/s, about
+        // omega / 3.5), decaying at zeta omega_n.
+        let body: Vec<_> = c
+            .multipliers
+            .iter()
+            .filter(|m| m.kind == ModeKind::Body)
+            .collect();
+        assert_eq!(body.len(), 8, "four DOFs, four complex pairs");
+        assert!(body
+            .iter()
+            .all(|m| (m.frequency.abs() - 26.45).abs() < 0.2 && m.rate < 0.0));
+    }
+}
+
+#[test]
+fn multipliers_do_not_depend_on_the_discretization_or_the_section() {
+    let m = paper_fig9();
+    let on = [true, true];
+    let base = StabilityOptions::default();
+    let fine = StabilityOptions {
+        min_steps: 2000,
+        ..base
+    };
+    // Another settling time ends the start run at another point of the orbit: another
+    // Poincare section phi_1 = const (0.02 s is 0.3 of a period).
+    let shifted = StabilityOptions {
+        settle: base.settle + 0.02,
+        ..base
+    };
+    let runs: Vec<_> = [base, fine, shifted]
+        .iter()
+        .map(|o| configuration_stability(&m, &on, [3.0, 30.0], o).unwrap())
+        .collect();
+    let moduli = |c: &vibrosync::stability::ConfigurationStability| -> Vec<f64> {
+        c.multipliers
+            .iter()
+            .map(|m| m.modulus)
+            .filter(|v| *v > 1e-3)
+            .collect()
+    };
+    let m0 = moduli(&runs[0]);
+    for r in &runs[1..] {
+        let mr = moduli(r);
+        assert_eq!(m0.len(), mr.len());
+        for (a, b) in m0.iter().zip(&mr) {
+            assert!((a - b).abs() < 1e-6, "{m0:?} against {mr:?}");
+        }
+        let (p0, p1) = (
+            runs[0].orbit.as_ref().unwrap().period,
+            r.orbit.as_ref().unwrap().period,
+        );
+        assert!(((p0 - p1) / p0).abs() < 1e-9, "{p0} against {p1}");
+    }
+}
+
+#[test]
+fn rotors_that_slip_have_no_orbit_and_say_so() {
+    // Motor 2 fed at 35 Hz beside motor 1 at 45 Hz: the rotors do not synchronize.
+    let m = paper_fig9()
+        .variant("motor 2 at 35 Hz", |s| s.motors[1].frequency = Some(35.0))
+        .unwrap();
+    let c = configuration_stability(&m, &[true, true], [3.0, 30.0], &StabilityOptions::default())
+        .unwrap();
+    assert!(c.orbit.is_none() && c.verdict.is_none());
+    let why = c.no_orbit.unwrap();
+    assert!(
+        why.starts_with("no periodic orbit found from this start: the rotors slip at"),
+        "{why}"
+    );
+}
