@@ -65,12 +65,21 @@ enum Command {
         along: Vec<String>,
     },
     /// Sweep a grid of machines (theory and/or simulation) in parallel; DIR/points.csv and maps.
+    /// `vibrosync sweep merge DIR... --out DIR` joins the directories of shares (--shard) into
+    /// the table of the whole sweep.
     Sweep {
-        /// Built-in sweep name (paper-regions, paper-transmission) or path to a sweep TOML file.
+        /// Built-in sweep name (paper-regions, paper-transmission) or path to a sweep TOML file;
+        /// or `merge` followed by the directories to merge (a sweep file named `merge`: `./merge`).
         sweep: String,
+        /// With `merge`: the sweep directories to join.
+        dirs: Vec<PathBuf>,
         /// Output directory (default `out/sweep-NAME`); rerunning on it resumes the sweep.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Compute only share K of N (K = 1..N; point i is in share i mod N + 1) into its own
+        /// directory, for a batch scheduler's array tasks; join them with `sweep merge`.
+        #[arg(long, value_name = "K/N")]
+        shard: Option<String>,
         /// Worker threads, 1 to 256 (default: one per core, at most one per point).
         #[arg(long)]
         threads: Option<usize>,
@@ -220,15 +229,40 @@ fn run() -> Result<()> {
         }),
         Command::Sweep {
             sweep,
+            dirs,
             out,
+            shard,
             threads,
             no_plots,
-        } => sweep_cmd::run(&sweep_cmd::SweepArgs {
-            sweep: &sweep,
+        } if sweep == "merge" => sweep_cmd::merge(&sweep_cmd::MergeArgs {
+            dirs: &dirs,
             out: out.as_deref(),
+            shard: shard.as_deref(),
             threads,
             no_plots,
         }),
+        Command::Sweep {
+            sweep,
+            dirs,
+            out,
+            shard,
+            threads,
+            no_plots,
+        } => {
+            if let Some(d) = dirs.first() {
+                anyhow::bail!(
+                    "unexpected argument '{}': `vibrosync sweep SWEEP` takes one sweep (to join directories: `vibrosync sweep merge DIR... --out DIR`)",
+                    d.display()
+                );
+            }
+            sweep_cmd::run(&sweep_cmd::SweepArgs {
+                sweep: &sweep,
+                out: out.as_deref(),
+                shard: shard.as_deref(),
+                threads,
+                no_plots,
+            })
+        }
         Command::Analyze {
             scenario,
             json,

@@ -1,5 +1,6 @@
 //! `vibrosync sweep`: run a sweep (built-in or TOML file) in parallel with a progress bar, write
-//! DIR/points.csv and the maps DIR/*.png + .svg.
+//! DIR/points.csv and the maps DIR/*.png + .svg; or one share of it (`--shard K/N`) into its own
+//! directory, and `vibrosync sweep merge`, which joins the shares' directories.
 
 use crate::plot::{self, Figure, HeatMap, Panel, Series, Style};
 use anyhow::{Context, Result};
@@ -7,14 +8,17 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use vibrosync::sweep::{self, Cell, Observer, Plan, PointRecord, RunOptions, Table};
+use vibrosync::sweep::{self, Cell, Observer, Plan, PointRecord, RunOptions, Shard, Table};
 
 /// Options of the command.
 pub struct SweepArgs<'a> {
     /// Built-in sweep name or TOML path.
     pub sweep: &'a str,
-    /// Output directory (default `out/sweep-<name>`).
+    /// Output directory (default `out/sweep-<name>`, `out/sweep-<name>-share-K-of-N` for a
+    /// share).
     pub out: Option<&'a Path>,
+    /// `K/N`: compute share K of N only.
+    pub shard: Option<&'a str>,
     /// Worker threads, 1 to [`sweep::MAX_THREADS`] (default: one per core).
     pub threads: Option<usize>,
     /// Skip the maps.
@@ -58,10 +62,17 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             );
         }
     }
+    let shard = match args.shard {
+        Some(s) => Some(Shard::parse(s).map_err(|e| anyhow::anyhow!("{e}"))?),
+        None => None,
+    };
     let plan = Plan::load(args.sweep)?;
-    let out: PathBuf = match args.out {
-        Some(p) => p.to_path_buf(),
-        None => PathBuf::from("out").join(format!("sweep-{}", plan.name)),
+    let out: PathBuf = match (args.out, shard) {
+        (Some(p), _) => p.to_path_buf(),
+        (None, None) => PathBuf::from("out").join(format!("sweep-{}", plan.name)),
+        (None, Some(s)) => {
+            PathBuf::from("out").join(format!("sweep-{}-share-{}-of-{}", plan.name, s.k, s.n))
+        }
     };
     let progress = Progress(progress_bar());
     let start = Instant::now();
@@ -70,6 +81,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         &RunOptions {
             threads: args.threads,
             dir: Some(&out),
+            shard,
         },
         &progress,
     )
@@ -81,8 +93,12 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         s.iter().filter(|s| s.as_text() != Some("ok")).count()
     });
     println!(
-        "sweep {}: {} points ({} computed, {} already done), {} failed, {:.1} s, {:.2} points/s",
+        "sweep {}{}: {} points ({} computed, {} already done), {} failed, {:.1} s, {:.2} points/s",
         plan.name,
+        shard.map_or(String::new(), |s| format!(
+            ", share {s} of its {} points",
+            plan.len()
+        )),
         t.rows.len(),
         report.computed,
         report.skipped,
@@ -96,6 +112,12 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     );
     print_agreement(&plan, t);
     println!("wrote {}", out.join(sweep::TABLE).display());
+    if let Some(s) = shard {
+        println!(
+            "share {s}: join the shares with `vibrosync sweep merge DIR... --out DIR` (maps are drawn for the whole sweep)"
+        );
+        return Ok(());
+    }
     if !args.no_plots {
         let n = maps(&plan, t, &out)?;
         if n > 0 {
@@ -103,6 +125,71 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Options of `vibrosync sweep merge`.
+pub struct MergeArgs<'a> {
+    /// The directories to join.
+    pub dirs: &'a [PathBuf],
+    /// Output directory (required).
+    pub out: Option<&'a Path>,
+    /// Refused: a merge computes nothing.
+    pub shard: Option<&'a str>,
+    /// Refused: a merge computes nothing.
+    pub threads: Option<usize>,
+    /// Accepted for symmetry: a merge draws no maps.
+    pub no_plots: bool,
+}
+
+/// How many missing points a merge lists by name.
+const MISSING_LISTED: usize = 20;
+
+/// `vibrosync sweep merge DIR... --out DIR`.
+pub fn merge(args: &MergeArgs) -> Result<()> {
+    if args.shard.is_some() || args.threads.is_some() {
+        anyhow::bail!("sweep merge: --shard and --threads do not apply (a merge computes nothing)");
+    }
+    let _ = args.no_plots;
+    let Some(out) = args.out else {
+        anyhow::bail!("sweep merge: --out DIR is required (where the joined sweep is written)");
+    };
+    if args.dirs.is_empty() {
+        anyhow::bail!("sweep merge: name the sweep directories to join: `vibrosync sweep merge DIR... --out DIR`");
+    }
+    let rep = sweep::merge(args.dirs, out).context("sweep merge")?;
+    println!(
+        "sweep {}: merged {} directories, {} of {} points",
+        rep.header.name,
+        args.dirs.len(),
+        rep.found,
+        rep.header.points
+    );
+    if rep.missing.is_empty() {
+        println!("wrote {}", out.join(sweep::TABLE).display());
+        return Ok(());
+    }
+    for m in rep.missing.iter().take(MISSING_LISTED) {
+        println!("  missing {m}");
+    }
+    if rep.missing.len() > MISSING_LISTED {
+        println!("  ... and {} more", rep.missing.len() - MISSING_LISTED);
+    }
+    let mut shares: Vec<Shard> = rep.missing.iter().filter_map(|m| m.shard).collect();
+    shares.sort_by_key(|s| s.k);
+    shares.dedup();
+    let shares: Vec<String> = shares.iter().map(Shard::to_string).collect();
+    anyhow::bail!(
+        "sweep merge: {} of {} points missing{}; no {} written. Run the missing shares, or compute exactly the missing points with `vibrosync sweep SWEEP --out {}` (it resumes from the merged journal)",
+        rep.missing.len(),
+        rep.header.points,
+        if shares.is_empty() {
+            String::new()
+        } else {
+            format!(" (shares {})", shares.join(", "))
+        },
+        sweep::TABLE,
+        out.display()
+    )
 }
 
 fn windows(t: &Table) -> Vec<usize> {

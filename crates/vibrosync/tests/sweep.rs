@@ -298,6 +298,7 @@ fn resume_skips_finished_points_and_gives_the_same_table() {
         &RunOptions {
             threads: Some(2),
             dir: Some(&full),
+            shard: None,
         },
         &Silent,
     )
@@ -325,6 +326,7 @@ fn resume_skips_finished_points_and_gives_the_same_table() {
         &RunOptions {
             threads: Some(1),
             dir: Some(&part),
+            shard: None,
         },
         &c,
     )
@@ -350,6 +352,7 @@ fn resume_skips_finished_points_and_gives_the_same_table() {
         &RunOptions {
             threads: Some(2),
             dir: Some(&full),
+            shard: None,
         },
         &Silent,
     )
@@ -374,6 +377,7 @@ fn another_sweep_is_not_resumed_into_the_same_directory() {
         &RunOptions {
             threads: Some(1),
             dir: Some(&d),
+            shard: None,
         },
         &Silent,
     )
@@ -387,6 +391,7 @@ fn another_sweep_is_not_resumed_into_the_same_directory() {
         &RunOptions {
             threads: Some(1),
             dir: Some(&d),
+            shard: None,
         },
         &Silent,
     ) {
@@ -407,6 +412,7 @@ fn the_table_does_not_depend_on_the_thread_count() {
         &RunOptions {
             threads: Some(1),
             dir: None,
+            shard: None,
         },
         &Silent,
     )
@@ -416,6 +422,7 @@ fn the_table_does_not_depend_on_the_thread_count() {
         &RunOptions {
             threads: Some(2),
             dir: None,
+            shard: None,
         },
         &Silent,
     )
@@ -503,6 +510,7 @@ fn a_finished_sweep_of_the_previous_version_is_read_and_rewritten_byte_for_byte(
         &RunOptions {
             threads: Some(1),
             dir: Some(&d),
+            shard: None,
         },
         &Silent,
     )
@@ -555,6 +563,7 @@ fn an_interrupted_sweep_of_the_previous_version_resumes_with_its_cells_as_writte
         &RunOptions {
             threads: Some(2),
             dir: Some(&d),
+            shard: None,
         },
         &Silent,
     )
@@ -729,6 +738,7 @@ fn thread_counts_out_of_bounds_are_refused_before_the_directory_is_made() {
             &RunOptions {
                 threads: Some(n),
                 dir: Some(&d),
+                shard: None,
             },
             &Silent,
         )
@@ -748,6 +758,7 @@ fn thread_counts_out_of_bounds_are_refused_before_the_directory_is_made() {
         &RunOptions {
             threads: Some(256),
             dir: None,
+            shard: None,
         },
         &Silent,
     )
@@ -891,4 +902,72 @@ fn a_base_that_is_a_directory_is_named_as_such() {
         "{e}"
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn shares_cover_the_grid_once_and_merge_into_the_unsharded_table() {
+    let p = plan(&short_with_axes(GRID));
+    let full = scratch("shard-full");
+    sweep::run(
+        &p,
+        &RunOptions {
+            threads: Some(2),
+            dir: Some(&full),
+            shard: None,
+        },
+        &Silent,
+    )
+    .expect("runs");
+    let mut dirs = Vec::new();
+    let mut seen = Vec::new();
+    for k in 1..=4 {
+        // Four shares of six points: shares 1 and 2 hold two points, 3 and 4 one.
+        let d = scratch(&format!("shard-{k}"));
+        let shard = sweep::Shard { k, n: 4 };
+        let rep = sweep::run(
+            &p,
+            &RunOptions {
+                threads: Some(1),
+                dir: Some(&d),
+                shard: Some(shard),
+            },
+            &Silent,
+        )
+        .expect("share runs");
+        let idx: Vec<usize> = rep
+            .table
+            .numbers("index")
+            .expect("index")
+            .iter()
+            .map(|&i| i as usize)
+            .collect();
+        assert_eq!(idx, (0..6).filter(|i| i % 4 == k - 1).collect::<Vec<_>>());
+        seen.extend(idx);
+        dirs.push(d);
+    }
+    seen.sort();
+    assert_eq!(seen, (0..6).collect::<Vec<_>>());
+    let merged = scratch("shard-merged");
+    let rep = sweep::merge(&dirs, &merged).expect("merges");
+    assert!(rep.missing.is_empty());
+    assert_eq!(
+        std::fs::read_to_string(merged.join("points.csv")).expect("merged table"),
+        std::fs::read_to_string(full.join("points.csv")).expect("full table")
+    );
+    // The merged header is the unsharded one: a run on it computes nothing.
+    assert_eq!(
+        std::fs::read_to_string(merged.join("sweep.json")).expect("header"),
+        std::fs::read_to_string(full.join("sweep.json")).expect("header")
+    );
+    // Without the third share: its point (index 2) is missing, named by its parameters.
+    let part = scratch("shard-part");
+    let rep = sweep::merge(&[dirs[0].clone(), dirs[1].clone(), dirs[3].clone()], &part)
+        .expect("merges what there is");
+    assert_eq!(rep.missing.len(), 1);
+    assert_eq!(rep.missing[0].index, 2);
+    assert_eq!(
+        rep.missing[0].to_string(),
+        "point 2 (r_psi = 1.1, eta = 0.8) of share 3/4"
+    );
+    assert!(rep.table.is_none() && !part.join("points.csv").exists());
 }

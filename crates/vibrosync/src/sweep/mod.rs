@@ -10,6 +10,11 @@
 //!
 //! Progress is reported through [`Observer`]; the library prints nothing.
 //!
+//! A sweep that outgrows one machine runs as shares ([`Shard`], [`RunOptions::shard`]): each
+//! share of the points into its own directory, anywhere, and [`merge`] joins their journals
+//! into the same table as one run. Any other engine can drive the points itself: [`evaluate`]
+//! one point, append it with [`store::Store`], and build the [`Table`] from the records.
+//!
 //! [`curves::curves_vs`] is the one-axis companion for the general theory alone: its curves
 //! (synchronization torque, phase, stability, amplitudes) for any machine against one path.
 
@@ -17,11 +22,13 @@ pub mod curves;
 pub mod description;
 pub mod path;
 pub(crate) mod point;
-pub(crate) mod store;
+pub mod shard;
+pub mod store;
 pub(crate) mod theory_adapter;
 
 pub use description::{Axis, Compute, SweepSpec};
 pub use point::{evaluate, Cell, CellKind, PointRecord};
+pub use shard::{merge, MergeReport, MissingPoint, Shard};
 pub use store::{HEADER, JOURNAL, TABLE};
 
 use crate::error::FieldError;
@@ -64,6 +71,18 @@ pub enum SweepError {
         /// What it holds.
         found: String,
         /// What this sweep is.
+        expected: String,
+    },
+    /// A directory given to [`merge`] holds another sweep than the first one.
+    #[error("{dir} holds another sweep: found {found}, the sweep of {first} is {expected}; merge only the shares of one sweep")]
+    OtherSweep {
+        /// The directory.
+        dir: String,
+        /// What it holds.
+        found: String,
+        /// The first directory.
+        first: String,
+        /// What the first directory holds.
         expected: String,
     },
     /// A thread pool could not be built.
@@ -317,7 +336,10 @@ impl Plan {
         self.spec(values)?.validate().map_err(|e| e.to_string())
     }
 
-    fn compute_fingerprint(&self) -> String {
+    /// The fingerprint of everything that determines the results: the version, what is
+    /// computed, the axes, the tolerance and the base scenario ([`Plan::fingerprint`] holds
+    /// it; a plan rebuilt elsewhere, e.g. on a cluster's worker, checks itself against it).
+    pub fn compute_fingerprint(&self) -> String {
         let mut s = String::new();
         s.push_str(concat!("vibrosync ", env!("CARGO_PKG_VERSION"), "\n"));
         s.push_str(self.compute.name());
@@ -373,6 +395,9 @@ pub struct RunOptions<'a> {
     pub threads: Option<usize>,
     /// Sweep directory for the journal and the final table; `None` keeps everything in memory.
     pub dir: Option<&'a Path>,
+    /// Compute only this share of the points (the directory then holds the share: its header
+    /// names it, and its table has the share's rows); `None`: every point.
+    pub shard: Option<Shard>,
 }
 
 /// The outcome of [`run`].
@@ -406,14 +431,18 @@ pub fn run(
     }
     let (store, mut done) = match opts.dir {
         Some(d) => {
-            let (s, done) = store::Store::open(d, plan)?;
+            let (s, done) = store::Store::open_header(d, &store::Header::of(plan, opts.shard))?;
             (Some(s), done)
         }
         None => (None, BTreeMap::new()),
     };
-    let todo: Vec<usize> = (0..plan.len()).filter(|i| !done.contains_key(i)).collect();
+    let in_share = |i: &usize| opts.shard.is_none_or(|s| s.contains(*i));
+    let todo: Vec<usize> = (0..plan.len())
+        .filter(in_share)
+        .filter(|i| !done.contains_key(i))
+        .collect();
     let skipped = done.len();
-    observer.started(plan.len(), skipped);
+    observer.started(skipped + todo.len(), skipped);
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = opts.threads {
         // No more workers than points to compute (at least one).

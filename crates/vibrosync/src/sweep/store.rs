@@ -2,14 +2,16 @@
 //! (one JSON line per point, appended and flushed as each point finishes) and the final table.
 //!
 //! Files in DIR:
-//! - `sweep.json`: fingerprint, name, number of points, axes;
+//! - `sweep.json`: fingerprint, name, number of points, axes; for one share of a sharded
+//!   sweep (`RunOptions::shard`) also the share `K/N` and the axis values (so that
+//!   [`super::merge`] can name a missing point by its parameters);
 //! - `points.jsonl`: the journal, one `{"index": i, "cells": [[column, value], ...]}` per line,
 //!   in finishing order, every value in its text form (as in the table; read back by
 //!   [`PointRecord::from_text`]);
 //! - `points.csv`: the final table, sorted by point index, written atomically.
 
 use super::point::PointRecord;
-use super::{Plan, SweepError};
+use super::{Plan, Shard, SweepError};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
@@ -24,12 +26,59 @@ pub const JOURNAL: &str = "points.jsonl";
 /// Name of the final table.
 pub const TABLE: &str = "points.csv";
 
-#[derive(Serialize, Deserialize)]
-struct Header {
-    fingerprint: String,
-    name: String,
-    points: usize,
-    axes: Vec<String>,
+/// The header `sweep.json`: what the directory holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Header {
+    /// [`Plan::fingerprint`] of the sweep.
+    pub fingerprint: String,
+    /// Name of the sweep.
+    pub name: String,
+    /// Number of points of the whole sweep.
+    pub points: usize,
+    /// Axis paths.
+    pub axes: Vec<String>,
+    /// The share `K/N` this directory holds (absent for the whole sweep).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard: Option<String>,
+    /// The values of every axis (written by a share only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub axis_values: Option<Vec<Vec<f64>>>,
+}
+
+impl Header {
+    /// The header of `plan`, or of its share `shard`.
+    pub fn of(plan: &Plan, shard: Option<Shard>) -> Header {
+        Header {
+            fingerprint: plan.fingerprint.clone(),
+            name: plan.name.clone(),
+            points: plan.len(),
+            axes: plan.axes.iter().map(|a| a.path.clone()).collect(),
+            shard: shard.map(|s| s.to_string()),
+            axis_values: shard.map(|_| plan.axes.iter().map(|a| a.values.clone()).collect()),
+        }
+    }
+
+    /// Reads the header of DIR.
+    pub fn read(dir: &Path) -> Result<Header, SweepError> {
+        let hp = dir.join(HEADER);
+        let text = std::fs::read_to_string(&hp).map_err(|e| io(&hp, e))?;
+        serde_json::from_str(&text).map_err(|e| SweepError::Io {
+            path: hp.display().to_string(),
+            reason: format!("not a sweep header: {e}"),
+        })
+    }
+
+    /// How the header names the sweep in a message.
+    fn describe(&self) -> String {
+        let share = self
+            .shard
+            .as_ref()
+            .map_or(String::new(), |s| format!(", share {s}"));
+        format!(
+            "'{}' ({} points, fingerprint {}{share})",
+            self.name, self.points, self.fingerprint
+        )
+    }
 }
 
 /// One journal line: the cells in their text form.
@@ -59,28 +108,26 @@ impl Store {
         dir: &Path,
         plan: &Plan,
     ) -> Result<(Store, BTreeMap<usize, PointRecord>), SweepError> {
+        Store::open_header(dir, &Header::of(plan, None))
+    }
+
+    /// Opens (or creates) DIR for the sweep or share that `expected` describes. Returns the
+    /// store and the points already finished (of the share only). Fails when DIR holds a
+    /// different sweep (other fingerprint) or another share of it.
+    pub fn open_header(
+        dir: &Path,
+        expected: &Header,
+    ) -> Result<(Store, BTreeMap<usize, PointRecord>), SweepError> {
         std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
         let hp = dir.join(HEADER);
         let jp = dir.join(JOURNAL);
         if hp.exists() {
-            let text = std::fs::read_to_string(&hp).map_err(|e| io(&hp, e))?;
-            let h: Header = serde_json::from_str(&text).map_err(|e| SweepError::Io {
-                path: hp.display().to_string(),
-                reason: format!("not a sweep header: {e}"),
-            })?;
-            if h.fingerprint != plan.fingerprint {
+            let h = Header::read(dir)?;
+            if h.fingerprint != expected.fingerprint || h.shard != expected.shard {
                 return Err(SweepError::Mismatch {
                     dir: dir.display().to_string(),
-                    found: format!(
-                        "'{}' ({} points, fingerprint {})",
-                        h.name, h.points, h.fingerprint
-                    ),
-                    expected: format!(
-                        "'{}' ({} points, fingerprint {})",
-                        plan.name,
-                        plan.len(),
-                        plan.fingerprint
-                    ),
+                    found: h.describe(),
+                    expected: expected.describe(),
                 });
             }
         } else {
@@ -88,42 +135,23 @@ impl Store {
                 return Err(SweepError::Mismatch {
                     dir: dir.display().to_string(),
                     found: format!("a {JOURNAL} without {HEADER}"),
-                    expected: format!("'{}' (fingerprint {})", plan.name, plan.fingerprint),
+                    expected: format!("'{}' (fingerprint {})", expected.name, expected.fingerprint),
                 });
             }
-            let h = Header {
-                fingerprint: plan.fingerprint.clone(),
-                name: plan.name.clone(),
-                points: plan.len(),
-                axes: plan.axes.iter().map(|a| a.path.clone()).collect(),
-            };
-            let text = serde_json::to_string_pretty(&h).unwrap_or_default();
+            let text = serde_json::to_string_pretty(expected).unwrap_or_default();
             write_atomic(&hp, format!("{text}\n").as_bytes())?;
         }
+        let shard = match &expected.shard {
+            Some(s) => Some(Shard::parse(s).map_err(|e| SweepError::Io {
+                path: hp.display().to_string(),
+                reason: e.to_string(),
+            })?),
+            None => None,
+        };
+        let in_share = |i: usize| i < expected.points && shard.is_none_or(|s| s.contains(i));
         // Read the finished points; a line cut short by an interruption is dropped (and its
         // point computed again), and the journal is rewritten without it.
-        let mut done = BTreeMap::new();
-        let mut clean = String::new();
-        let mut dropped = false;
-        if jp.exists() {
-            let text = std::fs::read_to_string(&jp).map_err(|e| io(&jp, e))?;
-            for raw in text.split_inclusive('\n') {
-                let ok = raw.ends_with('\n')
-                    && serde_json::from_str::<Line>(raw.trim_end())
-                        .ok()
-                        .filter(|l| l.index < plan.len())
-                        .map(|l| {
-                            done.entry(l.index)
-                                .or_insert_with(|| PointRecord::from_text(l.index, l.cells));
-                        })
-                        .is_some();
-                if ok {
-                    clean.push_str(raw);
-                } else {
-                    dropped = true;
-                }
-            }
-        }
+        let (done, clean, dropped) = read_journal(&jp, in_share)?;
         if dropped {
             write_atomic(&jp, clean.as_bytes())?;
         }
@@ -143,15 +171,7 @@ impl Store {
 
     /// Appends one finished point to the journal and flushes it.
     pub fn append(&self, r: &PointRecord) -> Result<(), SweepError> {
-        let line = Line {
-            index: r.index,
-            cells: r.text_cells(),
-        };
-        let mut text = serde_json::to_string(&line).map_err(|e| SweepError::Io {
-            path: self.dir.join(JOURNAL).display().to_string(),
-            reason: e.to_string(),
-        })?;
-        text.push('\n');
+        let text = journal_line(r);
         let jp = self.dir.join(JOURNAL);
         let mut f = self.journal.lock().unwrap_or_else(|p| p.into_inner());
         f.write_all(text.as_bytes()).map_err(|e| io(&jp, e))?;
@@ -163,6 +183,49 @@ impl Store {
     pub fn write_table(&self, csv: &str) -> Result<(), SweepError> {
         write_atomic(&self.dir.join(TABLE), csv.as_bytes())
     }
+}
+
+/// Reads the journal `jp` (absent: empty): the points whose index `keep` accepts (the first
+/// line of an index wins), the text of the complete lines kept, and whether any line was dropped
+/// (cut short, unreadable, or of a point `keep` refuses).
+pub fn read_journal(
+    jp: &Path,
+    keep: impl Fn(usize) -> bool,
+) -> Result<(BTreeMap<usize, PointRecord>, String, bool), SweepError> {
+    let mut done = BTreeMap::new();
+    let mut clean = String::new();
+    let mut dropped = false;
+    if jp.exists() {
+        let text = std::fs::read_to_string(jp).map_err(|e| io(jp, e))?;
+        for raw in text.split_inclusive('\n') {
+            let ok = raw.ends_with('\n')
+                && serde_json::from_str::<Line>(raw.trim_end())
+                    .ok()
+                    .filter(|l| keep(l.index))
+                    .map(|l| {
+                        done.entry(l.index)
+                            .or_insert_with(|| PointRecord::from_text(l.index, l.cells));
+                    })
+                    .is_some();
+            if ok {
+                clean.push_str(raw);
+            } else {
+                dropped = true;
+            }
+        }
+    }
+    Ok((done, clean, dropped))
+}
+
+/// One journal line of a record (with its newline).
+pub fn journal_line(r: &PointRecord) -> String {
+    let line = Line {
+        index: r.index,
+        cells: r.text_cells(),
+    };
+    let mut text = serde_json::to_string(&line).unwrap_or_default();
+    text.push('\n');
+    text
 }
 
 /// Writes a file through a temporary name in the same directory and a rename.
