@@ -286,6 +286,22 @@ pub fn simulate_states(
 /// equations (e.g. switch off the inertial couplings to measure their effect), otherwise use
 /// [`simulate`].
 pub fn simulate_dynamics(dynamics: &Dynamics<'_>) -> Result<SimulationResult> {
+    simulate_dynamics_observed(dynamics, &mut |_| {})
+}
+
+/// [`simulate`] with `observe(t)` called after every sample, in time order: progress for a
+/// front end, which may also stop a run by unwinding out of `observe` (the Python binding
+/// does so on Ctrl-C). The observer sees nothing of the state, so the results are those of
+/// [`simulate`], bit for bit.
+pub fn simulate_observed(model: &Model, observe: &mut dyn FnMut(f64)) -> Result<SimulationResult> {
+    simulate_dynamics_observed(&Dynamics::new(model), observe)
+}
+
+/// [`simulate_dynamics`] with `observe(t)` called after every sample ([`simulate_observed`]).
+pub fn simulate_dynamics_observed(
+    dynamics: &Dynamics<'_>,
+    observe: &mut dyn FnMut(f64),
+) -> Result<SimulationResult> {
     let model = dynamics.model;
     let mut integrator = integrator_for(model.run().solver());
     let y_start = dynamics.initial_state();
@@ -313,6 +329,7 @@ pub fn simulate_dynamics(dynamics: &Dynamics<'_>) -> Result<SimulationResult> {
             traj.torque.push(ws2.motor_out[k].torque);
             traj.current.push(ws2.motor_out[k].current_rms);
         }
+        observe(t);
     })?;
     // Without the accumulators in the state (Dynamics::with_energy(_, false)) the integrated
     // terms are not known: NaN, never a silent zero.
