@@ -20,6 +20,7 @@ use pyo3::types::{PyDict, PyTuple};
 use std::collections::BTreeMap;
 use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use vibrosync::analysis::analyze_run;
 use vibrosync::sweep::{self, store, Plan, PointRecord, Shard, SweepSpec};
@@ -288,8 +289,9 @@ impl Scenario {
     /// A built-in scenario by name (`vibrosync.builtin_scenarios()` lists them).
     #[staticmethod]
     fn builtin(py: Python<'_>, name: &str) -> PyResult<Scenario> {
-        let spec = vibrosync::scenarios::builtin(name).map_err(|e| py_err(py, e))?;
-        Scenario::from_arg(py, name).or_else(|_| Scenario::from_spec(py, spec))
+        // Only a built-in name (not a file of that name).
+        vibrosync::scenarios::builtin(name).map_err(|e| py_err(py, e))?;
+        Scenario::from_arg(py, name)
     }
 
     /// A scenario from a dict with the structure of the TOML format.
@@ -895,8 +897,19 @@ fn parse_shard(py: Python<'_>, shard: Option<&str>) -> PyResult<Option<Shard>> {
         .transpose()
 }
 
+/// Asks a running sweep to stop (Ctrl-C) before its next point.
+struct StopFlag(AtomicBool);
+
+impl sweep::Observer for StopFlag {
+    fn cancelled(&self) -> bool {
+        self.0.load(Ordering::Relaxed)
+    }
+}
+
 /// Runs a sweep on this machine's cores (rayon), into `out` (journal and points.csv, resumed)
-/// or in memory; returns (points.csv text, points computed, points found done).
+/// or in memory; returns (points.csv text, points computed, points found done). Ctrl-C stops
+/// it with KeyboardInterrupt once the running points have finished (into the journal: the
+/// same call continues).
 #[pyfunction]
 #[pyo3(signature = (plan, out = None, threads = None, shard = None))]
 fn _sweep_local(
@@ -907,19 +920,50 @@ fn _sweep_local(
     shard: Option<&str>,
 ) -> PyResult<(String, usize, usize)> {
     let shard = parse_shard(py, shard)?;
-    let rep = py
-        .allow_threads(|| {
-            sweep::run(
-                &plan.plan,
-                &sweep::RunOptions {
-                    threads,
-                    dir: out.as_deref(),
-                    shard,
-                },
-                &sweep::Silent,
-            )
+    let stop = StopFlag(AtomicBool::new(false));
+    let mut interrupt: Option<PyErr> = None;
+    let outcome = py.allow_threads(|| {
+        // The sweep runs on its pool; this (the calling, usually main) thread looks for Ctrl-C
+        // every 50 ms and asks the sweep to stop, which it does before its next point.
+        std::thread::scope(|sc| {
+            let (tx, rx) = std::sync::mpsc::channel();
+            let plan = &plan.plan;
+            let out = out.as_deref();
+            let stop = &stop;
+            sc.spawn(move || {
+                let r = sweep::run(
+                    plan,
+                    &sweep::RunOptions {
+                        threads,
+                        dir: out,
+                        shard,
+                    },
+                    stop,
+                );
+                let _ = tx.send(r);
+            });
+            loop {
+                match rx.recv_timeout(SIGNAL_CHECK) {
+                    Ok(r) => return r,
+                    Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                        return Err(sweep::SweepError::Threads("the sweep thread ended".into()))
+                    }
+                    Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                        if interrupt.is_none() {
+                            if let Err(e) = Python::with_gil(|py| py.check_signals()) {
+                                interrupt = Some(e);
+                                stop.0.store(true, Ordering::Relaxed);
+                            }
+                        }
+                    }
+                }
+            }
         })
-        .map_err(|e| sweep_err(py, e))?;
+    });
+    let rep = match (outcome, interrupt) {
+        (Err(sweep::SweepError::Cancelled { .. }), Some(e)) => return Err(e),
+        (r, _) => r.map_err(|e| sweep_err(py, e))?,
+    };
     Ok((rep.table.to_csv(), rep.computed, rep.skipped))
 }
 

@@ -55,6 +55,17 @@ def cli():
 
 
 @pytest.fixture()
+def sigint():
+    """Ctrl-C raises KeyboardInterrupt, also where the test runner was started with SIGINT
+    ignored (a shell's background job)."""
+    import signal
+
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, old)
+
+
+@pytest.fixture()
 def small_sweep(tmp_path):
     p = tmp_path / "small-regions.toml"
     p.write_text(SMALL_SWEEP)

@@ -110,7 +110,7 @@ def test_table_and_pandas_have_the_csv_columns_and_values(fig9, cli, tmp_path):
 LONG = {"duration": 6000.0}  # about 10 s of computing
 
 
-def test_ctrl_c_stops_a_long_run_with_keyboard_interrupt():
+def test_ctrl_c_stops_a_long_run_with_keyboard_interrupt(sigint):
     s = Scenario("paper-fig9").with_params(LONG)
     timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
     t0 = time.perf_counter()

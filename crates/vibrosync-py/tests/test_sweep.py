@@ -140,3 +140,25 @@ def test_shards_from_python_and_the_cli_merge_equal_the_local_table(reference, c
     with pytest.raises(vibrosync.SweepError) as ei:
         vibrosync.sweep(desc, tmp_path / "x", shard="4/3")
     assert ei.value.path == "--shard"
+
+
+def test_ctrl_c_stops_a_local_sweep_and_the_same_call_continues(reference, tmp_path, sigint):
+    import threading
+    import time
+
+    desc, table = reference
+    d = tmp_path / "c"
+    timer = threading.Timer(0.25, lambda: os.kill(os.getpid(), signal.SIGINT))
+    t0 = time.perf_counter()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        # One thread: about 60 ms a point, 20 points.
+        vibrosync.sweep(desc, d, threads=1)
+    took = time.perf_counter() - t0
+    timer.join()
+    assert took < 1.0, took
+    done = len(read(d / "points.jsonl").splitlines())
+    assert 1 <= done < 20 and not (d / "points.csv").exists()
+    df = vibrosync.sweep(desc, d)
+    assert df.attrs["skipped"] == done
+    assert read(d / "points.csv") == table

@@ -971,3 +971,43 @@ fn shares_cover_the_grid_once_and_merge_into_the_unsharded_table() {
     );
     assert!(rep.table.is_none() && !part.join("points.csv").exists());
 }
+
+/// Stops the sweep once `after` points have finished.
+struct StopAfter(AtomicUsize, usize);
+
+impl Observer for StopAfter {
+    fn point_finished(&self, _r: &PointRecord) {
+        self.0.fetch_add(1, Ordering::SeqCst);
+    }
+    fn cancelled(&self) -> bool {
+        self.0.load(Ordering::SeqCst) >= self.1
+    }
+}
+
+#[test]
+fn a_cancelled_sweep_keeps_its_finished_points_and_resumes_to_the_same_table() {
+    let p = plan(&short_with_axes(GRID));
+    let full = scratch("cancel-full");
+    let opts = |d| RunOptions {
+        threads: Some(1),
+        dir: Some(d),
+        shard: None,
+    };
+    sweep::run(&p, &opts(&full), &Silent).expect("runs");
+    let d = scratch("cancel");
+    let e = sweep::run(&p, &opts(&d), &StopAfter(AtomicUsize::new(0), 2)).unwrap_err();
+    // One thread: the third point is never started.
+    assert!(
+        matches!(e, SweepError::Cancelled { done: 2, total: 6 }),
+        "{e}"
+    );
+    assert!(!d.join("points.csv").exists());
+    let journal = std::fs::read_to_string(d.join("points.jsonl")).expect("journal");
+    assert_eq!(journal.lines().count(), 2);
+    let rep = sweep::run(&p, &opts(&d), &Silent).expect("resumes");
+    assert_eq!((rep.computed, rep.skipped), (4, 2));
+    assert_eq!(
+        std::fs::read_to_string(d.join("points.csv")).expect("table"),
+        std::fs::read_to_string(full.join("points.csv")).expect("table")
+    );
+}

@@ -56,7 +56,9 @@ def sweep(
         sweep TOML file, a TOML text, a dict with the TOML structure, or a SweepPlan.
     out: the sweep directory (journal, points.csv); a directory of an interrupted run of the
         same sweep resumes it, one of another sweep is refused (SweepError). None: in memory.
-    threads: worker threads of a local run (default one per core).
+    threads: worker threads of a local run (default one per core). Ctrl-C stops a local run
+        with KeyboardInterrupt once the running points have finished (into the journal: the
+        same call continues).
     shard: "K/N": compute only share K of N (point i is in share i mod N + 1), as
         ``vibrosync sweep --shard``; join the directories with ``vibrosync sweep merge``.
     client: a ``dask.distributed.Client``: the points are mapped as tasks of ``batch_size``

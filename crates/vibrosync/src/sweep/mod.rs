@@ -85,6 +85,15 @@ pub enum SweepError {
         /// What the first directory holds.
         expected: String,
     },
+    /// The observer asked to stop ([`Observer::cancelled`]): the finished points are in the
+    /// journal, and the same run on the directory continues.
+    #[error("sweep stopped before its end ({done} of {total} points done, each in the journal)")]
+    Cancelled {
+        /// Points finished (this run and before).
+        done: usize,
+        /// Points of the run.
+        total: usize,
+    },
     /// A thread pool could not be built.
     #[error("threads: {0}")]
     Threads(String),
@@ -381,6 +390,11 @@ pub trait Observer: Sync {
     fn started(&self, _total: usize, _already_done: usize) {}
     /// A point has finished (and is in the journal).
     fn point_finished(&self, _record: &PointRecord) {}
+    /// Asked before each point: `true` stops the sweep (no new point starts; those running
+    /// finish into the journal) with [`SweepError::Cancelled`].
+    fn cancelled(&self) -> bool {
+        false
+    }
 }
 
 /// An observer that does nothing.
@@ -451,18 +465,36 @@ pub fn run(
     let pool = builder
         .build()
         .map_err(|e| SweepError::Threads(e.to_string()))?;
-    let fresh: Vec<PointRecord> = pool.install(|| {
-        todo.par_iter()
-            .map(|&i| {
-                let r = point::evaluate(plan, i);
-                if let Some(s) = &store {
-                    s.append(&r)?;
-                }
-                observer.point_finished(&r);
-                Ok(r)
-            })
-            .collect::<Result<Vec<_>, SweepError>>()
-    })?;
+    let finished = std::sync::atomic::AtomicUsize::new(skipped);
+    let fresh: Vec<PointRecord> = pool
+        .install(|| {
+            todo.par_iter()
+                .map(|&i| {
+                    if observer.cancelled() {
+                        return Err(SweepError::Cancelled {
+                            done: finished.load(std::sync::atomic::Ordering::Relaxed),
+                            total: skipped + todo.len(),
+                        });
+                    }
+                    let r = point::evaluate(plan, i);
+                    if let Some(s) = &store {
+                        s.append(&r)?;
+                    }
+                    finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    observer.point_finished(&r);
+                    Ok(r)
+                })
+                .collect::<Result<Vec<_>, SweepError>>()
+        })
+        .map_err(|e| match e {
+            // The count once every running point has finished.
+            SweepError::Cancelled { total, .. } => SweepError::Cancelled {
+                done: finished.load(std::sync::atomic::Ordering::Relaxed),
+                total,
+            },
+            e => e,
+        })?;
+
     let computed = fresh.len();
     for r in fresh {
         done.insert(r.index, r);
