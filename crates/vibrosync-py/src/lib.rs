@@ -533,8 +533,13 @@ fn matrix(py: Python<'_>, v: Vec<f64>, width: usize) -> PyResult<PyObject> {
 }
 
 /// Simulates a scenario (the full electromechanical model over its schedule) and returns a
-/// SimResult. `rtol` overrides the solver's relative tolerance. The GIL is released during the
-/// run; Ctrl-C stops it within about 50 ms with KeyboardInterrupt.
+/// SimResult: `windows` (per schedule interval: speed_rpm in r/min, phase_deg in deg,
+/// synchronized, motion), `energy` (J), `solver` (steps, rhs_evaluations, wall_seconds in s),
+/// `summary` (all of summary.json), `trajectory` (trajectory.csv's columns as numpy arrays,
+/// `to_pandas()`), and the states `t` (s), `q` (m, rad), `phi` (rad), `omega` (rad/s),
+/// `torque` (N m), `current` (A). `rtol` overrides the solver's relative tolerance (as
+/// `--rtol`). The GIL is released during the run; Ctrl-C stops it within about 50 ms with
+/// KeyboardInterrupt. Raises SimulationError if the integrator fails.
 #[pyfunction]
 #[pyo3(signature = (scenario, rtol = None))]
 fn simulate(py: Python<'_>, scenario: &Scenario, rtol: Option<f64>) -> PyResult<SimResult> {
