@@ -29,7 +29,7 @@ def fig9():
     return s, vibrosync.simulate(s)
 
 
-@pytest.mark.parametrize("name", ["paper-fig9", "paper-fig10", "linear-screen"])
+@pytest.mark.parametrize("name", vibrosync.builtin_scenarios())
 def test_simulate_equals_the_cli_summary(name, cli, tmp_path):
     cli("simulate", name, "--out", tmp_path, "--summary-only")
     r = vibrosync.simulate(Scenario(name))
@@ -57,7 +57,8 @@ def test_analyze_general(cli, tmp_path):
     assert vibrosync.analyze(Scenario("paper-fig9"), general=True) == load_json(tmp_path / "g.json")
 
 
-@pytest.mark.parametrize("name", ["paper-fig9", "paper-fig10"])
+# four-exciter's check takes 8 s: left to the command line's own tests.
+@pytest.mark.parametrize("name", ["paper-fig9", "paper-fig10", "linear-screen", "planar-corotating"])
 def test_check_equals_the_cli_json(name, cli, tmp_path):
     cli("check", name, "--out", tmp_path, "--compact")
     assert vibrosync.check(Scenario(name)) == load_json(tmp_path / "check.json")
