@@ -10,6 +10,11 @@
 //!
 //! Progress is reported through [`Observer`]; the library prints nothing.
 //!
+//! A sweep that outgrows one machine runs as shares ([`Shard`], [`RunOptions::shard`]): each
+//! share of the points into its own directory, anywhere, and [`merge`] joins their journals
+//! into the same table as one run. Any other engine can drive the points itself: [`evaluate`]
+//! one point, append it with [`store::Store`], and build the [`Table`] from the records.
+//!
 //! [`curves::curves_vs`] is the one-axis companion for the general theory alone: its curves
 //! (synchronization torque, phase, stability, amplitudes) for any machine against one path.
 
@@ -17,11 +22,13 @@ pub mod curves;
 pub mod description;
 pub mod path;
 pub(crate) mod point;
-pub(crate) mod store;
+pub mod shard;
+pub mod store;
 pub(crate) mod theory_adapter;
 
 pub use description::{Axis, Compute, SweepSpec};
 pub use point::{evaluate, Cell, CellKind, PointRecord};
+pub use shard::{merge, MergeReport, MissingPoint, Shard};
 pub use store::{HEADER, JOURNAL, TABLE};
 
 use crate::error::FieldError;
@@ -65,6 +72,27 @@ pub enum SweepError {
         found: String,
         /// What this sweep is.
         expected: String,
+    },
+    /// A directory given to [`merge`] holds another sweep than the first one.
+    #[error("{dir} holds another sweep: found {found}, the sweep of {first} is {expected}; merge only the shares of one sweep")]
+    OtherSweep {
+        /// The directory.
+        dir: String,
+        /// What it holds.
+        found: String,
+        /// The first directory.
+        first: String,
+        /// What the first directory holds.
+        expected: String,
+    },
+    /// The observer asked to stop ([`Observer::cancelled`]): the finished points are in the
+    /// journal, and the same run on the directory continues.
+    #[error("sweep stopped before its end ({done} of {total} points done, each in the journal)")]
+    Cancelled {
+        /// Points finished (this run and before).
+        done: usize,
+        /// Points of the run.
+        total: usize,
     },
     /// A thread pool could not be built.
     #[error("threads: {0}")]
@@ -317,7 +345,10 @@ impl Plan {
         self.spec(values)?.validate().map_err(|e| e.to_string())
     }
 
-    fn compute_fingerprint(&self) -> String {
+    /// The fingerprint of everything that determines the results: the version, what is
+    /// computed, the axes, the tolerance and the base scenario ([`Plan::fingerprint`] holds
+    /// it; a plan rebuilt elsewhere, e.g. on a cluster's worker, checks itself against it).
+    pub fn compute_fingerprint(&self) -> String {
         let mut s = String::new();
         s.push_str(concat!("vibrosync ", env!("CARGO_PKG_VERSION"), "\n"));
         s.push_str(self.compute.name());
@@ -359,6 +390,11 @@ pub trait Observer: Sync {
     fn started(&self, _total: usize, _already_done: usize) {}
     /// A point has finished (and is in the journal).
     fn point_finished(&self, _record: &PointRecord) {}
+    /// Asked before each point: `true` stops the sweep (no new point starts; those running
+    /// finish into the journal) with [`SweepError::Cancelled`].
+    fn cancelled(&self) -> bool {
+        false
+    }
 }
 
 /// An observer that does nothing.
@@ -373,6 +409,9 @@ pub struct RunOptions<'a> {
     pub threads: Option<usize>,
     /// Sweep directory for the journal and the final table; `None` keeps everything in memory.
     pub dir: Option<&'a Path>,
+    /// Compute only this share of the points (the directory then holds the share: its header
+    /// names it, and its table has the share's rows); `None`: every point.
+    pub shard: Option<Shard>,
 }
 
 /// The outcome of [`run`].
@@ -406,14 +445,18 @@ pub fn run(
     }
     let (store, mut done) = match opts.dir {
         Some(d) => {
-            let (s, done) = store::Store::open(d, plan)?;
+            let (s, done) = store::Store::open_header(d, &store::Header::of(plan, opts.shard))?;
             (Some(s), done)
         }
         None => (None, BTreeMap::new()),
     };
-    let todo: Vec<usize> = (0..plan.len()).filter(|i| !done.contains_key(i)).collect();
+    let in_share = |i: &usize| opts.shard.is_none_or(|s| s.contains(*i));
+    let todo: Vec<usize> = (0..plan.len())
+        .filter(in_share)
+        .filter(|i| !done.contains_key(i))
+        .collect();
     let skipped = done.len();
-    observer.started(plan.len(), skipped);
+    observer.started(skipped + todo.len(), skipped);
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = opts.threads {
         // No more workers than points to compute (at least one).
@@ -422,18 +465,36 @@ pub fn run(
     let pool = builder
         .build()
         .map_err(|e| SweepError::Threads(e.to_string()))?;
-    let fresh: Vec<PointRecord> = pool.install(|| {
-        todo.par_iter()
-            .map(|&i| {
-                let r = point::evaluate(plan, i);
-                if let Some(s) = &store {
-                    s.append(&r)?;
-                }
-                observer.point_finished(&r);
-                Ok(r)
-            })
-            .collect::<Result<Vec<_>, SweepError>>()
-    })?;
+    let finished = std::sync::atomic::AtomicUsize::new(skipped);
+    let fresh: Vec<PointRecord> = pool
+        .install(|| {
+            todo.par_iter()
+                .map(|&i| {
+                    if observer.cancelled() {
+                        return Err(SweepError::Cancelled {
+                            done: finished.load(std::sync::atomic::Ordering::Relaxed),
+                            total: skipped + todo.len(),
+                        });
+                    }
+                    let r = point::evaluate(plan, i);
+                    if let Some(s) = &store {
+                        s.append(&r)?;
+                    }
+                    finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    observer.point_finished(&r);
+                    Ok(r)
+                })
+                .collect::<Result<Vec<_>, SweepError>>()
+        })
+        .map_err(|e| match e {
+            // The count once every running point has finished.
+            SweepError::Cancelled { total, .. } => SweepError::Cancelled {
+                done: finished.load(std::sync::atomic::Ordering::Relaxed),
+                total,
+            },
+            e => e,
+        })?;
+
     let computed = fresh.len();
     for r in fresh {
         done.insert(r.index, r);
