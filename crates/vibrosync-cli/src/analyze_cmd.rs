@@ -19,6 +19,8 @@ pub struct AnalyzeArgs<'a> {
     pub as_printed: bool,
     /// Use the general theory even for a machine of the paper's geometry.
     pub general: bool,
+    /// Also the exact stability (Floquet multipliers of the full model, docs/stability.md).
+    pub exact: bool,
 }
 
 /// Runs the command.
@@ -56,16 +58,45 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         }
         None => general_report(&general),
     };
+    let exact = if args.exact {
+        Some(vibrosync::stability::analyze_stability(
+            &model,
+            &vibrosync::stability::StabilityOptions::default(),
+        )?)
+    } else {
+        None
+    };
+    let mut text = text;
+    if let Some(x) = &exact {
+        text += "\nExact stability (full model, Floquet multipliers: docs/stability.md; `vibrosync stability` for the multipliers):\n";
+        for c in &x.configurations {
+            let on = if c.motors_on_names.is_empty() {
+                "(none)".to_string()
+            } else {
+                c.motors_on_names.join(" + ")
+            };
+            let what = match (&c.verdict, &c.no_orbit) {
+                (Some(v), _) => format!("{}; {}", v.text, c.comparison),
+                (None, Some(why)) => why.clone(),
+                (None, None) => "no verdict".into(),
+            };
+            let _ = writeln!(text, "  on: {on:<16} exact: {what}");
+        }
+    }
     {
         use std::io::Write as _;
         // A closed pipe (e.g. `| head`) is not an error worth a panic.
         let _ = std::io::stdout().lock().write_all(text.as_bytes());
     }
     if let Some(path) = args.json {
-        let text = match &paper {
-            Some(a) => serde_json::to_string_pretty(a)?,
-            None => serde_json::to_string_pretty(&general)?,
+        let mut value = match &paper {
+            Some(a) => serde_json::to_value(a)?,
+            None => serde_json::to_value(&general)?,
         };
+        if let (Some(x), Some(obj)) = (&exact, value.as_object_mut()) {
+            obj.insert("exact_stability".into(), serde_json::to_value(x)?);
+        }
+        let text = serde_json::to_string_pretty(&value)?;
         crate::output::write_atomic(path, text.as_bytes())?;
         println!("wrote {}", path.display());
     }

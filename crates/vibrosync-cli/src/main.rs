@@ -104,6 +104,10 @@ enum Command {
         /// applies; machines beyond the paper's geometry always get it.
         #[arg(long)]
         general: bool,
+        /// Also the exact stability of each configuration (the full model's Floquet
+        /// multipliers, docs/stability.md) beside the averaged verdict.
+        #[arg(long)]
+        exact: bool,
     },
     /// Exact stability of the synchronous motion (docs/stability.md): the periodic orbit of the
     /// full model by Newton shooting and its Floquet multipliers, for each motor configuration
@@ -115,6 +119,17 @@ enum Command {
         /// Also write the results as JSON to this file.
         #[arg(long)]
         json: Option<PathBuf>,
+        /// Follow the orbits along a parameter (a sweep path, e.g. r_psi or
+        /// body.stiffness.x) from FROM to TO: each orbit the start of the next, every change of
+        /// stability bracketed by bisection; writes DIR/continuation.csv, .png, .svg.
+        #[arg(long, num_args = 3, value_names = ["PATH", "FROM", "TO"], allow_negative_numbers = true)]
+        vary: Option<Vec<String>>,
+        /// Parameter values of the continuation (evenly spaced, ends included).
+        #[arg(long, default_value_t = 21)]
+        steps: usize,
+        /// Output directory of the continuation (default out/stability-SCENARIO).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Data (CSV) and pictures (PNG, SVG) of the paper's Figs. 2-7 from the averaged theory;
     /// with SCENARIO --vs PATH, the same kind of curves for that machine against one parameter
@@ -275,17 +290,36 @@ fn run() -> Result<()> {
                 no_plots,
             })
         }
-        Command::Stability { scenario, json } => stability_cmd::run(&scenario, json.as_deref()),
+        Command::Stability {
+            scenario,
+            json,
+            vary,
+            steps,
+            out,
+        } => match vary {
+            None => stability_cmd::run(&scenario, json.as_deref()),
+            Some(v) => stability_cmd::vary(&stability_cmd::VaryArgs {
+                scenario: &scenario,
+                path: &v[0],
+                from: &v[1],
+                to: &v[2],
+                steps,
+                out: out.as_deref(),
+                json: json.as_deref(),
+            }),
+        },
         Command::Analyze {
             scenario,
             json,
             as_printed,
             general,
+            exact,
         } => analyze_cmd::run(&analyze_cmd::AnalyzeArgs {
             scenario: &scenario,
             json: json.as_deref(),
             as_printed,
             general,
+            exact,
         }),
         Command::Bench {
             scenario,

@@ -122,3 +122,259 @@ pub fn report(a: &StabilityAnalysis) -> String {
     }
     s
 }
+
+/// Arguments of `stability --vary`.
+pub struct VaryArgs<'a> {
+    /// Built-in scenario name or TOML path.
+    pub scenario: &'a str,
+    /// The parameter path.
+    pub path: &'a str,
+    /// First value, as given.
+    pub from: &'a str,
+    /// Last value, as given.
+    pub to: &'a str,
+    /// Number of values.
+    pub steps: usize,
+    /// Output directory.
+    pub out: Option<&'a Path>,
+    /// JSON output file.
+    pub json: Option<&'a Path>,
+}
+
+/// `stability --vary PATH FROM TO`: the continuation of every configuration's orbit.
+pub fn vary(args: &VaryArgs) -> Result<()> {
+    let (spec, model) = crate::scenario_arg::load(args.scenario)?;
+    let num = |name: &str, text: &str| -> Result<f64> {
+        text.parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| anyhow::anyhow!("--vary {name}: '{text}' is not a finite number"))
+    };
+    let (from, to) = (num("FROM", args.from)?, num("TO", args.to)?);
+    if from >= to {
+        anyhow::bail!("--vary: FROM = {from} must be below TO = {to}");
+    }
+    if args.steps < 2 || args.steps > 1000 {
+        anyhow::bail!("--steps: {} is outside 2..=1000", args.steps);
+    }
+    let base = toml::Value::try_from(&spec)?;
+    let path = args.path.to_string();
+    let make = |v: f64| -> vibrosync::Result<vibrosync::Model> {
+        let mut val = base.clone();
+        vibrosync::sweep::path::set_number(&mut val, &path, v).map_err(|rule| {
+            vibrosync::Error::TheoryNotApplicable(format!("--vary {path} = {v}: {rule}"))
+        })?;
+        let s: vibrosync::Spec = val
+            .try_into()
+            .map_err(|e: toml::de::Error| vibrosync::Error::Parse(e.to_string()))?;
+        s.validate()
+    };
+    // Refuse a path or a range the scenario does not take before any orbit.
+    make(from)?;
+    make(to)?;
+    let values: Vec<f64> = (0..args.steps)
+        .map(|k| from + (to - from) * k as f64 / (args.steps - 1) as f64)
+        .collect();
+    let tolerance = 1e-4 * (to - from);
+    let opts = StabilityOptions::default();
+    let mut bounds = vec![0.0];
+    bounds.extend(model.run().event_times());
+    bounds.push(model.run().duration());
+    let mut visits: Vec<(Vec<bool>, [f64; 2])> = vec![];
+    for iv in bounds.windows(2) {
+        let on = model.run().motors_on_at(iv[0]);
+        match visits.iter_mut().find(|(o, _)| *o == on) {
+            Some(v) => v.1 = [iv[0], iv[1]],
+            None => visits.push((on, [iv[0], iv[1]])),
+        }
+    }
+    let mut all = vec![];
+    for (on, iv) in &visits {
+        all.push(stability::continuation(
+            &make, on, *iv, &values, tolerance, &opts,
+        )?);
+    }
+    let names = |on: &[bool]| -> String {
+        let n: Vec<&str> = model
+            .machine()
+            .motors()
+            .iter()
+            .zip(on)
+            .filter(|(_, &o)| o)
+            .map(|(m, _)| m.name.as_str())
+            .collect();
+        if n.is_empty() {
+            "no motor".into()
+        } else {
+            n.join(" + ")
+        }
+    };
+    // The table.
+    let mut csv = String::from(
+        "motors_on,value,bisection,orbit,speed_rpm,phase_1_2_deg,exact,dominant_rate_per_s,dominant_mode,slowest_rotor_rate_per_s,averaged_slowest_rate_per_s,comparison\n",
+    );
+    let mut text = format!(
+        "Continuation of {} along {} from {from} to {to} ({} values; changes bracketed to {tolerance:e}):\n",
+        model.name(),
+        args.path,
+        args.steps
+    );
+    for c in &all {
+        let _ = writeln!(text, "\n== {} on ==", names(&c.motors_on));
+        for p in &c.points {
+            let st = &p.stability;
+            let rotor = st.multipliers.iter().find(|m| m.kind == ModeKind::Rotors);
+            let avg = st
+                .averaged_eigenvalues
+                .iter()
+                .map(|e| e[0])
+                .fold(f64::NEG_INFINITY, f64::max);
+            let (speed, phase) = match &st.orbit {
+                Some(o) => (
+                    o.speed_rpm,
+                    o.phases_deg.first().copied().unwrap_or(f64::NAN),
+                ),
+                None => (f64::NAN, f64::NAN),
+            };
+            let (class, rate, mode) = match &st.verdict {
+                Some(v) => (v.class.clone(), v.dominant_rate, v.dominant_mode.clone()),
+                None => ("no orbit".into(), f64::NAN, String::new()),
+            };
+            let num = |v: f64| {
+                if v.is_finite() {
+                    format!("{v}")
+                } else {
+                    String::new()
+                }
+            };
+            let _ = writeln!(
+                csv,
+                "{},{},{},{},{},{},{},{},\"{}\",{},{},\"{}\"",
+                names(&c.motors_on),
+                p.value,
+                p.bisection,
+                st.orbit.is_some(),
+                num(speed),
+                num(phase),
+                class,
+                num(rate),
+                mode,
+                num(rotor.map(|m| m.rate).unwrap_or(f64::NAN)),
+                num(avg),
+                st.comparison.replace('"', "'")
+            );
+            if !p.bisection {
+                let _ = writeln!(
+                    text,
+                    "  {} = {:<12} {:>10} r/min  exact {:<9} slowest rotor mode {:>9.4}/s  averaged {:>9}/s  {}",
+                    args.path,
+                    format!("{:.6}", p.value),
+                    if speed.is_finite() { format!("{speed:.3}") } else { "-".into() },
+                    class,
+                    rotor.map(|m| m.rate).unwrap_or(f64::NAN),
+                    if avg.is_finite() { format!("{avg:.4}") } else { "-".into() },
+                    if st.orbit.is_none() { st.no_orbit.clone().unwrap_or_default() } else { st.comparison.clone() }
+                );
+            }
+        }
+        for ch in &c.changes {
+            let _ = writeln!(
+                text,
+                "  change of the {} verdict: {} -> {} between {} = {:.6} and {:.6}",
+                ch.which, ch.from, ch.to, args.path, ch.bracket[0], ch.bracket[1]
+            );
+        }
+        if c.changes.is_empty() {
+            let _ = writeln!(text, "  no change of stability in the range");
+        }
+    }
+    let out = args
+        .out
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| Path::new("out").join(format!("stability-{}", model.name())));
+    std::fs::create_dir_all(&out)?;
+    crate::output::write_atomic(&out.join("continuation.csv"), csv.as_bytes())?;
+    crate::plot::draw_figure(&figure(&all, args.path, &names), &out.join("continuation"))?;
+    if let Some(path) = args.json {
+        crate::output::write_atomic(path, serde_json::to_string_pretty(&all)?.as_bytes())?;
+    }
+    {
+        use std::io::Write as _;
+        let _ = std::io::stdout().lock().write_all(text.as_bytes());
+    }
+    println!(
+        "wrote {} and continuation.png, .svg",
+        out.join("continuation.csv").display()
+    );
+    Ok(())
+}
+
+/// One panel per configuration: the slowest rotor mode's Floquet rate and the dominant
+/// exponent against the parameter, the averaged theory's slowest eigenvalue beside them.
+fn figure(
+    all: &[stability::Continuation],
+    path: &str,
+    names: &dyn Fn(&[bool]) -> String,
+) -> crate::plot::Figure {
+    use crate::plot::{Figure, Panel, Series, Style};
+    let panels = all
+        .iter()
+        .map(|c| {
+            let x: Vec<f64> = c.points.iter().map(|p| p.value).collect();
+            let pick = |f: &dyn Fn(&stability::ConfigurationStability) -> Option<f64>| -> Vec<f64> {
+                c.points
+                    .iter()
+                    .map(|p| f(&p.stability).unwrap_or(f64::NAN))
+                    .collect()
+            };
+            let series = vec![
+                Series {
+                    label: "exact: dominant exponent (any mode)".into(),
+                    x: x.clone(),
+                    y: pick(&|s| s.verdict.as_ref().map(|v| v.dominant_rate)),
+                    style: Style::Line,
+                },
+                Series {
+                    label: "exact: slowest rotor mode".into(),
+                    x: x.clone(),
+                    y: pick(&|s| {
+                        s.multipliers
+                            .iter()
+                            .find(|m| m.kind == ModeKind::Rotors)
+                            .map(|m| m.rate)
+                    }),
+                    style: Style::Dashed,
+                },
+                Series {
+                    label: "averaged theory: slowest eigenvalue".into(),
+                    x: x.clone(),
+                    y: pick(&|s| s.averaged_eigenvalues.iter().map(|e| e[0]).reduce(f64::max)),
+                    style: Style::Points,
+                },
+            ];
+            let shade_x = c
+                .changes
+                .iter()
+                .map(|ch| {
+                    let v = 0.5 * (ch.bracket[0] + ch.bracket[1]);
+                    (v, v, format!("{} {} -> {}", ch.which, ch.from, ch.to))
+                })
+                .collect();
+            Panel {
+                title: format!("{} on: growth rates (> 0 unstable)", names(&c.motors_on)),
+                x_label: path.to_string(),
+                y_label: "rate, 1/s".into(),
+                series,
+                x_range: x.first().zip(x.last()).map(|(a, b)| (*a, *b)),
+                y_range: None,
+                shade_x,
+            }
+        })
+        .collect();
+    Figure {
+        title: format!("Exact stability along {path}"),
+        panels,
+        columns: 1,
+        panel_size: (900, 380),
+    }
+}

@@ -41,3 +41,63 @@ fn stability_reports_both_configurations_and_writes_json() {
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("no-such-scenario"));
 }
+
+#[test]
+fn stability_vary_writes_the_continuation_and_analyze_exact_prints_the_verdict() {
+    let dir = common::fresh_path("stability_cli", "vary");
+    let st = common::vibrosync()
+        .args([
+            "stability",
+            "paper-fig9",
+            "--vary",
+            "r_psi",
+            "0.9",
+            "1.1",
+            "--steps",
+            "3",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&st.stdout);
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    // Both motors on: the anti-phase state loses stability near r_psi = 1.
+    assert!(
+        text.contains("change of the exact verdict: stable -> unstable between r_psi = 0.99"),
+        "{text}"
+    );
+    let csv = std::fs::read_to_string(dir.join("continuation.csv")).unwrap();
+    assert!(csv.starts_with("motors_on,value,bisection,orbit,speed_rpm"));
+    assert!(csv.lines().count() > 7, "{csv}");
+    assert!(dir.join("continuation.png").is_file() && dir.join("continuation.svg").is_file());
+    // A path the scenario does not take is refused before any orbit.
+    let bad = common::vibrosync()
+        .args([
+            "stability",
+            "paper-fig9",
+            "--vary",
+            "rotor[7].mass",
+            "1",
+            "2",
+        ])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(
+        String::from_utf8_lossy(&bad.stderr).contains("rotor[7]"),
+        "{}",
+        String::from_utf8_lossy(&bad.stderr)
+    );
+    let a = common::vibrosync()
+        .args(["analyze", "paper-fig9", "--exact"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&a.stdout);
+    assert!(a.status.success());
+    assert_eq!(text.matches("exact: stable").count(), 2, "{text}");
+}

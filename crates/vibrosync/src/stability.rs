@@ -305,6 +305,36 @@ pub fn configuration_stability(
     interval: [f64; 2],
     opts: &StabilityOptions,
 ) -> Result<ConfigurationStability> {
+    configuration_stability_from(model, on, interval, None, opts)
+}
+
+/// [`configuration_stability`] started from `start` (a state of the model's layout without
+/// energy accumulators, e.g. the orbit of a nearby machine) instead of a settling run; when
+/// Newton's method does not converge from it, the settling run's end is tried as well.
+pub fn configuration_stability_from(
+    model: &Model,
+    on: &[bool],
+    interval: [f64; 2],
+    start: Option<&[f64]>,
+    opts: &StabilityOptions,
+) -> Result<ConfigurationStability> {
+    let n = Layout::with_energy(model, false).len;
+    if let Some(x) = start.filter(|x| x.len() == n) {
+        let c = stability_with_start(model, on, interval, Some(x.to_vec()), opts)?;
+        if c.orbit.is_some() {
+            return Ok(c);
+        }
+    }
+    stability_with_start(model, on, interval, None, opts)
+}
+
+fn stability_with_start(
+    model: &Model,
+    on: &[bool],
+    interval: [f64; 2],
+    given: Option<Vec<f64>>,
+    opts: &StabilityOptions,
+) -> Result<ConfigurationStability> {
     let mach = model.machine();
     let mut out = ConfigurationStability {
         motors_on: on.to_vec(),
@@ -334,25 +364,38 @@ pub fn configuration_stability(
     );
     out.averaged_verdict = cfg.verdict.clone();
 
-    let (start, window) = settled_start(model, interval, opts)?;
-    let speeds = window
-        .speed_rpm
-        .iter()
-        .map(|v| format!("{v:.2}"))
-        .collect::<Vec<_>>()
-        .join(", ");
-    if window.running.iter().any(|r| !r) {
-        out.no_orbit = Some(format!(
-            "no periodic orbit: not every rotor runs (rotor speeds {speeds} r/min at the end of the settling run)"
-        ));
-        return Ok(out);
-    }
-    if window.synchronized != Some(true) {
-        out.no_orbit = Some(format!(
-            "no periodic orbit found from this start: the rotors slip at {speeds} r/min"
-        ));
-        return Ok(out);
-    }
+    let lay = Layout::with_energy(model, false);
+    let (start, speeds) = match given {
+        Some(x) => {
+            let speeds = (0..lay.nr)
+                .map(|i| format!("{:.2}", crate::units::rpm(x[lay.omega(i)])))
+                .collect::<Vec<_>>()
+                .join(", ");
+            (x, speeds)
+        }
+        None => {
+            let (start, window) = settled_start(model, interval, opts)?;
+            let speeds = window
+                .speed_rpm
+                .iter()
+                .map(|v| format!("{v:.2}"))
+                .collect::<Vec<_>>()
+                .join(", ");
+            if window.running.iter().any(|r| !r) {
+                out.no_orbit = Some(format!(
+                    "no periodic orbit: not every rotor runs (rotor speeds {speeds} r/min at the end of the settling run)"
+                ));
+                return Ok(out);
+            }
+            if window.synchronized != Some(true) {
+                out.no_orbit = Some(format!(
+                    "no periodic orbit found from this start: the rotors slip at {speeds} r/min"
+                ));
+                return Ok(out);
+            }
+            (start, speeds)
+        }
+    };
     let dynamics = Dynamics::with_energy(model, false);
     let l = dynamics.layout.clone();
     let n = l.len;
@@ -629,11 +672,11 @@ pub fn configuration_stability(
         });
     }
     out.multipliers = multipliers;
-    // The averaged theory's stable state nearest the orbit's speed.
-    let averaged = cfg
-        .steady_states
-        .iter()
-        .min_by(|a, b| (a.omega - omega).abs().total_cmp(&(b.omega - omega).abs()));
+    // The averaged theory's state nearest the orbit (phases, then speed).
+    let averaged = out
+        .orbit
+        .as_ref()
+        .and_then(|o| nearest_state(&cfg.steady_states, o.speed_rpm, &o.phases_deg));
     out.comparison = match (averaged, &out.verdict) {
         (Some(s), Some(v)) => {
             out.averaged_eigenvalues = s.eigenvalues.clone();
@@ -679,6 +722,223 @@ pub fn configuration_stability(
         _ => String::new(),
     };
     Ok(out)
+}
+
+/// One point of a continuation.
+#[derive(Debug, Clone, Serialize)]
+pub struct ContinuationPoint {
+    /// The parameter's value.
+    pub value: f64,
+    /// Whether the point was added by the bisection of a change of stability.
+    pub bisection: bool,
+    /// The exact stability there.
+    pub stability: ConfigurationStability,
+}
+
+/// A change of the verdict between two parameter values.
+#[derive(Debug, Clone, Serialize)]
+pub struct StabilityChange {
+    /// Which verdict changes: "exact" or "averaged".
+    pub which: String,
+    /// The bracket after bisection, [below, above].
+    pub bracket: [f64; 2],
+    /// The verdicts at the two ends.
+    pub from: String,
+    /// The verdict at the other end.
+    pub to: String,
+}
+
+/// The orbit of one configuration followed along a parameter.
+#[derive(Debug, Clone, Serialize)]
+pub struct Continuation {
+    /// The configuration.
+    pub motors_on: Vec<bool>,
+    /// The points by increasing parameter value (bisection points included).
+    pub points: Vec<ContinuationPoint>,
+    /// Every change of the exact or the averaged verdict, bracketed to `tolerance`.
+    pub changes: Vec<StabilityChange>,
+    /// Width of the brackets, in the parameter's unit.
+    pub tolerance: f64,
+}
+
+fn exact_class(c: &ConfigurationStability) -> String {
+    c.verdict
+        .as_ref()
+        .map(|v| v.class.clone())
+        .unwrap_or_else(|| "no orbit".into())
+}
+
+/// The averaged theory's steady state nearest an orbit: by phase differences first (deg,
+/// modulo 360), then by speed (r/min): near a change of stability several states branch off
+/// at almost the same speed.
+fn nearest_state<'a>(
+    states: &'a [crate::theory::general::GeneralSteadyState],
+    speed_rpm: f64,
+    phases_deg: &[f64],
+) -> Option<&'a crate::theory::general::GeneralSteadyState> {
+    let distance = |s: &crate::theory::general::GeneralSteadyState| {
+        let dp: f64 = s
+            .phases_deg
+            .iter()
+            .zip(phases_deg)
+            .map(|(a, b)| crate::units::wrap_pm180(a - b).abs())
+            .sum();
+        dp + (s.speed_rpm - speed_rpm).abs()
+    };
+    states
+        .iter()
+        .min_by(|a, b| distance(a).total_cmp(&distance(b)))
+}
+
+fn averaged_class(model: &Model, on: &[bool], orbit: Option<(f64, Vec<f64>)>) -> String {
+    let cfg = crate::theory::general::general_configuration(
+        model,
+        on,
+        &crate::theory::general::GeneralOptions::default(),
+    );
+    let near = match &orbit {
+        Some((rpm, phases)) => nearest_state(&cfg.steady_states, *rpm, phases),
+        None => cfg.stable(),
+    };
+    match near {
+        Some(s) if s.stable => "stable".into(),
+        Some(_) => "unstable".into(),
+        None => "no state".into(),
+    }
+}
+
+/// Follows the orbit of configuration `on` (started at the end of the schedule's `interval`)
+/// along the parameter values `values` (increasing), each orbit the start of the next, with
+/// the machine at value v built by `make(v)`; brackets every change of the exact verdict and
+/// of the averaged theory's (its state nearest the orbit's speed) by bisection to
+/// `tolerance`.
+pub fn continuation(
+    make: &dyn Fn(f64) -> Result<Model>,
+    on: &[bool],
+    interval: [f64; 2],
+    values: &[f64],
+    tolerance: f64,
+    opts: &StabilityOptions,
+) -> Result<Continuation> {
+    let mut points: Vec<ContinuationPoint> = vec![];
+    let mut prev: Option<Vec<f64>> = None;
+    for &v in values {
+        let m = make(v)?;
+        let st = configuration_stability_from(&m, on, interval, prev.as_deref(), opts)?;
+        prev = st.orbit.as_ref().map(|o| o.state.clone()).or(prev);
+        points.push(ContinuationPoint {
+            value: v,
+            bisection: false,
+            stability: st,
+        });
+    }
+    // A backward pass: a point without an orbit retried from its right neighbour's orbit (an
+    // orbit that exists may be unreachable from the left one, or from a settling run whose
+    // transient falls out of its basin).
+    for k in (0..points.len().saturating_sub(1)).rev() {
+        if points[k].stability.orbit.is_none() {
+            if let Some(x) = points[k + 1]
+                .stability
+                .orbit
+                .as_ref()
+                .map(|o| o.state.clone())
+            {
+                let m = make(points[k].value)?;
+                let st = stability_with_start(&m, on, interval, Some(x), opts)?;
+                if st.orbit.is_some() {
+                    points[k].stability = st;
+                }
+            }
+        }
+    }
+    let mut changes = vec![];
+    let n = points.len();
+    for k in 0..n.saturating_sub(1) {
+        // The exact verdict.
+        let (ca, cb) = (
+            exact_class(&points[k].stability),
+            exact_class(&points[k + 1].stability),
+        );
+        if ca != cb {
+            let (mut lo, mut hi) = (points[k].value, points[k + 1].value);
+            let orbit_of = |c: &ConfigurationStability| c.orbit.as_ref().map(|o| o.state.clone());
+            let mut start_lo = orbit_of(&points[k].stability);
+            let mut start_hi = orbit_of(&points[k + 1].stability);
+            while (hi - lo).abs() > tolerance {
+                let mid = 0.5 * (lo + hi);
+                let m = make(mid)?;
+                // From the nearer orbits on both sides, then from a settling run.
+                let mut st = None;
+                for x in [&start_lo, &start_hi].into_iter().flatten() {
+                    let c = stability_with_start(&m, on, interval, Some(x.clone()), opts)?;
+                    if c.orbit.is_some() {
+                        st = Some(c);
+                        break;
+                    }
+                }
+                let st = match st {
+                    Some(c) => c,
+                    None => stability_with_start(&m, on, interval, None, opts)?,
+                };
+                let cm = exact_class(&st);
+                if cm == ca {
+                    lo = mid;
+                    start_lo = orbit_of(&st).or(start_lo);
+                } else {
+                    hi = mid;
+                    start_hi = orbit_of(&st).or(start_hi);
+                }
+                points.push(ContinuationPoint {
+                    value: mid,
+                    bisection: true,
+                    stability: st,
+                });
+            }
+            changes.push(StabilityChange {
+                which: "exact".into(),
+                bracket: [lo.min(hi), lo.max(hi)],
+                from: ca,
+                to: cb,
+            });
+        }
+        // The averaged theory's verdict (cheap: bisected without orbits).
+        let omega = |p: &ContinuationPoint| {
+            p.stability
+                .orbit
+                .as_ref()
+                .map(|o| (o.speed_rpm, o.phases_deg.clone()))
+        };
+        let (ma, mb) = (make(points[k].value)?, make(points[k + 1].value)?);
+        let (aa, ab) = (
+            averaged_class(&ma, on, omega(&points[k])),
+            averaged_class(&mb, on, omega(&points[k + 1])),
+        );
+        if aa != ab {
+            let w = omega(&points[k]).or(omega(&points[k + 1]));
+            let (mut lo, mut hi) = (points[k].value, points[k + 1].value);
+            while (hi - lo).abs() > tolerance {
+                let mid = 0.5 * (lo + hi);
+                if averaged_class(&make(mid)?, on, w.clone()) == aa {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            changes.push(StabilityChange {
+                which: "averaged".into(),
+                bracket: [lo.min(hi), lo.max(hi)],
+                from: aa,
+                to: ab,
+            });
+        }
+    }
+    points.sort_by(|a, b| a.value.total_cmp(&b.value));
+    Ok(Continuation {
+        motors_on: on.to_vec(),
+        points,
+        changes,
+        tolerance,
+    })
 }
 
 /// The scaled weight shares of an eigenvector in the body, the rotors and the motors, and its

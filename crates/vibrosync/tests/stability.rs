@@ -140,3 +140,97 @@ fn rotors_that_slip_have_no_orbit_and_say_so() {
         "{why}"
     );
 }
+
+/// paper-fig9 with the rotors at z = +-r_psi l_psi.
+fn at_r_psi(v: f64) -> vibrosync::Result<vibrosync::Model> {
+    let mut spec = vibrosync::scenarios::builtin("paper-fig9").unwrap();
+    spec.rotors[0].axial_r_psi = Some(v);
+    spec.rotors[1].axial_r_psi = Some(-v);
+    spec.validate()
+}
+
+#[test]
+fn the_continuation_brackets_where_the_anti_phase_state_loses_stability() {
+    let values: Vec<f64> = (0..9).map(|k| 0.96 + 0.005 * k as f64).collect();
+    let c = vibrosync::stability::continuation(
+        &at_r_psi,
+        &[true, true],
+        [3.0, 30.0],
+        &values,
+        1e-5,
+        &StabilityOptions::default(),
+    )
+    .unwrap();
+    // Every point has its orbit (each the start of the next), at 180 deg.
+    assert!(c.points.iter().all(|p| p
+        .stability
+        .orbit
+        .as_ref()
+        .is_some_and(|o| (o.phases_deg[0] - 180.0).abs() < 1e-3)));
+    let exact = c.changes.iter().find(|ch| ch.which == "exact").unwrap();
+    let averaged = c.changes.iter().find(|ch| ch.which == "averaged").unwrap();
+    println!("exact {exact:?}\naveraged {averaged:?}");
+    assert_eq!(
+        (exact.from.as_str(), exact.to.as_str()),
+        ("stable", "unstable")
+    );
+    assert!(exact.bracket[1] - exact.bracket[0] <= 1e-5);
+    // Near r_psi = 1 (the paper's switch of the stable phase), the two within 1e-4.
+    assert!((exact.bracket[0] - 0.99964).abs() < 1e-4, "{exact:?}");
+    assert!(
+        (averaged.bracket[0] - exact.bracket[0]).abs() < 1e-4,
+        "{averaged:?}"
+    );
+}
+
+/// With motor 2 switched off, rotor 2 is carried by the vibration only inside a window of
+/// r_psi; the averaged theory puts the window's upper edge at 1.0514, the full model at 1.0625.
+/// In between (r_psi = 1.057) the averaged theory has a stable carried state, the full model
+/// has no orbit, and a long simulation sides with the full model: rotor 2 stops.
+#[test]
+fn where_the_carried_rotors_window_differs_the_simulation_sides_with_floquet() {
+    let values = [1.045, 1.057, 1.07];
+    let c = vibrosync::stability::continuation(
+        &at_r_psi,
+        &[true, false],
+        [30.0, 40.0],
+        &values,
+        1e-4,
+        &StabilityOptions::default(),
+    )
+    .unwrap();
+    let at = |v: f64| {
+        c.points
+            .iter()
+            .find(|p| (p.value - v).abs() < 1e-12)
+            .unwrap()
+    };
+    assert!(at(1.057).stability.orbit.is_none());
+    assert!(at(1.07).stability.orbit.is_some());
+    let exact = c.changes.iter().find(|ch| ch.which == "exact").unwrap();
+    let averaged = c.changes.iter().find(|ch| ch.which == "averaged").unwrap();
+    println!("exact {exact:?}\naveraged {averaged:?}");
+    assert!((exact.bracket[0] - 1.0625).abs() < 2e-3, "{exact:?}");
+    assert!((averaged.bracket[0] - 1.0514).abs() < 2e-3, "{averaged:?}");
+    // The averaged theory at 1.057: a stable state with rotor 2 carried.
+    let m = at_r_psi(1.057).unwrap();
+    let cfg = vibrosync::theory::general::general_configuration(
+        &m,
+        &[true, false],
+        &vibrosync::theory::general::GeneralOptions::default(),
+    );
+    assert!(cfg.stable().is_some(), "{}", cfg.verdict);
+    // The simulation: both motors on, motor 2 off at 30 s, 60 s more: rotor 2 stops.
+    let long = m
+        .variant("60 s after motor 2 is switched off", |s| s.duration = 90.0)
+        .unwrap();
+    let r = vibrosync::simulate::simulate(&long).unwrap();
+    let w = vibrosync::analysis::analyze_windows(&long, &r.trajectory)
+        .pop()
+        .unwrap();
+    println!(
+        "simulation: {:?} r/min, running {:?}",
+        w.speed_rpm, w.running
+    );
+    assert_eq!(w.running, vec![true, false], "{:?}", w.speed_rpm);
+}
