@@ -134,6 +134,26 @@ fn answers(f: &DesignFindings) -> Vec<(String, String)> {
             format!("{th} Time domain: {}.", verdict(e)),
         ));
     }
+    // The exact verdict (full model, Floquet multipliers) beside each answer it backs.
+    for e in &f.exact {
+        if let Some(a) = v.iter_mut().find(|(q, _)| *q == e.question) {
+            let _ = write!(
+                a.1,
+                " Exact (full model, Floquet multipliers, docs/stability.md): {}{}{}",
+                e.text,
+                if e.comparison.is_empty() {
+                    String::new()
+                } else {
+                    format!("; {}", e.comparison)
+                },
+                if e.run_note.is_empty() {
+                    ".".to_string()
+                } else {
+                    format!("; {}.", e.run_note)
+                }
+            );
+        }
+    }
     v.push(("What to change?".to_string(), t.change_text.clone()));
     v.push(("What was assumed?".to_string(), f.assumptions.join(" ")));
     v
@@ -358,6 +378,14 @@ pub fn run(args: &CheckArgs) -> Result<()> {
     }
     let (sim, runs) = simulated_check(&model)?;
     let mut findings = design_findings(&model, sim);
+    let failure_models: Vec<&vibrosync::Model> = runs.failures.iter().map(|(m, _)| m).collect();
+    vibrosync::design::exact_answers(
+        &mut findings,
+        &runs.startup.0,
+        &failure_models,
+        vibrosync::check::STARTUP_S,
+        vibrosync::check::AFTER_FAILURE_S,
+    )?;
     for path in args.along {
         let b = vibrosync::design::nearest_change_along(&model, path)?;
         findings.theory.robust_text.push_str(&format!(

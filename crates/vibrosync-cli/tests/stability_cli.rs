@@ -101,3 +101,35 @@ fn stability_vary_writes_the_continuation_and_analyze_exact_prints_the_verdict()
     assert!(a.status.success());
     assert_eq!(text.matches("exact: stable").count(), 2, "{text}");
 }
+
+#[test]
+fn check_backs_robustness_and_each_failure_with_the_exact_verdict() {
+    let out = common::fresh_path("stability_cli", "check");
+    let st = common::vibrosync()
+        .args(["check", "paper-fig9", "--compact", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("check.json")).unwrap()).unwrap();
+    let exact = v["exact"].as_array().unwrap();
+    // "How robust?" and one "What if ...?" per motor.
+    assert_eq!(exact.len(), 3, "{exact:?}");
+    assert_eq!(exact[0]["question"], "How robust?");
+    assert!(exact[1]["question"]
+        .as_str()
+        .unwrap()
+        .starts_with("What if motor1"));
+    for e in exact {
+        assert_eq!(e["class"], "stable", "{e}");
+        assert!(
+            e["run_note"].as_str().unwrap().contains("long enough"),
+            "{e}"
+        );
+    }
+}

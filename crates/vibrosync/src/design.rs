@@ -104,8 +104,103 @@ pub struct DesignFindings {
     pub theory: TheoryFindings,
     /// The time-domain experiments.
     pub simulated: SimulatedCheck,
+    /// The exact stability (Floquet multipliers of the full model, docs/stability.md) behind
+    /// "How robust?" (all motors on) and "What if motor k fails?" (each failure run's last
+    /// configuration), in that order; empty until [`exact_answers`] fills it.
+    pub exact: Vec<ExactAnswer>,
     /// Everything assumed, as sentences.
     pub assumptions: Vec<String>,
+}
+
+/// The exact stability of the configuration behind one question of the design check.
+#[derive(Debug, Clone, Serialize)]
+pub struct ExactAnswer {
+    /// The question it answers.
+    pub question: String,
+    /// Motor switches of the configuration.
+    pub motors_on: Vec<bool>,
+    /// "stable", "unstable", "marginal" or "no orbit".
+    pub class: String,
+    /// The verdict in words (or why there is no orbit).
+    pub text: String,
+    /// Against the averaged theory.
+    pub comparison: String,
+    /// Whether the time-domain run is long enough to see what the exact verdict predicts.
+    pub run_note: String,
+}
+
+/// One [`ExactAnswer`]: the exact stability of the configuration that the run of `model`
+/// (its schedule) ends in; `run_s` is how long the run holds that configuration.
+fn exact_answer(question: String, model: &Model, run_s: f64) -> crate::error::Result<ExactAnswer> {
+    let end = model.run().duration();
+    let start = model
+        .run()
+        .event_times()
+        .into_iter()
+        .filter(|&t| t < end)
+        .fold(0.0, f64::max);
+    let on = model.run().motors_on_at(start);
+    let c = crate::stability::configuration_stability(
+        model,
+        &on,
+        [start, end],
+        &crate::stability::StabilityOptions::default(),
+    )?;
+    let (class, text, run_note) = match &c.verdict {
+        Some(v) => {
+            // Five time constants of the slowest rotor mode (the settling the run must show).
+            let slow = c
+                .multipliers
+                .iter()
+                .find(|m| m.kind == crate::stability::ModeKind::Rotors)
+                .map(|m| m.rate.abs())
+                .unwrap_or(f64::NAN);
+            let needed = 5.0 / slow;
+            let note = if !needed.is_finite() {
+                String::new()
+            } else if run_s >= needed {
+                format!(
+                    "the run ({run_s:.0} s) is long enough to see it: five time constants of the slowest rotor mode are {needed:.1} s"
+                )
+            } else {
+                format!(
+                    "the run ({run_s:.0} s) is too short to see it settle: five time constants of the slowest rotor mode are {needed:.1} s"
+                )
+            };
+            (v.class.clone(), v.text.clone(), note)
+        }
+        None => (
+            "no orbit".to_string(),
+            c.no_orbit.clone().unwrap_or_default(),
+            String::new(),
+        ),
+    };
+    Ok(ExactAnswer {
+        question,
+        motors_on: c.motors_on,
+        class,
+        text,
+        comparison: c.comparison,
+        run_note,
+    })
+}
+
+/// Fills [`DesignFindings::exact`]: the exact stability behind "How robust?" from the start-up
+/// run's model (all motors on, held `startup_s`) and behind each "What if ...?" from its
+/// failure run's model (the configuration after the switch-off, held `after_s`).
+pub fn exact_answers(
+    findings: &mut DesignFindings,
+    startup: &Model,
+    failures: &[&Model],
+    startup_s: f64,
+    after_s: f64,
+) -> crate::error::Result<()> {
+    let mut v = vec![exact_answer("How robust?".into(), startup, startup_s)?];
+    for (m, e) in failures.iter().zip(&findings.simulated.motor_failure) {
+        v.push(exact_answer(format!("What if {}?", e.label), m, after_s)?);
+    }
+    findings.exact = v;
+    Ok(())
 }
 
 fn motion_name(m: Motion) -> &'static str {
@@ -649,6 +744,7 @@ pub fn design_findings(model: &Model, sim: SimulatedCheck) -> DesignFindings {
         scenario: model.name().to_string(),
         theory,
         simulated: sim,
+        exact: vec![],
         assumptions,
     }
 }

@@ -71,7 +71,7 @@
 //! | | [`stability`] (Floquet multipliers of the full model) | units, error, linalg, model, integrator, dynamics, simulate, analysis, theory |
 //! | | [`check`] | units, error, spec, model, simulate, analysis, theory |
 //! | | [`sweep`] | units, error, spec, model, scenarios, dynamics, simulate, analysis, theory |
-//! | | [`design`] | units, error, model, theory, check, sweep |
+//! | | [`design`] | units, error, model, theory, stability, check, sweep |
 //!
 //! (Unit tests inside a module may use any module.)
 //!

@@ -115,7 +115,15 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ),
     (
         "design",
-        &["units", "error", "model", "theory", "check", "sweep"],
+        &[
+            "units",
+            "error",
+            "model",
+            "theory",
+            "stability",
+            "check",
+            "sweep",
+        ],
     ),
 ];
 
