@@ -675,8 +675,16 @@ fn check(py: Python<'_>, scenario: &Scenario, along: Vec<String>) -> PyResult<Py
         })?;
     }
     let findings = py.allow_threads(|| -> Result<_, Error> {
-        let (sim, _runs) = vibrosync::check::simulated_check(model)?;
+        let (sim, runs) = vibrosync::check::simulated_check(model)?;
         let mut findings = vibrosync::design::design_findings(model, sim);
+        let failure_models: Vec<&vibrosync::Model> = runs.failures.iter().map(|(m, _)| m).collect();
+        vibrosync::design::exact_answers(
+            &mut findings,
+            &runs.startup.0,
+            &failure_models,
+            vibrosync::check::STARTUP_S,
+            vibrosync::check::AFTER_FAILURE_S,
+        )?;
         for path in &along {
             let b = vibrosync::design::nearest_change_along(model, path)?;
             findings.theory.robust_text.push_str(&format!(
@@ -697,6 +705,24 @@ fn check(py: Python<'_>, scenario: &Scenario, along: Vec<String>) -> PyResult<Py
         Ok(findings)
     });
     to_py(py, &findings.map_err(|e| py_err(py, e))?)
+}
+
+/// The exact stability of the synchronous motion (docs/stability.md), as `vibrosync stability
+/// --json` writes it: per motor configuration of the schedule the periodic orbit of the full
+/// model (period s, speed r/min, phases deg), its Floquet multipliers (modulus, rate 1/s,
+/// frequency rad/s, mode), the verdict and the comparison with the averaged theory.
+#[pyfunction]
+fn stability(py: Python<'_>, scenario: &Scenario) -> PyResult<PyObject> {
+    let model = &scenario.model;
+    let a = py
+        .allow_threads(|| {
+            vibrosync::stability::analyze_stability(
+                model,
+                &vibrosync::stability::StabilityOptions::default(),
+            )
+        })
+        .map_err(|e| py_err(py, e))?;
+    to_py(py, &a)
 }
 
 /// A resolved sweep (docs/sweeps.md): base scenario with overrides, axes, what to compute,
@@ -1091,6 +1117,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(analyze, m)?)?;
     m.add_function(wrap_pyfunction!(check, m)?)?;
+    m.add_function(wrap_pyfunction!(stability, m)?)?;
     m.add_function(wrap_pyfunction!(_sweep_local, m)?)?;
     m.add_function(wrap_pyfunction!(_evaluate_batch, m)?)?;
     m.add_function(wrap_pyfunction!(_bench_rust, m)?)?;

@@ -1,4 +1,4 @@
-"""simulate/analyze/check: the same results as the command line's JSON; the trajectory as
+"""simulate/analyze/check/stability: the same results as the command line's JSON; the trajectory as
 numpy arrays and a DataFrame; Ctrl-C; two threads."""
 
 import csv
@@ -71,6 +71,14 @@ def test_check_along(cli, tmp_path):
     with pytest.raises(vibrosync.ScenarioError) as ei:
         vibrosync.check(Scenario("paper-fig9"), along=["no.such"])
     assert ei.value.path == "along"
+
+
+def test_stability_equals_the_cli_json(cli, tmp_path):
+    cli("stability", "paper-fig9", "--json", tmp_path / "s.json")
+    got = vibrosync.stability(Scenario("paper-fig9"))
+    assert got == load_json(tmp_path / "s.json")
+    verdicts = [c["verdict"]["class"] for c in got["configurations"]]
+    assert verdicts == ["stable", "stable"]
 
 
 def test_trajectory_arrays_shapes_dtypes_and_no_copy(fig9):

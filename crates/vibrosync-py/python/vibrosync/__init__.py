@@ -25,6 +25,7 @@ from ._core import (
     builtin_scenarios,
     check,
     simulate,
+    stability,
 )
 from ._sweep import sweep
 
@@ -40,5 +41,6 @@ __all__ = [
     "builtin_scenarios",
     "check",
     "simulate",
+    "stability",
     "sweep",
 ]

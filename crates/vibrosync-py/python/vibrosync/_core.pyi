@@ -122,6 +122,11 @@ def analyze(scenario: Scenario, general: bool = False) -> Dict[str, Any]:
     """The averaged theory, as ``vibrosync analyze --json`` writes it."""
 def check(scenario: Scenario, along: Sequence[str] = ()) -> Dict[str, Any]:
     """The design check's findings, as ``vibrosync check`` embeds them in report.html."""
+def stability(scenario: Scenario) -> Dict[str, Any]:
+    """The exact stability (docs/stability.md), as ``vibrosync stability --json`` writes it:
+    per motor configuration the full model's periodic orbit (period s, speed_rpm, phases_deg),
+    its Floquet multipliers (modulus, rate 1/s, frequency rad/s, mode), the verdict and the
+    comparison with the averaged theory."""
 
 class _SweepStore:
     def __init__(self, plan: SweepPlan, out: Optional[str] = None) -> None: ...
