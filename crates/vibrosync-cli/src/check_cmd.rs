@@ -4,8 +4,8 @@ use crate::output::write_atomic;
 use anyhow::{Context, Result};
 use std::fmt::Write as _;
 use std::path::Path;
-use vibrosync::check::{simulated_check, Experiment};
-use vibrosync::design::{design_findings, DesignFindings};
+use vibrosync::check::Experiment;
+use vibrosync::design::DesignFindings;
 use vibrosync::theory::Motion;
 
 /// Options of the command.
@@ -376,33 +376,7 @@ pub fn run(args: &CheckArgs) -> Result<()> {
         vibrosync::sweep::path::get_number(&model, path)
             .map_err(|e| anyhow::anyhow!("--along {path}: {e}"))?;
     }
-    let (sim, runs) = simulated_check(&model)?;
-    let mut findings = design_findings(&model, sim);
-    let failure_models: Vec<&vibrosync::Model> = runs.failures.iter().map(|(m, _)| m).collect();
-    vibrosync::design::exact_answers(
-        &mut findings,
-        &runs.startup.0,
-        &failure_models,
-        vibrosync::check::STARTUP_S,
-        vibrosync::check::AFTER_FAILURE_S,
-    )?;
-    for path in args.along {
-        let b = vibrosync::design::nearest_change_along(&model, path)?;
-        findings.theory.robust_text.push_str(&format!(
-            " Along {} (design value {}): {}.",
-            b.parameter,
-            vibrosync::units::fmt_num(b.design_value),
-            match b.nearest {
-                Some(v) => format!(
-                    "the nearest change is at {}: {}",
-                    vibrosync::units::fmt_num(v),
-                    b.what
-                ),
-                None => format!("no change within +-100 %: {}", b.what),
-            }
-        ));
-        findings.theory.boundaries.push(b);
-    }
+    let (findings, runs) = vibrosync::design::full_check(&model, args.along)?;
     let qa = answers(&findings);
     if args.compact {
         for line in compact(&findings) {

@@ -674,36 +674,8 @@ fn check(py: Python<'_>, scenario: &Scenario, along: Vec<String>) -> PyResult<Py
             )
         })?;
     }
-    let findings = py.allow_threads(|| -> Result<_, Error> {
-        let (sim, runs) = vibrosync::check::simulated_check(model)?;
-        let mut findings = vibrosync::design::design_findings(model, sim);
-        let failure_models: Vec<&vibrosync::Model> = runs.failures.iter().map(|(m, _)| m).collect();
-        vibrosync::design::exact_answers(
-            &mut findings,
-            &runs.startup.0,
-            &failure_models,
-            vibrosync::check::STARTUP_S,
-            vibrosync::check::AFTER_FAILURE_S,
-        )?;
-        for path in &along {
-            let b = vibrosync::design::nearest_change_along(model, path)?;
-            findings.theory.robust_text.push_str(&format!(
-                " Along {} (design value {}): {}.",
-                b.parameter,
-                vibrosync::units::fmt_num(b.design_value),
-                match b.nearest {
-                    Some(v) => format!(
-                        "the nearest change is at {}: {}",
-                        vibrosync::units::fmt_num(v),
-                        b.what
-                    ),
-                    None => format!("no change within +-100 %: {}", b.what),
-                }
-            ));
-            findings.theory.boundaries.push(b);
-        }
-        Ok(findings)
-    });
+    let findings =
+        py.allow_threads(|| vibrosync::design::full_check(model, &along).map(|(f, _)| f));
     to_py(py, &findings.map_err(|e| py_err(py, e))?)
 }
 

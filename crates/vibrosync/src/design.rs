@@ -748,3 +748,42 @@ pub fn design_findings(model: &Model, sim: SimulatedCheck) -> DesignFindings {
         assumptions,
     }
 }
+
+/// The whole design check as `vibrosync check` (and Python's `check`) run it: the time-domain
+/// experiments ([`crate::check::simulated_check`]), the theory's answers
+/// ([`design_findings`]), the exact verdicts ([`exact_answers`]) and, for each path in
+/// `along`, the nearest change of the stable state ([`nearest_change_along`]) added to "How
+/// robust?". Returns the findings and the runs (for pictures).
+pub fn full_check(
+    model: &Model,
+    along: &[String],
+) -> crate::error::Result<(DesignFindings, crate::check::CheckRuns)> {
+    let (sim, runs) = crate::check::simulated_check(model)?;
+    let mut findings = design_findings(model, sim);
+    let failure_models: Vec<&Model> = runs.failures.iter().map(|(m, _)| m).collect();
+    exact_answers(
+        &mut findings,
+        &runs.startup.0,
+        &failure_models,
+        crate::check::STARTUP_S,
+        crate::check::AFTER_FAILURE_S,
+    )?;
+    for path in along {
+        let b = nearest_change_along(model, path)?;
+        findings.theory.robust_text.push_str(&format!(
+            " Along {} (design value {}): {}.",
+            b.parameter,
+            crate::units::fmt_num(b.design_value),
+            match b.nearest {
+                Some(v) => format!(
+                    "the nearest change is at {}: {}",
+                    crate::units::fmt_num(v),
+                    b.what
+                ),
+                None => format!("no change within +-100 %: {}", b.what),
+            }
+        ));
+        findings.theory.boundaries.push(b);
+    }
+    Ok((findings, runs))
+}

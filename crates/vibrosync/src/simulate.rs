@@ -101,12 +101,25 @@ pub struct SimulationResult {
     pub final_state: Vec<f64>,
 }
 
-/// The model as an [`OdeSystem`] with a fixed set of supply switches.
-struct System<'a, 'm> {
+/// The model as an [`OdeSystem`] with a fixed set of supply switches (also the period map of
+/// [`crate::stability`]).
+pub(crate) struct System<'a, 'm> {
     dynamics: &'a Dynamics<'m>,
-    on: Vec<bool>,
+    pub(crate) on: Vec<bool>,
     ws: Workspace,
     scales: Vec<f64>,
+}
+
+impl<'a, 'm> System<'a, 'm> {
+    /// The equations `dynamics` with the switches `on`, the error scales its nominal ones.
+    pub(crate) fn new(dynamics: &'a Dynamics<'m>, on: Vec<bool>) -> Self {
+        System {
+            dynamics,
+            on,
+            ws: dynamics.workspace(),
+            scales: dynamics.nominal_scales(),
+        }
+    }
 }
 
 impl OdeSystem for System<'_, '_> {

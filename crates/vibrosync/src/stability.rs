@@ -36,7 +36,7 @@
 //! - **Verdict.** Stable when every other |mu| < 1 - `marginal`, unstable when one exceeds
 //!   1 + `marginal` (with its mode, growth rate and time to double), marginal otherwise.
 
-use crate::dynamics::{Dynamics, Layout, Workspace};
+use crate::dynamics::{Dynamics, Layout};
 use crate::error::{Error, Result};
 use crate::integrator::{DenseStep, Dop853, Integrator, OdeSystem, Rk4};
 use crate::model::Model;
@@ -195,33 +195,19 @@ pub struct StabilityAnalysis {
     pub configurations: Vec<ConfigurationStability>,
 }
 
-/// The model's equations for one configuration as an [`OdeSystem`] without energy
-/// accumulators.
-struct Flow<'a, 'm> {
-    dynamics: &'a Dynamics<'m>,
-    on: Vec<bool>,
-    ws: Workspace,
-    scales: Vec<f64>,
-}
+/// The model's equations for one configuration ([`crate::simulate`]'s system; built on
+/// equations without energy accumulators).
+type Flow<'a, 'm> = crate::simulate::System<'a, 'm>;
 
-impl OdeSystem for Flow<'_, '_> {
-    fn dim(&self) -> usize {
-        self.dynamics.layout.len
-    }
-    fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
-        self.dynamics.rhs(&self.on, y, dy, &mut self.ws);
-    }
-    fn scale(&self, i: usize) -> f64 {
-        self.scales[i]
-    }
-    fn relative(&self, i: usize) -> bool {
-        let l = &self.dynamics.layout;
-        !(l.phi(0)..l.phi(0) + l.nr).contains(&i)
-    }
-}
-
-impl Flow<'_, '_> {
+/// The period map and the right-hand side on [`Flow`].
+trait PeriodMap {
     /// y(T) from y0 by `steps` RK4 steps.
+    fn period_map(&mut self, y0: &[f64], t: f64, steps: usize) -> Result<Vec<f64>>;
+    /// f(y).
+    fn f(&mut self, y: &[f64]) -> Vec<f64>;
+}
+
+impl PeriodMap for Flow<'_, '_> {
     fn period_map(&mut self, y0: &[f64], t: f64, steps: usize) -> Result<Vec<f64>> {
         let mut y = y0.to_vec();
         // ceil(T / step) = steps exactly.
@@ -400,12 +386,7 @@ fn stability_with_start(
     let l = dynamics.layout.clone();
     let n = l.len;
     let scales = dynamics.nominal_scales();
-    let mut flow = Flow {
-        dynamics: &dynamics,
-        on: on.to_vec(),
-        ws: dynamics.workspace(),
-        scales: scales.clone(),
-    };
+    let mut flow = Flow::new(&dynamics, on.to_vec());
     // States held at zero: the electrical states of motors that are off.
     let mut held = vec![false; n];
     let mut left_out = vec![];
@@ -1099,12 +1080,7 @@ mod tests {
         let dynamics = Dynamics::with_energy(&m, false);
         let l = dynamics.layout.clone();
         let scales = dynamics.nominal_scales();
-        let mut flow = Flow {
-            dynamics: &dynamics,
-            on: on.to_vec(),
-            ws: dynamics.workspace(),
-            scales: scales.clone(),
-        };
+        let mut flow = Flow::new(&dynamics, on.to_vec());
         let n = l.len;
         let steps = orbit.steps_per_period;
         let mut mono = vec![0.0; n * n];

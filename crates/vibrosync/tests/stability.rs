@@ -234,3 +234,36 @@ fn where_the_carried_rotors_window_differs_the_simulation_sides_with_floquet() {
     );
     assert_eq!(w.running, vec![true, false], "{:?}", w.speed_rpm);
 }
+
+/// With quasi-static motors (no flux states, eq. 18) the full model's rotor modes are the
+/// averaged theory's to within 1 %: the 20-30 % gap of the speed modes with dynamic motors is
+/// the motors' flux dynamics, which the quasi-static torque leaves out.
+#[test]
+fn with_quasi_static_motors_the_rotor_modes_are_the_averaged_theorys() {
+    let mut spec = vibrosync::scenarios::builtin("paper-fig9").unwrap();
+    for m in &mut spec.motors {
+        m.model = Some("quasi-static".into());
+    }
+    let m = spec.validate().unwrap();
+    let c = configuration_stability(&m, &[true, true], [3.0, 30.0], &StabilityOptions::default())
+        .unwrap();
+    assert!(c.orbit.as_ref().unwrap().left_out.is_empty());
+    assert_eq!(c.verdict.as_ref().unwrap().class, "stable");
+    assert!(c.multipliers.iter().all(|m| m.kind != ModeKind::Electrical));
+    let rotor: Vec<_> = c
+        .multipliers
+        .iter()
+        .filter(|m| m.kind == ModeKind::Rotors)
+        .collect();
+    assert_eq!(rotor.len(), 3, "2N - 1 rotor modes");
+    for mu in rotor {
+        let e = mu.averaged.unwrap();
+        println!("Floquet {:.4}/s, averaged {:.4}/s", mu.rate, e[0]);
+        assert!(
+            ((mu.rate - e[0]) / e[0]).abs() < 0.01,
+            "{} against {}",
+            mu.rate,
+            e[0]
+        );
+    }
+}
