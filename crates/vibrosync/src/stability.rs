@@ -350,7 +350,8 @@ fn stability_with_start(
     );
     out.averaged_verdict = cfg.verdict.clone();
 
-    let lay = Layout::with_energy(model, false);
+    let dynamics = Dynamics::with_energy(model, false);
+    let lay = &dynamics.layout;
     let (start, speeds) = match given {
         Some(x) => {
             let speeds = (0..lay.nr)
@@ -382,8 +383,7 @@ fn stability_with_start(
             (start, speeds)
         }
     };
-    let dynamics = Dynamics::with_energy(model, false);
-    let l = dynamics.layout.clone();
+    let l = lay;
     let n = l.len;
     let scales = dynamics.nominal_scales();
     let mut flow = Flow::new(&dynamics, on.to_vec());
@@ -540,28 +540,28 @@ fn stability_with_start(
     let m = rows.len();
     let fx = flow.f(&x0);
     let eig = crate::linalg::eigenvalues(&mono, m);
+    // Each multiplier's eigenvector and its names as each kind of mode.
+    let vectors: Vec<Vec<(f64, f64)>> = eig
+        .iter()
+        .map(|&(re, im)| crate::linalg::eigenvector(&mono, m, (re, im)).unwrap_or_default())
+        .collect();
     let mut named: Vec<[String; 3]> = vec![];
     let mut multipliers: Vec<Multiplier> = eig
         .iter()
-        .map(|&(re, im)| {
+        .zip(&vectors)
+        .map(|(&(re, im), v)| {
             let modulus = re.hypot(im);
-            let v = crate::linalg::eigenvector(&mono, m, (re, im)).unwrap_or_default();
-            let (weights, names) = classify(model, &l, &rows, &scales, &v);
-            (
-                Multiplier {
-                    mu: [re, im],
-                    modulus,
-                    rate: modulus.ln() / period,
-                    frequency: im.atan2(re) / period,
-                    kind: ModeKind::Body,
-                    mode: names[0].clone(),
-                    weights,
-                    averaged: None,
-                },
-                names,
-            )
-        })
-        .map(|(mu, names)| {
+            let (weights, names) = classify(model, l, &rows, &scales, v);
+            let mu = Multiplier {
+                mu: [re, im],
+                modulus,
+                rate: modulus.ln() / period,
+                frequency: im.atan2(re) / period,
+                kind: ModeKind::Body,
+                mode: names[0].clone(),
+                weights,
+                averaged: None,
+            };
             named.push(names);
             mu
         })
@@ -574,7 +574,7 @@ fn stability_with_start(
         .min_by(|a, b| (a.1.mu[0] - 1.0).abs().total_cmp(&(b.1.mu[0] - 1.0).abs()))
         .map(|(i, _)| i);
     if let Some(t) = trivial {
-        let along = alignment(&mono, m, multipliers[t].mu, &rows, &fx, &scales);
+        let along = alignment(&vectors[t], &rows, &fx, &scales);
         out.trivial_error = (multipliers[t].mu[0] - 1.0).abs();
         multipliers[t].kind = ModeKind::AlongOrbit;
         multipliers[t].mode = "along the orbit (trivial)".into();
@@ -998,20 +998,13 @@ fn classify(
     )
 }
 
-/// |cos| of the angle between the eigenvector of `mu` and f(x0), both scaled.
-fn alignment(
-    mono: &[f64],
-    m: usize,
-    mu: [f64; 2],
-    rows: &[usize],
-    fx: &[f64],
-    scales: &[f64],
-) -> f64 {
-    let Some(v) = crate::linalg::eigenvector(mono, m, (mu[0], mu[1])) else {
+/// |cos| of the angle between an eigenvector `v` (on `rows`) and f(x0), both scaled.
+fn alignment(v: &[(f64, f64)], rows: &[usize], fx: &[f64], scales: &[f64]) -> f64 {
+    if v.len() != rows.len() {
         return 0.0;
-    };
+    }
     let f: Vec<f64> = rows.iter().map(|&i| fx[i] / scales[i]).collect();
-    let vs: Vec<f64> = rows.iter().zip(&v).map(|(&i, z)| z.0 / scales[i]).collect();
+    let vs: Vec<f64> = rows.iter().zip(v).map(|(&i, z)| z.0 / scales[i]).collect();
     let dot: f64 = f.iter().zip(&vs).map(|(a, b)| a * b).sum();
     let nf = f.iter().map(|a| a * a).sum::<f64>().sqrt();
     let nv = vs.iter().map(|a| a * a).sum::<f64>().sqrt();
