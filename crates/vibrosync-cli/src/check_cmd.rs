@@ -44,12 +44,40 @@ fn verdict(e: &Experiment) -> String {
     } else {
         format!("phi_1 - phi_k (k = 2..{})", phases.len() + 1)
     };
+    // Rotors that do not run: "not driven" when their motor is off, else "not running".
+    let stopped: Vec<String> = w
+        .running
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| !**r)
+        .map(|(i, _)| {
+            let driven = w.driven.get(i).copied().unwrap_or(true);
+            format!(
+                "rotor {} {}",
+                i + 1,
+                if driven {
+                    "not running although its motor is on"
+                } else {
+                    "not driven (its motor is off) and at rest"
+                }
+            )
+        })
+        .collect();
     match w.synchronized {
         Some(true) => format!(
             "synchronized at {:.2} r/min, {label} = {} deg ({})",
             w.speed_rpm[0],
             phases.join(" / "),
             motion_words(e)
+        ),
+        Some(false) if !stopped.is_empty() => format!(
+            "{} (speeds {} r/min)",
+            stopped.join(", "),
+            w.speed_rpm
+                .iter()
+                .map(|v| format!("{v:.1}"))
+                .collect::<Vec<_>>()
+                .join(" / ")
         ),
         Some(false) => format!(
             "NOT synchronized (speeds {} r/min, phase drift {:.1} deg over the window)",
@@ -60,7 +88,8 @@ fn verdict(e: &Experiment) -> String {
                 .join(" / "),
             w.phase_drift_deg.first().copied().unwrap_or(0.0)
         ),
-        None => "single rotor".into(),
+        None if w.speed_rpm.is_empty() => "no samples in the window".into(),
+        None => format!("one rotor, at {:.2} r/min", w.speed_rpm[0]),
     }
 }
 
@@ -75,6 +104,10 @@ fn start_dependence(s: &vibrosync::check::SimulatedCheck) -> String {
             " But a start-up from another initial phase ({}) ends {}: the final state depends on the start, so the coupling does not pull the rotors into one state.",
             s.startup_alt.label,
             verdict(&s.startup_alt)
+        ),
+        None if s.startup.result.speed_rpm.len() > 1 => format!(
+            " A start-up from another initial phase ({}) does not synchronize either.",
+            s.startup_alt.label
         ),
         None => String::new(),
     }
@@ -195,6 +228,23 @@ fn sim_brief(e: &Experiment) -> String {
         ),
         Some(false) => "not-synchronized".into(),
         None => "single-rotor".into(),
+    }
+}
+
+/// The verdict box: one line per question, `PASS`/`WARN`/`FAIL`, the reason.
+fn verdict_lines(f: &DesignFindings) -> Vec<String> {
+    f.verdicts
+        .iter()
+        .map(|v| format!("{}  {} {}", v.grade.label(), v.question, v.reason))
+        .collect()
+}
+
+/// What the exit status means, in words.
+fn exit_words(code: i32) -> &'static str {
+    match code {
+        vibrosync::design::verdict::EXIT_PASS => "every verdict passes",
+        vibrosync::design::verdict::EXIT_WARN => "warnings, no failure",
+        _ => "the design fails a question",
     }
 }
 
@@ -369,7 +419,8 @@ fn pictures(
 }
 
 /// The command.
-pub fn run(args: &CheckArgs) -> Result<()> {
+/// The command; returns the exit status of the verdicts ([`vibrosync::design::verdict::exit_status`]).
+pub fn run(args: &CheckArgs) -> Result<i32> {
     let (_spec, model) = crate::scenario_arg::load(args.scenario)?;
     // A bad --along is refused before the runs (its value is read from the scenario).
     for path in args.along {
@@ -379,11 +430,23 @@ pub fn run(args: &CheckArgs) -> Result<()> {
     let (findings, runs) = vibrosync::design::full_check(&model, args.along)?;
     let qa = answers(&findings);
     if args.compact {
+        for line in verdict_lines(&findings) {
+            println!("{line}");
+        }
         for line in compact(&findings) {
             println!("{line}");
         }
     } else {
         println!("design check of {}\n", model.name());
+        println!(
+            "Verdicts (exit status {}: {}):",
+            findings.exit_status,
+            exit_words(findings.exit_status)
+        );
+        for line in verdict_lines(&findings) {
+            println!("  {line}");
+        }
+        println!();
         for (q, a) in &qa {
             println!("{q}\n  {a}\n");
         }
@@ -407,11 +470,13 @@ return ce.apply(console,arguments);}};}})();</script><title>vibrosync design che
 <style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}}\
 h2{{border-bottom:1px solid #ccc}}figure{{margin:1em 0}}img{{max-width:100%;border:1px solid #ddd}}\
 table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:3px 8px;text-align:right}}\
-.q{{font-weight:bold;margin-top:1em}}pre{{background:#f6f6f6;padding:1em;overflow:auto;font-size:12px}}</style></head><body>\
+.q{{font-weight:bold;margin-top:1em}}.verdicts td{{text-align:left;vertical-align:top}}.verdicts td.grade{{font-weight:bold;white-space:nowrap}}\
+tr.pass td.grade{{color:#fff;background:#2e7d32}}tr.warn td.grade{{color:#000;background:#f9a825}}tr.fail td.grade{{color:#fff;background:#c62828}}pre{{background:#f6f6f6;padding:1em;overflow:auto;font-size:12px}}</style></head><body>\
 <h1>Design check: {name}</h1><p>{desc}</p>",
         name = escape_html(model.name()),
         desc = escape_html(model.machine().description())
     );
+    html.push_str(&verdict_box(&findings));
     for (q, a) in &qa {
         let _ = write!(html, "<h2>{}</h2><p>{}</p>", escape_html(q), escape_html(a));
         if q == "How robust?" && findings.theory.applies {
@@ -438,7 +503,31 @@ p.textContent=imgs.length+' pictures, '+bad.length+' missing, '+window.__errors.
     write_atomic(&args.out.join("report.html"), html.as_bytes())?;
     write_atomic(&args.out.join("check.json"), json.as_bytes())?;
     println!("wrote {}", args.out.join("report.html").display());
-    Ok(())
+    Ok(findings.exit_status)
+}
+
+/// The verdict box at the top of the report: one row per question.
+fn verdict_box(f: &DesignFindings) -> String {
+    let mut h = format!(
+        "<section id=\"verdicts\" class=\"verdicts\"><h2>Verdict: {}</h2><table>",
+        escape_html(exit_words(f.exit_status))
+    );
+    for v in &f.verdicts {
+        let _ = write!(
+            h,
+            "<tr class=\"{g}\"><td class=\"grade\">{G}</td><td class=\"question\">{q}</td><td class=\"reason\">{r}</td></tr>",
+            g = match v.grade {
+                vibrosync::design::verdict::Grade::Pass => "pass",
+                vibrosync::design::verdict::Grade::Warn => "warn",
+                vibrosync::design::verdict::Grade::Fail => "fail",
+            },
+            G = v.grade.label(),
+            q = escape_html(&v.question),
+            r = escape_html(&v.reason)
+        );
+    }
+    h.push_str("</table></section>");
+    h
 }
 
 #[cfg(test)]

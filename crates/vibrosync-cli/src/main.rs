@@ -213,15 +213,21 @@ fn main() {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
-    if let Err(e) = run() {
-        eprintln!("error: {e:#}");
-        std::process::exit(2);
+    match run() {
+        Ok(0) => {}
+        Ok(code) => std::process::exit(code),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::exit(2);
+        }
     }
 }
 
-fn run() -> Result<()> {
+/// Runs the command; `Ok` carries the exit status (`check`'s verdicts; 0 for every other
+/// command).
+fn run() -> Result<i32> {
     let cli = Cli::parse();
-    match cli.command {
+    let done: Result<()> = match cli.command {
         Command::Simulate {
             scenario,
             out,
@@ -248,12 +254,14 @@ fn run() -> Result<()> {
             out,
             compact,
             along,
-        } => check_cmd::run(&check_cmd::CheckArgs {
-            scenario: &scenario,
-            out: &out,
-            compact,
-            along: &along,
-        }),
+        } => {
+            return check_cmd::run(&check_cmd::CheckArgs {
+                scenario: &scenario,
+                out: &out,
+                compact,
+                along: &along,
+            })
+        }
         Command::Sweep {
             sweep,
             dirs,
@@ -402,5 +410,6 @@ fn run() -> Result<()> {
             }
             Ok(())
         }
-    }
+    };
+    done.map(|()| 0)
 }

@@ -54,9 +54,7 @@ fn rotors_that_do_not_run_are_named_in_the_summary() {
     );
     let out = String::from_utf8_lossy(&st.stdout);
     assert!(
-        out.contains(
-            "NOT synchronized: not running (rotor 1 at 0.00 r/min, rotor 2 at 0.00 r/min)"
-        ),
+        out.contains("NOT running although driven (rotor 1 at 0.00 r/min, rotor 2 at 0.00 r/min)"),
         "{out}"
     );
     let _ = std::fs::remove_dir_all(&dir);

@@ -26,6 +26,10 @@ pub struct WindowSummary {
     /// rotor at rest or swinging about its lowest point is not running, and a window with a
     /// rotor that is not running is never synchronized.
     pub running: Vec<bool>,
+    /// Whether each rotor's motor is on in the interval. A rotor that is not driven and does
+    /// not run is idle ("not driven"), not "not synchronized"; one that is not driven but runs
+    /// is carried by the vibration.
+    pub driven: Vec<bool>,
     /// Mean phase difference phi_1 - phi_k (k = 2..N) in [0, 360), deg.
     pub phase_deg: Vec<f64>,
     /// The same in (-180, 180], deg.
@@ -102,6 +106,117 @@ pub struct Summary {
     pub energy: EnergyBalance,
     /// Integrator statistics.
     pub solver: SolverSummary,
+    /// What an engineer should know about this run before trusting its windows
+    /// ([`run_remarks`]): a start on a symmetric invariant manifold, a window whose vibration is
+    /// still growing or decaying. Empty when there is nothing to say.
+    pub remarks: Vec<String>,
+}
+
+/// Growth of a window's vibration amplitude (last third over first third) above which the
+/// window is "still growing" (and below whose inverse, "still decaying").
+pub const GROWTH_RATIO: f64 = 1.1;
+
+/// Remarks on a run ([`Summary::remarks`]):
+///
+/// - rotors whose phase difference stays constant to 1e-9 rad over the whole run, start-up
+///   included, turn on an invariant manifold of the equations (identical rotors started
+///   alike on a symmetric machine): the run can never leave it, even where that state is
+///   unstable, so it says nothing about which state the machine chooses;
+/// - a window in which the amplitude of a body DOF in its last third differs from its first
+///   third by more than [`GROWTH_RATIO`] is still growing (a growing oscillation or a slow
+///   transient) or still decaying: its means are not those of a steady state.
+pub fn run_remarks(model: &Model, traj: &Trajectory, windows: &[WindowSummary]) -> Vec<String> {
+    let mut out = Vec::new();
+    let n = traj.len();
+    if n > 1 {
+        for i in 0..traj.nr {
+            for j in i + 1..traj.nr {
+                let d0 = traj.phi(0, i) - traj.phi(0, j);
+                let dev = (0..n)
+                    .map(|s| (traj.phi(s, i) - traj.phi(s, j) - d0).abs())
+                    .fold(0.0, f64::max);
+                let runs = windows.last().is_some_and(|w| {
+                    w.running.get(i) == Some(&true) && w.running.get(j) == Some(&true)
+                });
+                if runs && dev < 1e-9 {
+                    out.push(format!(
+                        "rotors {} and {} keep phi_{} - phi_{} = {:.3} deg to within {:.1e} rad over the whole run: they start on an invariant manifold of the equations (identical rotors started alike on a symmetric machine), which the run can never leave even where that state is unstable; start them at different angles (rotor[k].initial_angle) to see which state the machine chooses",
+                        i + 1,
+                        j + 1,
+                        i + 1,
+                        j + 1,
+                        crate::units::for_display_360(d0.to_degrees(), 3),
+                        dev.max(f64::MIN_POSITIVE)
+                    ));
+                }
+            }
+        }
+    }
+    let dofs = &model.machine().body().dofs;
+    for w in windows {
+        let idx: Vec<usize> = (0..n)
+            .filter(|&s| traj.t[s] >= w.window[0] && traj.t[s] <= w.window[1])
+            .collect();
+        if idx.len() < 30 {
+            continue;
+        }
+        let third = idx.len() / 3;
+        let body = model.machine().body();
+        // Each DOF's amplitude as a displacement: a rotation times its radius of gyration.
+        let scale = |d: crate::model::Dof| {
+            if d.is_rotation() {
+                let j = body.inertia[d.index() - 3];
+                if j > 0.0 && body.mass > 0.0 {
+                    (j / body.mass).sqrt()
+                } else {
+                    1.0
+                }
+            } else {
+                1.0
+            }
+        };
+        let amps: Vec<(crate::model::Dof, f64, f64)> = dofs
+            .iter()
+            .map(|&d| {
+                let amp = |r: &[usize]| {
+                    half_peak_to_peak(&r.iter().map(|&s| traj.q[s][d.index()]).collect::<Vec<_>>())
+                };
+                (d, amp(&idx[..third]), amp(&idx[idx.len() - third..]))
+            })
+            .collect();
+        let biggest = amps
+            .iter()
+            .map(|(d, a, b)| a.max(*b) * scale(*d))
+            .fold(0.0, f64::max);
+        let mut worst: Option<(f64, crate::model::Dof, f64, f64)> = None;
+        for &(d, a, b) in &amps {
+            // DOFs below 2 % of the largest motion (and below 1e-7 m) are dust.
+            if a.max(b) * scale(d) < 0.02 * biggest || a.max(b) * scale(d) < 1e-7 {
+                continue;
+            }
+            let r = b / a.max(1e-300);
+            let dev = r.max(1.0 / r);
+            if dev > GROWTH_RATIO && worst.is_none_or(|x| dev > x.0.max(1.0 / x.0)) {
+                worst = Some((r, d, a, b));
+            }
+        }
+        if let Some((r, d, a, b)) = worst {
+            out.push(format!(
+                "window [{:.1}, {:.1}] s: the {} amplitude {} from {a:.4e} {u} to {b:.4e} {u} over the window (first third to last third): {}",
+                w.window[0],
+                w.window[1],
+                d.name(),
+                if r > 1.0 { "grows" } else { "decays" },
+                if r > 1.0 {
+                    "still growing, not settled (a growing oscillation or a slow transient); a longer interval or run tells where it goes"
+                } else {
+                    "still settling; its means are not yet those of the steady state"
+                },
+                u = d.unit()
+            ));
+        }
+    }
+    out
 }
 
 /// Half the peak-to-peak value of a sampled signal, with the extremes refined by a parabola
@@ -211,12 +326,19 @@ pub fn analyze_window(
         .filter(|(_, &o)| o)
         .map(|(m, _)| m.name.clone())
         .collect();
+    let driven = model
+        .machine()
+        .rotors()
+        .iter()
+        .map(|r| on.get(r.motor).copied().unwrap_or(false))
+        .collect();
     let mut w = WindowSummary {
         interval,
         window,
         motors_on,
         speed_rpm: vec![],
         running: vec![],
+        driven,
         phase_deg: vec![],
         phase_deg_pm180: vec![],
         phase_drift_deg: vec![],
@@ -373,6 +495,7 @@ pub fn analyze_run(model: &Model, result: &SimulationResult, wall_seconds: f64) 
         derived: derived_quantities(model),
         modes: model.machine().modes(),
         windows: analyze_windows(model, &result.trajectory),
+        remarks: vec![],
         energy: result.energy,
         solver: SolverSummary {
             method: result.method.to_string(),
@@ -383,6 +506,14 @@ pub fn analyze_run(model: &Model, result: &SimulationResult, wall_seconds: f64) 
             rhs_evaluations: result.stats.rhs_evaluations,
             wall_seconds,
         },
+    }
+    .with_remarks(model, &result.trajectory)
+}
+
+impl Summary {
+    fn with_remarks(mut self, model: &Model, traj: &Trajectory) -> Summary {
+        self.remarks = run_remarks(model, traj, &self.windows);
+        self
     }
 }
 
@@ -397,6 +528,68 @@ mod tests {
             .collect();
         let a = half_peak_to_peak(&v);
         assert!((a - 2.0).abs() < 2e-3, "{a}");
+    }
+
+    /// A synthetic run of paper-fig9's machine (40 s at 1 kHz): rotors at 900 and 900.5 r/min
+    /// (apart), x vibrating at the rotation frequency with the amplitude `x_amp(t)`.
+    fn synthetic(x_amp: impl Fn(f64) -> f64, same_phase: bool) -> (Model, Trajectory) {
+        let model = crate::scenarios::builtin("paper-fig9")
+            .unwrap()
+            .validate()
+            .unwrap();
+        let n = 40_001;
+        let w = 94.25;
+        let mut tr = Trajectory {
+            t: vec![],
+            q: vec![],
+            phi: vec![],
+            omega: vec![],
+            torque: vec![],
+            current: vec![],
+            nr: 2,
+            nm: 2,
+        };
+        for s in 0..n {
+            let t = s as f64 * 1e-3;
+            tr.t.push(t);
+            let mut q = [0.0; crate::model::NDOF];
+            q[0] = x_amp(t) * (w * t).sin();
+            tr.q.push(q);
+            let w2 = if same_phase { w } else { w * 1.0005 };
+            tr.phi.extend([w * t, w2 * t]);
+            tr.omega.extend([w, w2]);
+            tr.torque.extend([0.1, 0.1]);
+            tr.current.extend([1.0, 1.0]);
+        }
+        (model, tr)
+    }
+
+    #[test]
+    fn a_growing_window_is_named_and_a_steady_one_is_not() {
+        let (model, tr) = synthetic(|t| 1e-3 * (0.2 * t).exp(), false);
+        let ws = analyze_windows(&model, &tr);
+        let r = run_remarks(&model, &tr, &ws);
+        // The last window [36, 40] s: e^(0.2 * 2.67) = 1.71 from its first to its last third.
+        assert!(
+            r.iter()
+                .any(|m| m.starts_with("window [36.0, 40.0] s: the x amplitude grows")),
+            "{r:?}"
+        );
+        let (model, tr) = synthetic(|_| 1e-3, false);
+        let ws = analyze_windows(&model, &tr);
+        assert!(run_remarks(&model, &tr, &ws).is_empty());
+    }
+
+    #[test]
+    fn rotors_in_exact_step_over_the_whole_run_are_named() {
+        let (model, tr) = synthetic(|_| 1e-3, true);
+        let ws = analyze_windows(&model, &tr);
+        let r = run_remarks(&model, &tr, &ws);
+        assert!(
+            r.iter()
+                .any(|m| m.starts_with("rotors 1 and 2 keep phi_1 - phi_2 = 0.000 deg")),
+            "{r:?}"
+        );
     }
 
     #[test]

@@ -37,8 +37,9 @@ pub struct SimulatedCheck {
     /// The start-up again, rotor k starting (k - 1) x [`START_OFFSET_ALT_RAD`] rad ahead.
     pub startup_alt: Experiment,
     /// Both start-ups end synchronized in the same state (within [`SAME_STATE_DEG`]): the
-    /// coupling pulls the rotors into it. `false`: the final phase depends on the start, or one
-    /// start-up does not synchronize. `null` with one rotor.
+    /// coupling pulls the rotors into it. `false`: the final phase depends on the start (both
+    /// synchronize, in different states), or only one start-up synchronizes. `null` with one
+    /// rotor, and when neither start-up synchronizes (nothing to compare).
     pub start_independent: Option<bool>,
     /// Time after start-up when the phase difference stays within `lock_tolerance_deg` of its
     /// final value, s (`None`: it never does within the run).
@@ -203,11 +204,14 @@ pub fn simulated_check(model: &Model) -> Result<(SimulatedCheck, CheckRuns)> {
     // The same start-up from another initial phase: one state only if both end there.
     let (_, r_alt, w_alt) = run_with_offset(model, START_OFFSET_ALT_RAD, all_on(model), STARTUP_S)?;
     let alt = w_alt.last().cloned().unwrap_or_else(|| last.clone());
+    // Start-dependent only when the runs actually end differently: both synchronized in
+    // different states, or one synchronized and the other not. Neither synchronized: nothing
+    // to compare (`None`).
     let start_independent = match (last.synchronized, alt.synchronized) {
         (Some(true), Some(true)) => Some((0..last.phase_deg.len()).all(|k| {
             crate::units::wrap_pm180(last.phase_deg[k] - alt.phase_deg[k]).abs() <= SAME_STATE_DEG
         })),
-        (None, _) | (_, None) => None,
+        (Some(false), Some(false)) | (None, _) | (_, None) => None,
         _ => Some(false),
     };
     let lock_tolerance_deg = 5.0;

@@ -9,6 +9,8 @@ use crate::theory::general::{self, GeneralOptions, GeneralSteadyState};
 use crate::theory::{self, Configuration, Motion, Options, TwoRotorMachine};
 use serde::Serialize;
 
+pub mod verdict;
+
 /// A boundary of the design space found along one design parameter.
 #[derive(Debug, Clone, Serialize)]
 pub struct Boundary {
@@ -81,7 +83,9 @@ pub struct TheoryFindings {
     pub stable: Option<StateBrief>,
     /// The stable state with each motor switched off in turn.
     pub failure_states: Vec<Option<StateBrief>>,
-    /// Margin |T_C| / |T_D| of the all-motors-on state (infinite for T_D = 0).
+    /// Margin |T_C| / |T_D| of the all-motors-on state (infinite for T_D = 0, written `"inf"`
+    /// in JSON: [`crate::units::serialize_extended`]).
+    #[serde(serialize_with = "crate::units::serialize_extended_opt")]
     pub margin: Option<f64>,
     /// zeta (eq. 23) of that state.
     pub zeta: Option<f64>,
@@ -110,6 +114,12 @@ pub struct DesignFindings {
     pub exact: Vec<ExactAnswer>,
     /// Everything assumed, as sentences.
     pub assumptions: Vec<String>,
+    /// Pass / warn / fail per question ([`crate::design::verdict`]); empty until [`full_check`] fills
+    /// it.
+    pub verdicts: Vec<verdict::Verdict>,
+    /// The exit status `vibrosync check` ends with: 0 every verdict passes, 3 the worst is a
+    /// warning, 4 one fails ([`verdict::exit_status`]).
+    pub exit_status: i32,
 }
 
 /// The exact stability of the configuration behind one question of the design check.
@@ -361,6 +371,11 @@ fn theory_findings(model: &Model, sim: &SimulatedCheck) -> TheoryFindings {
                 q.H3p
             );
         }
+        None if cfg.verdict.starts_with("no operating range") => {
+            f.synchronize_text = format!("Theory: does not apply here: {}.", cfg.verdict);
+            f.state_text = "Theory: not applicable (see above).".into();
+            f.robust_text = "Theory: not applicable (see above).".into();
+        }
         None => {
             f.synchronize_text = format!("Theory: no. {}.", cfg.verdict);
             f.state_text = "Theory: no stable synchronized state.".into();
@@ -586,6 +601,11 @@ fn general_findings(model: &Model, sim: &SimulatedCheck, why: &str) -> TheoryFin
                 model.name()
             );
         }
+        None if cfg.verdict.starts_with("no operating range") => {
+            f.synchronize_text = format!("{prefix} does not apply here: {}.", cfg.verdict);
+            f.state_text = "Theory: not applicable (see above).".into();
+            f.robust_text = "Theory: not applicable (see above).".into();
+        }
         None => {
             f.synchronize_text = format!("{prefix} no. {}{search}.", cfg.verdict);
             f.state_text = "Theory: no stable synchronized state.".into();
@@ -746,6 +766,8 @@ pub fn design_findings(model: &Model, sim: SimulatedCheck) -> DesignFindings {
         simulated: sim,
         exact: vec![],
         assumptions,
+        verdicts: vec![],
+        exit_status: 0,
     }
 }
 
@@ -785,5 +807,7 @@ pub fn full_check(
         ));
         findings.theory.boundaries.push(b);
     }
+    findings.verdicts = verdict::verdicts(model, &findings);
+    findings.exit_status = verdict::exit_status(&findings.verdicts);
     Ok((findings, runs))
 }

@@ -59,7 +59,7 @@
 //! | | [`field_check`] | error, provenance |
 //! | format | [`spec`] | error |
 //! | motors | [`motor`] (one file per kind) | provenance, field_check, spec |
-//! | machine | [`model`] (machine, run, validation, variants) | error, linalg, provenance, field_check, spec, motor |
+//! | machine | [`model`] (machine, run, validation, variants) | units, error, linalg, provenance, field_check, spec, motor |
 //! | | [`scenarios`] | error, spec, model |
 //! | numerics | [`integrator`] | error: it knows nothing of the machine |
 //! | equations | [`dynamics`] | error, fastmath, linalg, model, motor |
@@ -71,7 +71,7 @@
 //! | | [`stability`] (Floquet multipliers of the full model) | units, error, linalg, model, integrator, dynamics, simulate, analysis, theory |
 //! | | [`check`] | units, error, spec, model, simulate, analysis, theory |
 //! | | [`sweep`] | units, error, spec, model, scenarios, dynamics, simulate, analysis, theory |
-//! | | [`design`] | units, error, model, theory, stability, check, sweep |
+//! | | [`design`] (with its pass / warn / fail verdicts) | units, error, model, analysis, theory, stability, check, sweep |
 //!
 //! (Unit tests inside a module may use any module.)
 //!

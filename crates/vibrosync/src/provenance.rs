@@ -25,7 +25,9 @@ pub enum Source {
 pub struct Resolved {
     /// Field path.
     pub name: String,
-    /// Value.
+    /// Value; NaN (and absent from the JSON) for a setting that is not a number, whose note
+    /// then holds the setting (`solver.method`: `dop853`).
+    #[serde(skip_serializing_if = "is_nan")]
     pub value: f64,
     /// Unit.
     pub unit: String,
@@ -34,6 +36,10 @@ pub struct Resolved {
     /// Free note (for derived values: from what).
     #[serde(skip_serializing_if = "String::is_empty")]
     pub note: String,
+}
+
+fn is_nan(v: &f64) -> bool {
+    v.is_nan()
 }
 
 impl Resolved {

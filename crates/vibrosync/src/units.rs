@@ -51,6 +51,32 @@ pub fn fmt_num(v: f64) -> String {
     }
 }
 
+/// JSON form of a number that may be infinite (docs/outputs.md): finite values as numbers,
+/// `+inf` and `-inf` as the strings `"inf"` and `"-inf"` (JSON has no infinity, and `null` would
+/// read as "missing"), NaN as `null`. Use with `#[serde(serialize_with = "...")]`.
+pub fn serialize_extended<S: serde::Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+    if v.is_finite() {
+        s.serialize_f64(*v)
+    } else if v.is_nan() {
+        s.serialize_none()
+    } else if *v > 0.0 {
+        s.serialize_str("inf")
+    } else {
+        s.serialize_str("-inf")
+    }
+}
+
+/// [`serialize_extended`] for an optional number (`None` as `null`).
+pub fn serialize_extended_opt<S: serde::Serializer>(
+    v: &Option<f64>,
+    s: S,
+) -> Result<S::Ok, S::Error> {
+    match v {
+        Some(v) => serialize_extended(v, s),
+        None => s.serialize_none(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -26,6 +26,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
     (
         "model",
         &[
+            "units",
             "error",
             "linalg",
             "provenance",
@@ -119,6 +120,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
             "units",
             "error",
             "model",
+            "analysis",
             "theory",
             "stability",
             "check",

@@ -587,14 +587,36 @@ fn an_interrupted_sweep_of_the_previous_version_resumes_with_its_cells_as_writte
     let csv = std::fs::read_to_string(d.join("points.csv")).expect("table");
     let rows: Vec<&str> = csv.lines().collect();
     assert_eq!(rows.len(), 9);
-    assert_eq!(rows[0], old_rows[0]);
+    // The header is the old one with the columns this version adds (the best margin where
+    // the theory has no state) before `status`.
+    assert_eq!(
+        rows[0],
+        old_rows[0].replace(
+            ",status",
+            ",w1_theory_best_margin,w2_theory_best_margin,status"
+        )
+    );
+    // Cell by cell, by column name (a fresh run places the new columns beside their
+    // neighbours, the resumed table after the old ones): the resumed points keep their old
+    // cells (empty in the new columns), the others are those of a fresh run.
+    let cells = |header: &str, row: &str| -> std::collections::BTreeMap<String, String> {
+        header
+            .split(',')
+            .map(str::to_string)
+            .zip(row.split(',').map(str::to_string))
+            .collect()
+    };
     for i in 0..8 {
+        let got = cells(rows[0], rows[i + 1]);
         let want = if kept.contains(&i) {
-            old_rows[i + 1]
+            let mut w = cells(old_rows[0], old_rows[i + 1]);
+            w.insert("w1_theory_best_margin".into(), String::new());
+            w.insert("w2_theory_best_margin".into(), String::new());
+            w
         } else {
-            fresh_rows[i + 1]
+            cells(fresh_rows[0], fresh_rows[i + 1])
         };
-        assert_eq!(rows[i + 1], want, "row of point {i}");
+        assert_eq!(got, want, "row of point {i}");
     }
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -432,6 +432,7 @@ pub struct Mode {
     pub frequency_hz: f64,
     /// Modal damping ratio v^T C v / (2 omega v^T M v) (exact when C is proportional to M and
     /// K; the modes' coupling through C is left out), infinite for a free mode.
+    #[serde(serialize_with = "crate::units::serialize_extended")]
     pub damping_ratio: f64,
     /// Shape over the active DOFs (m and rad), scaled so that the largest entry is 1.
     pub shape: Vec<(String, f64)>,

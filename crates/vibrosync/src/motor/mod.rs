@@ -219,7 +219,13 @@ pub(crate) fn model_from_spec(
         Some(m) => m,
         None => {
             let (m, name, why) = params.default_model();
-            check.note(&path("model"), 0.0, name, Source::Default, why);
+            check.note(
+                &path("model"),
+                f64::NAN,
+                "",
+                Source::Default,
+                &format!("{name} — {why}"),
+            );
             m
         }
     };

@@ -357,7 +357,17 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
                 t.and_then(|t| t.two_alpha_deg),
             );
             c.opt(format!("{p}theory_speed_rpm"), t.map(|t| t.speed_rpm));
-            c.opt(format!("{p}theory_margin"), t.map(|t| t.margin()));
+            // The margin of a state where there is one; where there is none, the best value
+            // over the operating range in its own column (never a margin of a state that does
+            // not exist).
+            c.opt(
+                format!("{p}theory_margin"),
+                t.filter(|t| t.best_margin.is_none()).map(|t| t.margin()),
+            );
+            c.opt(
+                format!("{p}theory_best_margin"),
+                t.and_then(|t| t.best_margin),
+            );
             c.opt(format!("{p}theory_tc_nm"), t.map(|t| t.tc_nm));
             c.opt(format!("{p}theory_td_nm"), t.map(|t| t.td_nm));
             c.opt(format!("{p}theory_zeta"), t.map(|t| t.zeta));
@@ -374,9 +384,11 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
                 } else {
                     format!("_1{}", j + 1)
                 };
+                // A mean phase only where the rotors are locked: a drifting phase has none.
                 c.opt(
                     format!("{p}2alpha_deg{sfx}"),
-                    w.and_then(|w| w.phase_deg.get(j - 1).copied()),
+                    w.filter(|w| w.synchronized == Some(true))
+                        .and_then(|w| w.phase_deg.get(j - 1).copied()),
                 );
                 c.opt(
                     format!("{p}spread_deg{sfx}"),

@@ -1609,9 +1609,10 @@ fn configuration_with(
     if !hi.is_finite() || lo >= hi {
         cfg.verdict = if hi.is_finite() {
             format!(
-                "no operating range: the highest no-load speed {:.1} r/min is below {} times the highest natural frequency",
+                "no operating range for the averaged theory: the highest no-load speed {:.1} r/min is below {} times the highest natural frequency {:.1} r/min (the theory holds far above resonance only)",
                 crate::units::rpm(hi),
-                opts.min_speed_ratio
+                opts.min_speed_ratio,
+                crate::units::rpm(wn)
             )
         } else {
             "no motor is on: the rotors coast to rest, there is no synchronized state".into()

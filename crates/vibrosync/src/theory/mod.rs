@@ -816,8 +816,23 @@ pub fn configuration(m: &TwoRotorMachine, on: [bool; 2], opts: &Options) -> Conf
         verdict: String::new(),
     };
     let Some(range) = operating_range(m, on, opts) else {
-        cfg.verdict =
-            "no motor is on: the rotors coast to rest, there is no synchronized state".into();
+        let hi = (0..2)
+            .filter(|&i| on[i])
+            .map(|i| m.motors[i].no_load_speed())
+            .fold(f64::NAN, f64::max);
+        cfg.verdict = if hi.is_finite() {
+            let wn = (0..4)
+                .map(|j| (m.stiffness[j] / m.dof_inertia(j)).sqrt())
+                .fold(0.0, f64::max);
+            format!(
+                "no operating range for the averaged theory: the highest no-load speed {:.1} r/min is below {} times the highest natural frequency {:.1} r/min (the theory holds far above resonance only)",
+                crate::units::rpm(hi),
+                opts.min_speed_ratio,
+                crate::units::rpm(wn)
+            )
+        } else {
+            "no motor is on: the rotors coast to rest, there is no synchronized state".into()
+        };
         return cfg;
     };
     cfg.speed_range = range;

@@ -54,7 +54,7 @@ pub(super) fn body(c: &mut Checker, b: &BodySpec, support_specs: &[SupportSpec])
     dofs.sort_by_key(|d| d.index());
     c.note(
         "body.dofs",
-        dofs.len() as f64,
+        f64::NAN,
         "",
         src(b.dofs.is_some()),
         &dofs.iter().map(|d| d.name()).collect::<Vec<_>>().join(", "),
