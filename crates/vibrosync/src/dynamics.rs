@@ -43,6 +43,7 @@
 //! supports' matrix products are skipped when K and C are diagonal.
 
 use crate::model::{Mat6, Model, NDOF};
+use crate::motor::supply::{Start, SupplyFactors};
 use crate::motor::{MotorOutput, PreparedMotor};
 use std::ops::Range;
 
@@ -173,6 +174,9 @@ pub struct Workspace {
     power: Vec<(f64, f64)>,
     /// Motor outputs (torque, current, powers) filled by [`Dynamics::motor_outputs`].
     pub motor_out: Vec<MotorOutput>,
+    /// The supply of each motor during a start ramp as (U / U_n, f / f_n) (`None`: the rated
+    /// supply), set by [`Dynamics::set_supply`]; read only when some motor has a start ramp.
+    pub supply: Vec<Option<SupplyFactors>>,
 }
 
 /// Per-rotor constants of the right-hand side, computed once.
@@ -232,6 +236,11 @@ pub struct Dynamics<'m> {
     rotors: Vec<RotorConst>,
     /// The motors, prepared by their kinds.
     motors: Vec<PreparedMotor>,
+    /// Each motor's start ramp after a switch-on ([`crate::motor::supply`]).
+    starts: Vec<Option<Start>>,
+    /// Whether any motor has a start ramp (else the supply is the rated one throughout and
+    /// the evaluation never looks at time).
+    ramped: bool,
 }
 
 impl<'m> Dynamics<'m> {
@@ -301,6 +310,13 @@ impl<'m> Dynamics<'m> {
             })
             .collect();
         let minv_blocks = !six && is_two_block(&minv);
+        let starts: Vec<Option<Start>> = model
+            .machine()
+            .motors()
+            .iter()
+            .map(|m| m.supply.start)
+            .collect();
+        let ramped = starts.iter().any(Option::is_some);
         Dynamics {
             model,
             layout,
@@ -314,7 +330,58 @@ impl<'m> Dynamics<'m> {
             dof_slot,
             rotors,
             motors,
+            starts,
+            ramped,
         }
+    }
+
+    /// Whether some motor's supply ramps after its switch-on ([`crate::motor::supply::Start`]):
+    /// then the right-hand side depends on time through [`Workspace::supply`].
+    pub fn ramped(&self) -> bool {
+        self.ramped
+    }
+
+    /// Sets `ws.supply` for time `t`: each motor's supply `t - since[k]` after its switch-on
+    /// (`since[k]`: the time it was last switched from off to on; -infinity: long ago).
+    pub fn set_supply(&self, t: f64, since: &[f64], ws: &mut Workspace) {
+        for ((slot, start), &t0) in ws.supply.iter_mut().zip(&self.starts).zip(since) {
+            *slot = start.and_then(|s| s.factors(t - t0));
+        }
+    }
+
+    /// The time each motor was last switched from off to on at or before `t` (events at `t`
+    /// applied; -infinity for a motor never switched on): the start of its supply ramp.
+    pub fn switched_on_since(&self, t: f64) -> Vec<f64> {
+        let n = self.motors.len();
+        let mut since = vec![f64::NEG_INFINITY; n];
+        let mut on = vec![false; n];
+        for e in self.model.run().schedule().iter().filter(|e| e.t <= t) {
+            if e.on && !on[e.motor] {
+                since[e.motor] = e.t;
+            }
+            on[e.motor] = e.on;
+        }
+        since
+    }
+
+    /// The ends of the start ramps within (0, duration): where the supply's slope jumps, so
+    /// that the integration steps to them ([`crate::simulate::run_schedule`]).
+    pub fn ramp_ends(&self) -> Vec<f64> {
+        let n = self.motors.len();
+        let mut on = vec![false; n];
+        let mut ends = Vec::new();
+        for e in self.model.run().schedule() {
+            if e.on && !on[e.motor] {
+                if let Some(s) = self.starts[e.motor] {
+                    let end = e.t + s.duration();
+                    if end > 0.0 && end < self.model.run().duration() {
+                        ends.push(end);
+                    }
+                }
+            }
+            on[e.motor] = e.on;
+        }
+        ends
     }
 
     /// The constant body mass matrix on the active DOFs, row-major n_b x n_b.
@@ -363,6 +430,7 @@ impl<'m> Dynamics<'m> {
             torque: vec![0.0; nm],
             power: vec![(0.0, 0.0); nm],
             motor_out: vec![MotorOutput::default(); nm],
+            supply: vec![None; nm],
         }
     }
 
@@ -403,7 +471,10 @@ impl<'m> Dynamics<'m> {
     /// derivatives are not needed here and not written).
     pub fn motor_outputs(&self, on: &[bool], y: &[f64], ws: &mut Workspace) {
         for (k, m) in self.motors.iter().enumerate() {
-            ws.motor_out[k] = m.outputs(on[k], y);
+            ws.motor_out[k] = match (self.ramped, ws.supply[k]) {
+                (true, Some(f)) => m.at_supply(f).outputs(on[k], y),
+                _ => m.outputs(on[k], y),
+            };
         }
     }
 
@@ -412,9 +483,25 @@ impl<'m> Dynamics<'m> {
     #[inline]
     fn motor_torques(&self, on: &[bool], y: &[f64], dy: &mut [f64], ws: &mut Workspace) {
         let energy = self.layout.with_energy;
+        if self.ramped {
+            return self.motor_torques_ramped(on, y, dy, ws);
+        }
         let each = self.motors.iter().zip(on).zip(&mut ws.torque);
         for (((m, &on), torque), power) in each.zip(&mut ws.power) {
             *torque = m.rhs(on, y, dy, energy, power);
+        }
+    }
+
+    /// [`Dynamics::motor_torques`] with the supplies of `ws.supply` (start ramps).
+    #[inline(never)]
+    fn motor_torques_ramped(&self, on: &[bool], y: &[f64], dy: &mut [f64], ws: &mut Workspace) {
+        let energy = self.layout.with_energy;
+        for (k, m) in self.motors.iter().enumerate() {
+            let (torque, power) = (&mut ws.torque[k], &mut ws.power[k]);
+            *torque = match ws.supply[k] {
+                Some(f) => m.at_supply(f).rhs(on[k], y, dy, energy, power),
+                None => m.rhs(on[k], y, dy, energy, power),
+            };
         }
     }
 
@@ -518,6 +605,19 @@ impl<'m> Dynamics<'m> {
     pub fn solve_motor_states(&self, on: &[bool], a: f64, z: &mut [f64]) {
         for (k, m) in self.motors.iter().enumerate() {
             m.solve_implicit(on[k], a, z);
+        }
+    }
+
+    /// [`Dynamics::solve_motor_states`] with the supplies of `ws.supply` (start ramps).
+    pub fn solve_motor_states_supplied(&self, on: &[bool], a: f64, z: &mut [f64], ws: &Workspace) {
+        if !self.ramped {
+            return self.solve_motor_states(on, a, z);
+        }
+        for (k, m) in self.motors.iter().enumerate() {
+            match ws.supply[k] {
+                Some(f) => m.at_supply(f).solve_implicit(on[k], a, z),
+                None => m.solve_implicit(on[k], a, z),
+            }
         }
     }
 

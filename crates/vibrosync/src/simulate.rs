@@ -108,16 +108,21 @@ pub(crate) struct System<'a, 'm> {
     pub(crate) on: Vec<bool>,
     ws: Workspace,
     scales: Vec<f64>,
+    /// When each motor was last switched on (the start of its supply ramp; -infinity: the
+    /// ramps are over, the rated supply).
+    since: Vec<f64>,
 }
 
 impl<'a, 'm> System<'a, 'm> {
     /// The equations `dynamics` with the switches `on`, the error scales its nominal ones.
     pub(crate) fn new(dynamics: &'a Dynamics<'m>, on: Vec<bool>) -> Self {
+        let since = vec![f64::NEG_INFINITY; on.len()];
         System {
             dynamics,
             on,
             ws: dynamics.workspace(),
             scales: dynamics.nominal_scales(),
+            since,
         }
     }
 }
@@ -126,7 +131,10 @@ impl OdeSystem for System<'_, '_> {
     fn dim(&self) -> usize {
         self.dynamics.layout.len
     }
-    fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
+    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) {
+        if self.dynamics.ramped() {
+            self.dynamics.set_supply(t, &self.since, &mut self.ws);
+        }
         self.dynamics.rhs(&self.on, y, dy, &mut self.ws);
     }
     fn scale(&self, i: usize) -> f64 {
@@ -151,11 +159,18 @@ impl OdeSystem for System<'_, '_> {
 /// states for a given rotor speed, e.g. the flux equations of an induction motor), everything
 /// else is explicit.
 impl SplitSystem for System<'_, '_> {
-    fn rhs_split(&mut self, _t: f64, y: &[f64], fe: &mut [f64], fi: &mut [f64]) {
+    fn rhs_split(&mut self, t: f64, y: &[f64], fe: &mut [f64], fi: &mut [f64]) {
+        if self.dynamics.ramped() {
+            self.dynamics.set_supply(t, &self.since, &mut self.ws);
+        }
         self.dynamics.rhs_split(&self.on, y, fe, fi, &mut self.ws);
     }
-    fn solve_implicit(&mut self, _t: f64, a: f64, z: &mut [f64]) {
-        self.dynamics.solve_motor_states(&self.on, a, z);
+    fn solve_implicit(&mut self, t: f64, a: f64, z: &mut [f64]) {
+        if self.dynamics.ramped() {
+            self.dynamics.set_supply(t, &self.since, &mut self.ws);
+        }
+        self.dynamics
+            .solve_motor_states_supplied(&self.on, a, z, &self.ws);
     }
 }
 
@@ -206,12 +221,7 @@ pub fn run_schedule(
 ) -> Result<(Vec<f64>, f64)> {
     let model = dynamics.model;
     let mut y = dynamics.initial_state();
-    let mut sys = System {
-        dynamics,
-        on: vec![false; model.machine().motors().len()],
-        ws: dynamics.workspace(),
-        scales: dynamics.nominal_scales(),
-    };
+    let mut sys = System::new(dynamics, vec![false; model.machine().motors().len()]);
     let n_samples =
         (model.run().duration() / model.run().sample_interval() + 1e-9).floor() as usize + 1;
     let dt = model.run().sample_interval();
@@ -219,6 +229,12 @@ pub fn run_schedule(
     let mut switching_loss = 0.0;
     let mut boundaries = vec![0.0];
     boundaries.extend(model.run().event_times());
+    if dynamics.ramped() {
+        // The ends of the start ramps, where the supply's slope jumps: stepped to exactly.
+        boundaries.extend(dynamics.ramp_ends());
+        boundaries.sort_by(f64::total_cmp);
+        boundaries.dedup();
+    }
     boundaries.push(model.run().duration());
     let mut ybuf = vec![0.0; y.len()];
 
@@ -230,6 +246,9 @@ pub fn run_schedule(
             sys.on[e.motor] = e.on;
         }
         let on_now = sys.on.clone();
+        if dynamics.ramped() {
+            sys.since = dynamics.switched_on_since(ta);
+        }
         // A sample exactly at ta belongs to this interval (after the events).
         while next_sample < n_samples && (next_sample as f64) * dt <= ta + 1e-12 {
             let ts = next_sample as f64 * dt;
@@ -331,6 +350,9 @@ pub fn simulate_dynamics_observed(
     traj.q.reserve(n_samples);
     let mut ws2 = dynamics.workspace();
     let (y, switching_loss) = run_schedule(dynamics, integrator.as_mut(), &mut |t, state, on| {
+        if dynamics.ramped() {
+            dynamics.set_supply(t, &dynamics.switched_on_since(t), &mut ws2);
+        }
         dynamics.motor_outputs(on, state, &mut ws2);
         traj.t.push(t);
         traj.q.push(dynamics.body_coordinates(state));

@@ -240,6 +240,84 @@ pub struct MotorSpec {
     /// DC: U, supply voltage, V.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub voltage: Option<f64>,
+    /// Induction: nameplate or catalogue data (`[motor.nameplate]`): without `rs`, `rr`, `ls`,
+    /// `lr`, `lm`, `pole_pairs` the equivalent circuit is fitted from it (docs/motors.md); with
+    /// them the circuit is used and the nameplate is the motor's rating.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nameplate: Option<NameplateSpec>,
+    /// How the supply starts after each switch-on (`[motor.start]`): a V/f inverter ramp or a
+    /// soft start (voltage ramp); absent: direct on line, the full supply at once.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<StartSpec>,
+    /// The supply reversed (two phases swapped, or the armature polarity): the motor drives its
+    /// rotor the other way, i.e. the rotor's geometric sense is `-direction` (default false).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reversed: Option<bool>,
+}
+
+/// Nameplate or catalogue data of an induction motor (`[motor.nameplate]`), docs/motors.md.
+/// Voltages are line-to-line RMS; the model uses the equivalent star circuit whatever the
+/// winding connection (phase voltage = line voltage / sqrt(3), phase current = line current).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NameplateSpec {
+    /// Rated mechanical output at the shaft, W.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rated_power: Option<f64>,
+    /// Rated line-to-line RMS voltage, V.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub voltage: Option<f64>,
+    /// Rated frequency, Hz.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frequency: Option<f64>,
+    /// Rated speed, r/min (or `rated_slip`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rated_speed_rpm: Option<f64>,
+    /// Rated slip (n_s - n) / n_s (or `rated_speed_rpm`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rated_slip: Option<f64>,
+    /// Rated line current (RMS), A.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rated_current: Option<f64>,
+    /// Rated power factor cos phi.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub power_factor: Option<f64>,
+    /// Rated efficiency (shaft output / electrical input), as a fraction.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub efficiency: Option<f64>,
+    /// Pole pairs (default: from the rated speed, the largest n_p with 60 f / n_p above it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pole_pairs: Option<u32>,
+    /// Starting (locked-rotor) torque / rated torque.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub starting_torque_ratio: Option<f64>,
+    /// Starting (locked-rotor) current / rated current.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub starting_current_ratio: Option<f64>,
+    /// Breakdown (pull-out) torque / rated torque.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub breakdown_torque_ratio: Option<f64>,
+}
+
+/// How the supply of a motor starts after each switch-on (`[motor.start]`), docs/motors.md.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StartSpec {
+    /// `"v/f"` (inverter: frequency ramp, voltage proportional to frequency plus a boost) or
+    /// `"soft"` (voltage ramp at the rated frequency).
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// Length of the ramp T, s.
+    pub duration: f64,
+    /// v/f: frequency at switch-on f_0, Hz (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_frequency: Option<f64>,
+    /// v/f: voltage at zero frequency as a fraction of the rated voltage (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub boost: Option<f64>,
+    /// soft: voltage at switch-on as a fraction of the rated voltage (required for "soft").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_voltage: Option<f64>,
 }
 
 /// The kind of a `[[motor]]` table when `kind` is not given.
@@ -294,7 +372,14 @@ const MOTOR_FIELDS: &[&str] = &[
     "armature_inductance",
     "torque_constant",
     "voltage",
+    "nameplate",
+    "start",
+    "reversed",
 ];
+
+/// The fields of an induction motor's equivalent circuit: all of them or (with a
+/// `[motor.nameplate]`) none, which the nameplate fit then supplies.
+pub const INDUCTION_CIRCUIT_FIELDS: &[&str] = &["rs", "rr", "ls", "lr", "lm", "pole_pairs"];
 
 impl MotorSpec {
     /// Every kind-specific field with its value (`None`: not given); which kind owns which
@@ -344,7 +429,10 @@ impl<'de> Deserialize<'de> for MotorSpec {
                 // An unknown kind is a validation error (it names the allowed kinds).
                 if let Some(required) = motor_kind_fields(kind) {
                     let given = spec.kind_fields();
-                    for f in required {
+                    // With a nameplate, the circuit and the supply of an induction motor may
+                    // come from it (validation checks the rest: docs/motors.md).
+                    let from_nameplate = spec.nameplate.is_some() && kind == DEFAULT_MOTOR_KIND;
+                    for f in required.iter().filter(|_| !from_nameplate) {
                         if given.iter().any(|(g, v)| g == f && v.is_none()) {
                             return Err(serde::de::Error::missing_field(f));
                         }

@@ -3,6 +3,8 @@
 //! private and read through accessors; a changed machine is a new one
 //! ([`crate::model::Model::variant`]).
 
+use crate::motor::nameplate::{NameplateReport, Rating};
+use crate::motor::supply::Supply;
 use crate::motor::{MotorModel, MotorParams};
 use serde::Serialize;
 
@@ -273,6 +275,21 @@ pub struct Motor {
     pub model: MotorModel,
     /// Kind and electrical parameters.
     pub params: MotorParams,
+    /// The `[motor.nameplate]`: the rating, whether the circuit was fitted to it, and every
+    /// figure against the model (docs/motors.md). `None` without a nameplate.
+    pub nameplate: Option<NameplateReport>,
+    /// The supply's start ramp and reversal (docs/motors.md §4).
+    pub supply: Supply,
+}
+
+impl Motor {
+    /// The motor's rating (rated output, torque, current, speed), for checks of overload
+    /// against it; `None` when the scenario gives no `[motor.nameplate]`. The current is RMS
+    /// per phase of the equivalent star (the line current), the quantity the simulation
+    /// reports as `current_<motor>_a`.
+    pub fn rating(&self) -> Option<&Rating> {
+        self.nameplate.as_ref().map(|n| &n.rating)
+    }
 }
 
 /// A named body point.

@@ -263,6 +263,15 @@ impl Prepared for DcPrepared {
             None => 0.0,
         }
     }
+
+    /// The armature voltage scaled by U / U_n (a soft start; a DC motor has no supply
+    /// frequency, the second factor is 1 by validation).
+    fn at_supply(&self, (u, _): super::supply::SupplyFactors) -> Self {
+        let mut p = *self;
+        p.u *= u;
+        p.params.voltage *= u;
+        p
+    }
 }
 
 #[cfg(test)]

@@ -185,10 +185,29 @@ impl Kind for InductionParams {
 
     /// rs, rr, ls, lr, lm, frequency > 0; voltage_rms >= 0; lm < min(ls, lr) (so that
     /// D = L_s L_r - L_m^2 > 0); pole_pairs >= 1.
+    ///
+    /// With a `[motor.nameplate]` and none of rs, rr, ls, lr, lm, pole_pairs, the circuit is
+    /// fitted to the nameplate ([`super::nameplate`]); with some of them, all are required.
     fn from_spec(spec: &MotorSpec, path: &dyn Fn(&str) -> String, check: &mut Check) -> Self {
+        if let Some(np) = &spec.nameplate {
+            if !super::nameplate::circuit_given(spec) {
+                return super::nameplate::fitted_params(spec, np, path, check);
+            }
+        }
+        let with_nameplate = spec.nameplate.is_some();
         let mut get = |f: &str, v: Option<f64>| {
             if v.is_none() {
-                check.required(&path(f), None, Self::NAME);
+                if with_nameplate && crate::spec::INDUCTION_CIRCUIT_FIELDS.contains(&f) {
+                    check.err(
+                        path(f),
+                        "missing",
+                        "is required: the circuit is given in part; give all of rs, rr, ls, lr, \
+                         lm, pole_pairs, or none of them (then they are fitted to \
+                         [motor.nameplate])",
+                    );
+                } else {
+                    check.required(&path(f), None, Self::NAME);
+                }
             }
             v
         };
@@ -528,6 +547,17 @@ impl Prepared for InductionPrepared {
             Some(o) => self.params.magnetic_energy(&Self::fluxes(y, o)),
             None => 0.0,
         }
+    }
+
+    /// U and omega_s scaled: u_sd = sqrt(2) U (U / U_n), omega_s (f / f_n) (the dq frame turns
+    /// with the supply, [`super::supply`]).
+    fn at_supply(&self, (u, f): super::supply::SupplyFactors) -> Self {
+        let mut p = *self;
+        p.usd *= u;
+        p.ws *= f;
+        p.params.voltage_rms *= u;
+        p.params.omega_s *= f;
+        p
     }
 
     /// The rotor flux of an open-stator motor decays as exp(-t R_r / L_r) and would reach

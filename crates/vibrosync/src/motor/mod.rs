@@ -23,6 +23,8 @@
 
 pub mod dc;
 pub mod induction;
+pub mod nameplate;
+pub mod supply;
 
 use crate::provenance::Source;
 use crate::spec::MotorSpec;
@@ -136,6 +138,11 @@ pub trait Prepared: Debug + Clone {
     fn after_step(&self, _on: bool, _y: &mut [f64]) -> bool {
         false
     }
+    /// The motor on the supply `factors` = (U / U_n, f / f_n) of its rated supply (a start
+    /// ramp, [`supply::Start`]): the same constants with the supply's voltage and frequency
+    /// scaled. A kind without a supply frequency ignores the second factor (validation refuses
+    /// a frequency ramp for it).
+    fn at_supply(&self, factors: supply::SupplyFactors) -> Self;
 }
 
 pub use crate::field_check::Check;
@@ -188,6 +195,55 @@ pub(crate) fn params_from_spec(
         );
     }
     params
+}
+
+/// The nameplate report of a `[[motor]]` table ([`nameplate::report`]; an induction-motor
+/// table only) and its supply (`[motor.start]`, `reversed`). Errors into `check`.
+pub(crate) fn nameplate_and_supply(
+    spec: &MotorSpec,
+    params: &MotorParams,
+    path: &dyn Fn(&str) -> String,
+    check: &mut Check,
+) -> (Option<nameplate::NameplateReport>, supply::Supply) {
+    let report = match params {
+        MotorParams::Induction(c) => nameplate::report(spec, c, path, check),
+        _ => {
+            if spec.nameplate.is_some() {
+                check.err(
+                    path("nameplate"),
+                    "[motor.nameplate]",
+                    format!(
+                        "is an induction-motor table, not allowed for kind = \"{}\"",
+                        params.kind_name()
+                    ),
+                );
+            }
+            None
+        }
+    };
+    let rated_frequency = match params {
+        MotorParams::Induction(c) => Some(c.omega_s / (2.0 * std::f64::consts::PI)),
+        _ => None,
+    };
+    let start = spec
+        .start
+        .as_ref()
+        .and_then(|s| supply::Start::from_spec(s, rated_frequency, path, check));
+    let reversed = spec.reversed.unwrap_or(false);
+    if spec.reversed.is_some() {
+        check.note(
+            &path("reversed"),
+            f64::from(u8::from(reversed)),
+            "",
+            Source::Scenario,
+            if reversed {
+                "the supply reversed: the rotor turns the other way"
+            } else {
+                ""
+            },
+        );
+    }
+    (report, supply::Supply { start, reversed })
 }
 
 /// Resolves `model` of a `[[motor]]` table: `"dynamic"` or `"quasi-static"`, the kind's default
@@ -380,6 +436,13 @@ macro_rules! kinds {
             #[inline]
             pub fn after_step(&self, on: bool, y: &mut [f64]) -> bool {
                 match self { $(PreparedMotor::$variant(m) => m.after_step(on, y),)+ }
+            }
+            /// [`Prepared::at_supply`].
+            #[inline]
+            pub fn at_supply(&self, factors: supply::SupplyFactors) -> PreparedMotor {
+                match self {
+                    $(PreparedMotor::$variant(m) => PreparedMotor::$variant(m.at_supply(factors)),)+
+                }
             }
         }
     };

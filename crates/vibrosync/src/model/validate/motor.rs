@@ -37,6 +37,7 @@ pub(super) fn motors(c: &mut Checker, specs: &[MotorSpec]) -> Vec<Motor> {
         }
         let mut how = crate::motor::Check::default();
         let model = crate::motor::model_from_spec(m, &params, &p, &mut how);
+        let (nameplate, supply) = crate::motor::nameplate_and_supply(m, &params, &p, &mut how);
         c.errors.append(&mut how.errors);
         for r in how.resolved.iter().chain(&fields.resolved) {
             c.note(&r.name, r.value, &r.unit, r.source, &r.note);
@@ -45,6 +46,8 @@ pub(super) fn motors(c: &mut Checker, specs: &[MotorSpec]) -> Vec<Motor> {
             name: m.name.clone(),
             model,
             params,
+            nameplate,
+            supply,
         });
     }
     motors

@@ -124,13 +124,34 @@ pub(super) fn rotors(c: &mut Checker, spec: &Spec, body: &Body) -> Vec<Rotor> {
             Source::Scenario,
             "j_0, without m r^2",
         );
-        c.note(
-            &p("direction"),
-            dir as f64,
-            "",
-            src(r.direction.is_some()),
-            "",
-        );
+        // A reversed supply drives the rotor the other way: its geometric sense is -direction
+        // (motor/supply.rs), phi stays positive in the driving sense.
+        let reversed = spec
+            .motors
+            .iter()
+            .find(|m| m.name == r.motor)
+            .is_some_and(|m| m.reversed == Some(true));
+        let dir = if reversed { -dir } else { dir };
+        if reversed {
+            c.note(
+                &p("direction"),
+                dir as f64,
+                "",
+                Source::Derived,
+                &format!(
+                    "direction {} with motor \"{}\" reversed: the rotor turns the other way",
+                    -dir, r.motor
+                ),
+            );
+        } else {
+            c.note(
+                &p("direction"),
+                dir as f64,
+                "",
+                src(r.direction.is_some()),
+                "",
+            );
+        }
         c.note(
             &p("initial_angle"),
             a0,
