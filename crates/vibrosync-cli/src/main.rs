@@ -5,6 +5,7 @@ mod bench_cmd;
 mod check_cmd;
 mod figures_cmd;
 mod figures_vs_cmd;
+mod motor_cmd;
 mod output;
 mod plot;
 mod scenario_arg;
@@ -186,6 +187,16 @@ enum Command {
         /// Output directory of the work-precision table and picture.
         #[arg(long, default_value = "out/bench")]
         out: PathBuf,
+    },
+    /// Each motor as the simulation uses it: its circuit (fitted to its nameplate or given),
+    /// supply, rating, and the nameplate's figures against the model (docs/motors.md).
+    Motor {
+        /// Built-in scenario name or path to a scenario TOML file.
+        #[arg(default_value = vibrosync::scenarios::DEFAULT)]
+        scenario: String,
+        /// Also write the motors as JSON to this file.
+        #[arg(long)]
+        json: Option<PathBuf>,
     },
     /// List the built-in scenarios, or print one as TOML.
     Scenarios {
@@ -390,6 +401,7 @@ fn run() -> Result<()> {
                 "SCENARIO: needed with --vs {path} (a built-in scenario name or a scenario file)"
             ),
         },
+        Command::Motor { scenario, json } => motor_cmd::run(&scenario, json.as_deref()),
         Command::Scenarios { name } => {
             match name {
                 Some(n) => print!("{}", vibrosync::scenarios::builtin_text(&n)?),
