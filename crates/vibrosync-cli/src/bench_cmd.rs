@@ -218,7 +218,8 @@ fn work_precision(name: &str, model: &vibrosync::Model, args: &BenchArgs) -> Res
             p.error.as_deref().unwrap_or("").replace(',', ";")
         );
     }
-    let out = args.out;
+    let dir = crate::output::RunDir::begin(args.out, "bench --work-precision")?;
+    let out = dir.path();
     crate::output::write_atomic(&out.join("work-precision.csv"), table.as_bytes())?;
     let json = serde_json::json!({
         "scenario": name,
@@ -264,9 +265,10 @@ fn work_precision(name: &str, model: &vibrosync::Model, args: &BenchArgs) -> Res
         panel_size: (900, 600),
     };
     plot::draw_figure(&fig, &out.join("work-precision"))?;
+    dir.commit()?;
     println!(
         "wrote {} (csv, json, png, svg)",
-        out.join("work-precision").display()
+        args.out.join("work-precision").display()
     );
     Ok(())
 }

@@ -1,6 +1,6 @@
 //! `vibrosync check`: the design check, in the terminal and as a self-contained HTML report.
 
-use crate::output::write_atomic;
+use crate::output::{write_atomic, RunDir};
 use anyhow::{Context, Result};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -390,7 +390,8 @@ pub fn run(args: &CheckArgs) -> Result<()> {
     }
     // Pictures into a scratch folder inside DIR, embedded into the report, then removed (also
     // when drawing fails).
-    let scratch = args.out.join(".check-pictures");
+    let dir = RunDir::begin(args.out, "check")?;
+    let scratch = dir.path().join(".check-pictures");
     std::fs::create_dir_all(&scratch)
         .with_context(|| format!("cannot create output directory {}", args.out.display()))?;
     let figs = pictures(&model, &findings, &runs, &scratch);
@@ -435,8 +436,9 @@ p.setAttribute('data-images',imgs.length);p.setAttribute('data-broken',bad.lengt
 p.setAttribute('data-errors',window.__errors.length);\
 p.textContent=imgs.length+' pictures, '+bad.length+' missing, '+window.__errors.length+' script errors';});</script></body></html>",
     );
-    write_atomic(&args.out.join("report.html"), html.as_bytes())?;
-    write_atomic(&args.out.join("check.json"), json.as_bytes())?;
+    write_atomic(&dir.path().join("report.html"), html.as_bytes())?;
+    write_atomic(&dir.path().join("check.json"), json.as_bytes())?;
+    dir.commit()?;
     println!("wrote {}", args.out.join("report.html").display());
     Ok(())
 }

@@ -3,7 +3,7 @@
 //! CSV and hands the curves to the plotting module.
 
 use crate::plot::{self, Figure, HeatMap, Panel, Series, Style};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use std::fmt::Write as _;
 use std::path::Path;
 use vibrosync::theory::figures::{self, FigureData, FigureOptions, RegionMap};
@@ -28,13 +28,13 @@ pub fn run(args: &FiguresArgs) -> Result<()> {
         ..FigureOptions::default()
     };
     let base = figures::paper_machine()?;
-    std::fs::create_dir_all(args.out)
-        .with_context(|| format!("cannot create output directory {}", args.out.display()))?;
+    let dir = crate::output::RunDir::begin(args.out, "figures")?;
     let map = figures::fig3(&base, &opts);
-    write_region_map(&map, args.out)?;
+    write_region_map(&map, dir.path())?;
     for fig in figures::line_figures(&base, &opts) {
-        write_figure(&fig, args.out)?;
+        write_figure(&fig, dir.path())?;
     }
+    dir.commit()?;
     println!(
         "wrote Figs. 2-7 ({} formulas, {} r/min) to {}",
         if args.as_printed {

@@ -4,7 +4,7 @@
 //! module.
 
 use crate::plot::{self, Figure, Panel, Series, Style};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use std::path::Path;
 use vibrosync::error::{Error, FieldError};
 use vibrosync::sweep::curves::{self, Curves};
@@ -60,11 +60,14 @@ pub fn run(args: &VsArgs) -> Result<()> {
                 e => e,
             },
         )?;
-    std::fs::create_dir_all(args.out)
-        .with_context(|| format!("cannot create output directory {}", args.out.display()))?;
+    let dir = crate::output::RunDir::begin(args.out, "figures --vs")?;
     let stem = format!("vs-{}", sanitize(args.path));
-    crate::output::write_atomic(&args.out.join(format!("{stem}.csv")), c.to_csv().as_bytes())?;
-    plot::draw_figure(&figure(&c), &args.out.join(&stem))?;
+    crate::output::write_atomic(
+        &dir.path().join(format!("{stem}.csv")),
+        c.to_csv().as_bytes(),
+    )?;
+    plot::draw_figure(&figure(&c), &dir.path().join(&stem))?;
+    dir.commit()?;
     let stable = c.values.iter().filter(|p| p.stable.is_some()).count();
     println!(
         "scenario {}: general theory, all motors on ({}), {} = {} .. {} ({} values): {} with a stable state",

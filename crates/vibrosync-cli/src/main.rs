@@ -34,9 +34,10 @@ enum Command {
         /// Built-in scenario name or path to a scenario TOML file.
         #[arg(default_value = vibrosync::scenarios::DEFAULT)]
         scenario: String,
-        /// Output directory.
-        #[arg(long, default_value = "out")]
-        out: PathBuf,
+        /// Output directory (default out/simulate-SCENARIO); replaced whole by each run
+        /// (docs/outputs.md).
+        #[arg(long)]
+        out: Option<PathBuf>,
         /// Write only summary.json (no trajectory, no pictures).
         #[arg(long)]
         summary_only: bool,
@@ -235,6 +236,12 @@ fn run() -> Result<()> {
                     "--rtol: must lie within [1e-14, 1e-2], got {r}"
                 );
             }
+            let out = out.unwrap_or_else(|| {
+                let stem = std::path::Path::new(&scenario)
+                    .file_stem()
+                    .map_or("scenario".into(), |s| s.to_string_lossy().to_string());
+                PathBuf::from("out").join(format!("simulate-{}", output::safe_name(&stem)))
+            });
             simulate_cmd::run(&simulate_cmd::SimulateArgs {
                 scenario: &scenario,
                 out: &out,

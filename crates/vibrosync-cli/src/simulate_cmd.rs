@@ -1,6 +1,6 @@
 //! `vibrosync simulate`: run a scenario and write the trajectory, the summary and the pictures.
 
-use crate::output::{with_temp_file, write_atomic};
+use crate::output::{with_temp_file, write_atomic, RunDir};
 use anyhow::{Context, Result};
 use std::path::Path;
 use vibrosync::analysis::{analyze_run, Summary};
@@ -141,22 +141,24 @@ pub fn print_summary(model: &Model, s: &Summary) {
 /// The command.
 pub fn run(args: &SimulateArgs) -> Result<()> {
     let (_spec, model) = crate::scenario_arg::load(args.scenario)?;
+    // Every file into a temporary folder beside --out, put in place whole at the end.
+    let dir = RunDir::begin(args.out, "simulate")?;
     let (result, summary) = run_model(&model, args.rtol)?;
     let json = serde_json::to_string_pretty(&summary)?;
     if !args.summary_only {
         let table = TrajectoryTable::from_run(&model, &result);
-        with_temp_file(&args.out.join("trajectory.csv"), |tmp| {
-            let file = std::fs::File::create(tmp)
-                .with_context(|| format!("cannot write {}", tmp.display()))?;
-            table
-                .write_csv(std::io::BufWriter::new(file))
-                .with_context(|| format!("cannot write {}", tmp.display()))
-        })?;
+        with_temp_file(&dir.path().join("trajectory.csv"), |tmp| {
+            let file = std::fs::File::create(tmp)?;
+            table.write_csv(std::io::BufWriter::new(file))?;
+            Ok(())
+        })
+        .with_context(|| format!("cannot write {}", args.out.join("trajectory.csv").display()))?;
         if !args.no_plots {
-            crate::plot::simulation::simulation_panel(&model, &result, args.out)?;
+            crate::plot::simulation::simulation_panel(&model, &result, dir.path())?;
         }
     }
-    write_atomic(&args.out.join("summary.json"), json.as_bytes())?;
+    write_atomic(&dir.path().join("summary.json"), json.as_bytes())?;
+    dir.commit()?;
     print_summary(&model, &summary);
     println!("wrote {}", args.out.display());
     Ok(())

@@ -288,13 +288,19 @@ pub fn vary(args: &VaryArgs) -> Result<()> {
             let _ = writeln!(text, "  no change of stability in the range");
         }
     }
-    let out = args
-        .out
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| Path::new("out").join(format!("stability-{}", model.name())));
-    std::fs::create_dir_all(&out)?;
-    crate::output::write_atomic(&out.join("continuation.csv"), csv.as_bytes())?;
-    crate::plot::draw_figure(&figure(&all, args.path, &names), &out.join("continuation"))?;
+    let out = args.out.map(Path::to_path_buf).unwrap_or_else(|| {
+        Path::new("out").join(format!(
+            "stability-{}",
+            crate::output::safe_name(model.name())
+        ))
+    });
+    let dir = crate::output::RunDir::begin(&out, "stability --vary")?;
+    crate::output::write_atomic(&dir.path().join("continuation.csv"), csv.as_bytes())?;
+    crate::plot::draw_figure(
+        &figure(&all, args.path, &names),
+        &dir.path().join("continuation"),
+    )?;
+    dir.commit()?;
     if let Some(path) = args.json {
         crate::output::write_atomic(path, serde_json::to_string_pretty(&all)?.as_bytes())?;
     }

@@ -37,6 +37,14 @@ impl Observer for Progress {
     fn point_finished(&self, _record: &PointRecord) {
         self.0.inc(1);
     }
+    fn lock_taken_over(&self, lock: &Path, pid: u32) {
+        self.0.suspend(|| {
+            eprintln!(
+                "note: took over {} from pid {pid}, which no longer runs (a sweep that was killed; its finished points are kept)",
+                lock.display()
+            )
+        });
+    }
 }
 
 fn progress_bar() -> ProgressBar {
@@ -69,10 +77,16 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     let plan = Plan::load(args.sweep)?;
     let out: PathBuf = match (args.out, shard) {
         (Some(p), _) => p.to_path_buf(),
-        (None, None) => PathBuf::from("out").join(format!("sweep-{}", plan.name)),
-        (None, Some(s)) => {
-            PathBuf::from("out").join(format!("sweep-{}-share-{}-of-{}", plan.name, s.k, s.n))
+        // The name comes from inside the sweep file: kept to one plain path component.
+        (None, None) => {
+            PathBuf::from("out").join(format!("sweep-{}", crate::output::safe_name(&plan.name)))
         }
+        (None, Some(s)) => PathBuf::from("out").join(format!(
+            "sweep-{}-share-{}-of-{}",
+            crate::output::safe_name(&plan.name),
+            s.k,
+            s.n
+        )),
     };
     let progress = Progress(progress_bar());
     let start = Instant::now();

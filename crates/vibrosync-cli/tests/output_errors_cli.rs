@@ -1,5 +1,5 @@
-//! An output file that cannot be written is named as the user gave it (the temporary file it is
-//! written through is mentioned beside it, never instead of it).
+//! An output file that cannot be written is named as the user gave it (never the temporary file
+//! it is written through).
 
 mod common;
 
@@ -21,8 +21,12 @@ fn an_unwritable_json_names_the_users_file() {
     assert!(!st.status.success());
     let err = String::from_utf8_lossy(&st.stderr);
     assert!(
-        err.contains("cannot write /proc/vibrosync-test.json (through the temporary file /proc/."),
+        err.contains("error: cannot write /proc/vibrosync-test.json: "),
         "{err}"
+    );
+    assert!(
+        !err.contains(".tmp-"),
+        "the temporary file is not the user's: {err}"
     );
 }
 

@@ -13,9 +13,32 @@ pub struct FieldError {
     pub rule: String,
 }
 
+/// Longest value a message quotes in full; a longer one (a 300-digit number, a 200 KB string)
+/// is shown by its first and last 40 characters and its length.
+pub const QUOTED_VALUE: usize = 100;
+
+/// `value` as a message quotes it: in full up to [`QUOTED_VALUE`] characters, else its first and
+/// last 40 characters and how many there are.
+pub fn quoted(value: &str) -> String {
+    let n = value.chars().count();
+    if n <= QUOTED_VALUE {
+        return value.to_string();
+    }
+    let head: String = value.chars().take(40).collect();
+    let tail: String = value.chars().skip(n - 40).collect();
+    format!("{head}...{tail} ({n} characters)")
+}
+
 impl fmt::Display for FieldError {
+    /// `path: rule, got value`, the value abbreviated by [`quoted`].
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}: {}, got {}", self.path, self.rule, self.value)
+        write!(
+            f,
+            "{}: {}, got {}",
+            self.path,
+            self.rule,
+            quoted(&self.value)
+        )
     }
 }
 
@@ -129,5 +152,32 @@ mod tests {
             "{}",
             lines[1]
         );
+    }
+
+    #[test]
+    fn a_long_value_is_quoted_by_its_ends_and_its_length() {
+        let digits = format!("-1{}", "0".repeat(300));
+        let e = super::FieldError {
+            path: "body.mass".into(),
+            value: digits.clone(),
+            rule: "must be > 0".into(),
+        };
+        let text = e.to_string();
+        assert!(
+            text.starts_with("body.mass: must be > 0, got -1000"),
+            "{text}"
+        );
+        assert!(
+            text.ends_with("000 (302 characters)") && text.len() < 140,
+            "{text}"
+        );
+        // The field keeps the whole value for programs.
+        assert_eq!(e.value, digits);
+        let short = super::FieldError {
+            path: "p".into(),
+            value: "-6".into(),
+            rule: "must be > 0".into(),
+        };
+        assert_eq!(short.to_string(), "p: must be > 0, got -6");
     }
 }

@@ -1011,3 +1011,39 @@ fn a_cancelled_sweep_keeps_its_finished_points_and_resumes_to_the_same_table() {
         std::fs::read_to_string(full.join("points.csv")).expect("table")
     );
 }
+
+#[test]
+fn the_directory_lock_is_released_empty_and_a_killed_runs_pid_is_taken_over() {
+    use vibrosync::sweep::store::{Store, LOCK};
+    let d = scratch("lock");
+    let p = plan(&short_with_axes(
+        "[[axis]]\npath = \"eta\"\nvalues = [1.0]\n",
+    ));
+    {
+        let (s, _) = Store::open(&d, &p).expect("opens");
+        assert_eq!(
+            std::fs::read_to_string(d.join(LOCK)).unwrap(),
+            format!("{}\n", std::process::id())
+        );
+        assert_eq!(s.lock_taken_over(), None);
+        // A second store of the same process on the same directory (Python's resume after a
+        // KeyboardInterrupt, with the first still referenced) is not refused.
+        let (again, _) = Store::open(&d, &p).expect("same process: not refused");
+        drop(again);
+        assert!(!std::fs::read_to_string(d.join(LOCK)).unwrap().is_empty());
+    }
+    // Released cleanly: empty, and the next open takes over nothing.
+    assert_eq!(std::fs::read_to_string(d.join(LOCK)).unwrap(), "");
+    // A pid without a holder: a run that was killed. Taken over, and said so.
+    std::fs::write(d.join(LOCK), "4000000\n").unwrap();
+    let (s, _) = Store::open(&d, &p).expect("opens");
+    assert_eq!(s.lock_taken_over(), Some(4_000_000));
+    drop(s);
+    // A sweep file that is a directory is named with the reason.
+    let e = match Plan::load(d.to_str().unwrap()) {
+        Ok(_) => panic!("a directory loaded as a sweep file"),
+        Err(e) => e.to_string(),
+    };
+    assert!(e.contains("is a directory, not a sweep file"), "{e}");
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -97,6 +97,16 @@ pub enum SweepError {
     /// A thread pool could not be built.
     #[error("threads: {0}")]
     Threads(String),
+    /// Another process runs a sweep in the directory (it holds the directory's lock file).
+    #[error("{dir} is in use by another sweep (pid {pid}, lock {lock}): wait for it to end, or use another output directory")]
+    Locked {
+        /// The directory.
+        dir: String,
+        /// The pid written in the lock by its holder (`unknown` if it has not written it yet).
+        pid: String,
+        /// The lock file.
+        lock: String,
+    },
 }
 
 /// Built-in sweeps: (name, TOML text).
@@ -159,9 +169,29 @@ impl Plan {
                 ),
             }]));
         }
-        let text = std::fs::read_to_string(p).map_err(|e| SweepError::Io {
+        if p.is_dir() {
+            return Err(SweepError::Io {
+                path: arg.to_string(),
+                reason: format!(
+                    "is a directory, not a sweep file (give a built-in sweep ({}) or a .toml file)",
+                    builtin_names().join(", ")
+                ),
+            });
+        }
+        let bytes = std::fs::read(p).map_err(|e| SweepError::Io {
             path: arg.to_string(),
             reason: e.to_string(),
+        })?;
+        let text = String::from_utf8(bytes).map_err(|e| {
+            let at = e.utf8_error().valid_up_to();
+            let line = 1 + e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count();
+            SweepError::Io {
+                path: arg.to_string(),
+                reason: format!(
+                    "not UTF-8 text: invalid byte 0x{:02x} at byte offset {at} (line {line})",
+                    e.as_bytes()[at]
+                ),
+            }
         })?;
         let mut spec = SweepSpec::from_toml(&text)?;
         if spec.name.is_none() {
@@ -395,6 +425,9 @@ pub trait Observer: Sync {
     fn cancelled(&self) -> bool {
         false
     }
+    /// The directory's lock `lock` was left by process `pid`, which ended without releasing it
+    /// (killed): this run has taken it over.
+    fn lock_taken_over(&self, _lock: &Path, _pid: u32) {}
 }
 
 /// An observer that does nothing.
@@ -446,6 +479,9 @@ pub fn run(
     let (store, mut done) = match opts.dir {
         Some(d) => {
             let (s, done) = store::Store::open_header(d, &store::Header::of(plan, opts.shard))?;
+            if let Some(pid) = s.lock_taken_over() {
+                observer.lock_taken_over(&d.join(store::LOCK), pid);
+            }
             (Some(s), done)
         }
         None => (None, BTreeMap::new()),

@@ -208,6 +208,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport, SweepError> {
         path: out.display().to_string(),
         reason: e.to_string(),
     })?;
+    let _lock = store::DirLock::take(out)?;
     let text = serde_json::to_string_pretty(&whole).unwrap_or_default();
     store::write_atomic(&out.join(store::HEADER), format!("{text}\n").as_bytes())?;
     let journal: String = done.values().map(store::journal_line).collect();

@@ -8,7 +8,11 @@
 //! - `points.jsonl`: the journal, one `{"index": i, "cells": [[column, value], ...]}` per line,
 //!   in finishing order, every value in its text form (as in the table; read back by
 //!   [`PointRecord::from_text`]);
-//! - `points.csv`: the final table, sorted by point index, written atomically.
+//! - `points.csv`: the final table, sorted by point index, written atomically;
+//! - `sweep.lock`: held (an advisory file lock, released by the system when its process ends,
+//!   however it ends) by the process that runs the sweep, with its pid; a second sweep into the
+//!   directory is refused naming that pid. Released cleanly, the file is left empty; a pid in
+//!   it without a holder is a run that was killed, and the next run takes the lock over.
 
 use super::point::PointRecord;
 use super::{Plan, Shard, SweepError};
@@ -25,6 +29,79 @@ pub const HEADER: &str = "sweep.json";
 pub const JOURNAL: &str = "points.jsonl";
 /// Name of the final table.
 pub const TABLE: &str = "points.csv";
+/// Name of the lock file.
+pub const LOCK: &str = "sweep.lock";
+
+/// The lock of a sweep directory, held while a [`Store`] (or a merge) writes it. Dropped, it
+/// empties the lock file and the system releases the lock.
+pub struct DirLock {
+    /// The locked file; `None` when this process already held the lock (a second store of
+    /// one process on one directory), which the first holder releases.
+    file: Option<File>,
+    /// The pid found in the lock without a holder (a killed run), taken over.
+    taken_over: Option<u32>,
+}
+
+impl DirLock {
+    /// Takes the lock of `dir` (an existing directory): refused with [`SweepError::Locked`]
+    /// while another process holds it.
+    pub fn take(dir: &Path) -> Result<DirLock, SweepError> {
+        use std::io::{Read, Seek};
+        let lp = dir.join(LOCK);
+        let mut file = OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&lp)
+            .map_err(|e| io(&lp, e))?;
+        let mut text = String::new();
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                let _ = file.read_to_string(&mut text);
+                let pid = text.split_whitespace().next().unwrap_or("unknown");
+                if pid == std::process::id().to_string() {
+                    return Ok(DirLock {
+                        file: None,
+                        taken_over: None,
+                    });
+                }
+                return Err(SweepError::Locked {
+                    dir: dir.display().to_string(),
+                    pid: pid.to_string(),
+                    lock: lp.display().to_string(),
+                });
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(io(&lp, e)),
+        }
+        let _ = file.read_to_string(&mut text);
+        let taken_over = text.split_whitespace().next().and_then(|p| p.parse().ok());
+        file.set_len(0).map_err(|e| io(&lp, e))?;
+        file.rewind().map_err(|e| io(&lp, e))?;
+        file.write_all(format!("{}\n", std::process::id()).as_bytes())
+            .and_then(|()| file.flush())
+            .map_err(|e| io(&lp, e))?;
+        Ok(DirLock {
+            file: Some(file),
+            taken_over,
+        })
+    }
+
+    /// The pid of a killed run whose lock this one took over.
+    pub fn taken_over(&self) -> Option<u32> {
+        self.taken_over
+    }
+}
+
+impl Drop for DirLock {
+    fn drop(&mut self) {
+        if let Some(f) = &self.file {
+            // Emptied: released cleanly (closing the file releases the lock).
+            let _ = f.set_len(0);
+        }
+    }
+}
 
 /// The header `sweep.json`: what the directory holds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -99,6 +176,7 @@ fn io(path: &Path, e: std::io::Error) -> SweepError {
 pub struct Store {
     dir: PathBuf,
     journal: Mutex<File>,
+    lock: DirLock,
 }
 
 impl Store {
@@ -113,12 +191,30 @@ impl Store {
 
     /// Opens (or creates) DIR for the sweep or share that `expected` describes. Returns the
     /// store and the points already finished (of the share only). Fails when DIR holds a
-    /// different sweep (other fingerprint) or another share of it.
+    /// different sweep (other fingerprint) or another share of it, and while another process
+    /// runs a sweep in DIR ([`DirLock`]).
     pub fn open_header(
         dir: &Path,
         expected: &Header,
     ) -> Result<(Store, BTreeMap<usize, PointRecord>), SweepError> {
+        if dir.exists() && !dir.is_dir() {
+            return Err(SweepError::Io {
+                path: dir.display().to_string(),
+                reason: "is a file, not a directory (give a directory for the sweep)".into(),
+            });
+        }
         std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+        let lock = DirLock::take(dir)?;
+        // Under the lock, a hidden temporary file (`.NAME.tmp-PID...`, of the table, the journal,
+        // a map) is what a killed run left: removed.
+        if let Ok(entries) = std::fs::read_dir(dir) {
+            for e in entries.flatten() {
+                let n = e.file_name().to_string_lossy().to_string();
+                if n.starts_with('.') && n.contains(".tmp-") && e.path().is_file() {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
+        }
         let hp = dir.join(HEADER);
         let jp = dir.join(JOURNAL);
         if hp.exists() {
@@ -164,9 +260,15 @@ impl Store {
             Store {
                 dir: dir.to_path_buf(),
                 journal: Mutex::new(journal),
+                lock,
             },
             done,
         ))
+    }
+
+    /// The pid of a killed run whose lock this store took over.
+    pub fn lock_taken_over(&self) -> Option<u32> {
+        self.lock.taken_over()
     }
 
     /// Appends one finished point to the journal and flushes it.
