@@ -95,7 +95,7 @@ fn simulate_writes_trajectory_summary_and_pictures() {
 }
 
 #[test]
-fn summary_only_writes_one_file_and_is_deterministic() {
+fn summary_only_writes_the_summary_and_its_manifest_and_is_deterministic() {
     let a = temp_dir("a");
     let b = temp_dir("b");
     for d in [&a, &b] {
@@ -109,11 +109,19 @@ fn summary_only_writes_one_file_and_is_deterministic() {
             "{}",
             String::from_utf8_lossy(&st.stderr)
         );
-        let files: Vec<_> = std::fs::read_dir(d)
+        let mut files: Vec<_> = std::fs::read_dir(d)
             .unwrap()
             .map(|e| e.unwrap().file_name())
             .collect();
-        assert_eq!(files, vec![std::ffi::OsString::from("summary.json")]);
+        files.sort();
+        // The summary and the run's manifest (docs/outputs.md).
+        assert_eq!(
+            files,
+            vec![
+                std::ffi::OsString::from("manifest.json"),
+                std::ffi::OsString::from("summary.json")
+            ]
+        );
     }
     assert_eq!(
         numbers_without_wall_time(&a.join("summary.json")),
