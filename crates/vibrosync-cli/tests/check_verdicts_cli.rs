@@ -168,3 +168,40 @@ fn a_rotor_not_carried_after_its_motor_fails_is_not_driven_and_warns() {
         .unwrap();
     assert!(!answer.contains("NOT synchronized"), "{answer}");
 }
+
+#[test]
+fn motors_above_their_nameplate_rating_are_overloaded_and_fail() {
+    // The example machine with two 0.75 kW catalogue motors (rated torque 4.974 N m), and a
+    // friction torque of 6 N m on each rotor: the motors run at about 1.27 x rated torque.
+    let example = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples/nameplate-vf-start.toml");
+    let text = std::fs::read_to_string(&example).unwrap();
+    let dir = common::fresh_dir("check_verdicts", "overload");
+    let path = dir.join("overload.toml");
+    std::fs::write(
+        &path,
+        text.replace(
+            "shaft_damping = 0.003473",
+            "shaft_damping = 0.003473\nfriction_torque = 6.0",
+        ),
+    )
+    .unwrap();
+    let (code, text, json) = check("overload", path.to_str().unwrap());
+    assert_eq!(code, 4, "{text}");
+    assert_eq!(grade(&json, "Operating point?"), "fail", "{text}");
+    let op = &json["verdicts"][1];
+    let reason = op["reason"].as_str().unwrap();
+    assert!(reason.contains("overloaded: torque"), "{reason}");
+    assert!(reason.contains("x rated 4.974 N m"), "{reason}");
+    // The number: the larger of torque and current over rated, above the 1.1 limit. The
+    // torque balance says at least (6 + shaft damping) / 4.974 = 1.21.
+    let load = op["figure"]["value"].as_f64().unwrap();
+    assert!(load > 1.21 && load < 1.4, "{op}");
+    // The same rotors without the friction: within the rating, and said so.
+    let (code, text, json) = check("rated", example.to_str().unwrap());
+    assert_eq!(code, 0, "{text}");
+    assert!(json["verdicts"][1]["reason"]
+        .as_str()
+        .unwrap()
+        .contains("% of its rated torque"));
+}

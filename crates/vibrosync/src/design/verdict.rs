@@ -87,6 +87,8 @@ pub const NEAR_RESONANCE: f64 = 0.15;
 /// A speed below the motors' free speed by more than this fraction counts as held back (for a
 /// capture below resonance, a mode must also lie in between).
 pub const CAPTURE_DEFICIT: f64 = 0.02;
+/// A motor above its rated torque or current warns; above this multiple of it, it fails.
+pub const OVERLOAD_FAIL: f64 = 1.1;
 /// A synchronization margin |T_C| / |T_D| below this is a warning.
 pub const SMALL_MARGIN: f64 = 1.5;
 
@@ -284,6 +286,30 @@ fn operating_point(model: &Model, w: &WindowSummary) -> (Grade, String, Option<F
                 continue;
             }
         }
+        // Overload against the rating (a nameplate, docs/motors.md).
+        let current = w.current_rms_a.get(k).copied().unwrap_or(f64::NAN);
+        let load = motor.rating().map(|r| {
+            let (tr, ir) = (torque.abs() / r.torque, current / r.current);
+            (tr, ir, r.torque, r.current)
+        });
+        if let Some((tr, ir, rt, ri)) = load {
+            let worst = tr.max(ir);
+            if worst > 1.0 {
+                let text = format!(
+                    "overloaded: torque {torque:.3} N m = {tr:.2} x rated {rt:.3} N m, current {current:.3} A = {ir:.2} x rated {ri:.3} A",
+                );
+                let fig = figure(
+                    "load / rated (the larger of torque and current)",
+                    worst,
+                    "1",
+                );
+                if worst > OVERLOAD_FAIL {
+                    fails.push((motor.name.clone(), text, fig));
+                    continue;
+                }
+                warns.push((motor.name.clone(), text, fig));
+            }
+        }
         if let Some((wb, tb)) = breakdown(model, k) {
             if omega < wb {
                 fails.push((
@@ -318,9 +344,17 @@ fn operating_point(model: &Model, w: &WindowSummary) -> (Grade, String, Option<F
             continue;
         }
         fine.push(format!(
-            "{} at {:.1} r/min{}",
+            "{} at {:.1} r/min{}{}",
             motor.name,
             n.abs(),
+            match load {
+                Some((tr, ir, _, _)) => format!(
+                    ", {:.0} % of its rated torque and {:.0} % of its rated current",
+                    tr * 100.0,
+                    ir * 100.0
+                ),
+                None => String::new(),
+            },
             match free {
                 Some(wf) if omega <= wf => format!(
                     " ({:.1} % below its free speed {:.1} r/min)",
@@ -336,8 +370,22 @@ fn operating_point(model: &Model, w: &WindowSummary) -> (Grade, String, Option<F
             }
         ));
     }
-    let rating_note =
-        "no motor rating is given, so overload (torque or current above rated) is not checked";
+    let unrated: Vec<&str> = machine
+        .motors()
+        .iter()
+        .filter(|m| w.motors_on.contains(&m.name) && m.rating().is_none())
+        .map(|m| m.name.as_str())
+        .collect();
+    let rating_note = if unrated.is_empty() {
+        "every motor that is on is checked against its rating".to_string()
+    } else {
+        format!(
+            "{} ha{} no rating (a nameplate, docs/motors.md), so overload is not checked for {}",
+            unrated.join(", "),
+            if unrated.len() == 1 { "s" } else { "ve" },
+            if unrated.len() == 1 { "it" } else { "them" }
+        )
+    };
     if !fails.is_empty() {
         let fig = fails[0].2.clone();
         return (Grade::Fail, grouped(&fails), fig);
