@@ -393,6 +393,12 @@ fn pictures(
     scratch: &Path,
 ) -> Result<String> {
     let mut figs = String::new();
+    let d = scratch.join("scenario");
+    crate::plot::simulation::simulation_panel(model, &runs.own, &d)?;
+    figs.push_str(&img_tag(
+        &d.join("simulation.png"),
+        "The scenario's own schedule as written",
+    )?);
     let (m0, r0) = &runs.startup;
     let w = findings.simulated.startup.result.window;
     crate::plot::simulation::orbit_figure(m0, r0, w, &scratch.join("orbits"))?;
@@ -415,7 +421,103 @@ fn pictures(
             &format!("{} switched off", model.machine().motors()[k].name),
         )?);
     }
+    motor_curves(
+        model,
+        &findings.simulated.startup.result,
+        &scratch.join("motors"),
+    )?;
+    figs.push_str(&img_tag(
+        &scratch.join("motors.png"),
+        "Each motor's steady torque against speed (eq. 18 for the induction motor) with its operating point after the start-up, the rotor's own losses and, where the motor has a nameplate, its rated torque",
+    )?);
     Ok(figs)
+}
+
+/// The motors' operating points on their torque-speed curves: one panel per motor, the steady
+/// torque from rest to the no-load speed, the rotor's losses (shaft damping and friction), the
+/// mean torque and speed of the start-up's steady window, and the rated torque where known.
+fn motor_curves(
+    model: &vibrosync::Model,
+    w: &vibrosync::analysis::WindowSummary,
+    stem: &Path,
+) -> Result<()> {
+    use crate::plot::{draw_figure, Figure, Panel};
+    use crate::plot::{Series, Style};
+    let m = model.machine();
+    let mut panels = vec![];
+    for (k, motor) in m.motors().iter().enumerate() {
+        let top = motor.params.no_load_speed();
+        if !top.is_finite() || top <= 0.0 {
+            continue;
+        }
+        let n = 400;
+        let speeds: Vec<f64> = (0..=n).map(|j| top * j as f64 / n as f64).collect();
+        let rpm: Vec<f64> = speeds.iter().map(|w| vibrosync::units::rpm(*w)).collect();
+        let torque: Vec<f64> = speeds
+            .iter()
+            .map(|w| motor.params.steady_torque(*w))
+            .collect();
+        let rotors: Vec<_> = m.rotors().iter().filter(|r| r.motor == k).collect();
+        let losses: Vec<f64> = speeds
+            .iter()
+            .map(|w| {
+                rotors
+                    .iter()
+                    .map(|r| r.shaft_damping * w + r.friction(*w))
+                    .sum()
+            })
+            .collect();
+        let mut series = vec![
+            Series {
+                label: "steady torque".into(),
+                x: rpm.clone(),
+                y: torque,
+                style: Style::Line,
+            },
+            Series {
+                label: "rotor losses".into(),
+                x: rpm.clone(),
+                y: losses,
+                style: Style::Dashed,
+            },
+        ];
+        if let Some(r) = motor.rating() {
+            series.push(Series {
+                label: "rated torque".into(),
+                x: vec![0.0, *rpm.last().unwrap_or(&0.0)],
+                y: vec![r.torque, r.torque],
+                style: Style::Dashed,
+            });
+        }
+        let i = m.rotors().iter().position(|r| r.motor == k);
+        if let (Some(i), Some(t)) = (i, w.torque_nm.get(k)) {
+            if let Some(v) = w.speed_rpm.get(i) {
+                series.push(Series {
+                    label: "operating point".into(),
+                    x: vec![v.abs()],
+                    y: vec![*t],
+                    style: Style::Points,
+                });
+            }
+        }
+        panels.push(Panel {
+            title: format!("{} ({})", motor.name, motor.params.kind_name()),
+            x_label: "speed (r/min)".into(),
+            y_label: "torque (N m)".into(),
+            series,
+            ..Default::default()
+        });
+    }
+    let columns = panels.len().clamp(1, 2);
+    draw_figure(
+        &Figure {
+            title: "Motors: torque against speed, operating points after the start-up".into(),
+            panels,
+            columns,
+            panel_size: (540, 340),
+        },
+        stem,
+    )
 }
 
 /// The command.
@@ -461,6 +563,192 @@ pub fn run(args: &CheckArgs) -> Result<i32> {
     let _ = std::fs::remove_dir_all(&scratch);
     let figs = figs?;
     let json = serde_json::to_string_pretty(&findings)?;
+    let html = report_html(&model, &findings, &qa, &figs);
+    write_atomic(&dir.path().join("report.html"), html.as_bytes())?;
+    write_atomic(&dir.path().join("check.json"), json.as_bytes())?;
+    dir.commit()?;
+    println!("wrote {}", args.out.join("report.html").display());
+    Ok(findings.exit_status)
+}
+
+/// The command line that ran, for the report (arguments with spaces or quotes quoted).
+fn command_line() -> String {
+    std::env::args()
+        .enumerate()
+        .map(|(i, a)| {
+            let a = if i == 0 { "vibrosync".to_string() } else { a };
+            if a.is_empty() || a.chars().any(|c| c.is_whitespace() || "'\"$\\".contains(c)) {
+                format!("'{}'", a.replace('\'', "'\\''"))
+            } else {
+                a
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// The current date and time in UTC, `YYYY-MM-DD HH:MM UTC` (civil-from-days, no time zone
+/// database needed).
+fn utc_now() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs()) as i64;
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // H. Hinnant's days-to-civil algorithm.
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02} {:02}:{:02} UTC",
+        rem / 3600,
+        rem % 3600 / 60
+    )
+}
+
+/// A number in engineering notation for the report: 4 significant digits, plain between 0.01
+/// and 10^4, else a mantissa in [1, 1000) times a power of ten that is a multiple of 3 (HTML).
+pub fn eng(v: f64) -> String {
+    if !v.is_finite() {
+        return if v.is_nan() {
+            "—".into()
+        } else if v > 0.0 {
+            "∞".into()
+        } else {
+            "−∞".into()
+        };
+    }
+    let a = v.abs();
+    if a == 0.0 {
+        return "0".into();
+    }
+    let sig = |x: f64| {
+        let digits = (3 - x.abs().log10().floor() as i32).clamp(0, 12) as usize;
+        let t = format!("{x:.digits$}");
+        if t.contains('.') {
+            t.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            t
+        }
+    };
+    if (0.01..1e4).contains(&a) {
+        return sig(v);
+    }
+    let e3 = (a.log10() / 3.0).floor() as i32 * 3;
+    let mant = v / 10f64.powi(e3);
+    // Rounding can carry the mantissa to 1000.
+    let (mant, e3) = if mant.abs() >= 999.95 {
+        (mant / 1000.0, e3 + 3)
+    } else {
+        (mant, e3)
+    };
+    format!("{} × 10<sup>{e3}</sup>", sig(mant))
+}
+
+/// Escapes `text` for HTML and writes every number in exponent form (`1.496e4`) in
+/// engineering notation ([`eng`]).
+fn html_text(text: &str) -> String {
+    let esc = escape_html(text);
+    let b = esc.as_bytes();
+    let mut out = String::with_capacity(esc.len());
+    let mut i = 0;
+    while i < b.len() {
+        // A number starts at a digit (or a minus before one) not preceded by a word character.
+        let start_ok =
+            i == 0 || !(b[i - 1].is_ascii_alphanumeric() || b[i - 1] == b'_' || b[i - 1] == b'.');
+        if start_ok
+            && (b[i].is_ascii_digit()
+                || (b[i] == b'-' && i + 1 < b.len() && b[i + 1].is_ascii_digit()))
+        {
+            let mut j = i + 1;
+            while j < b.len() && (b[j].is_ascii_digit() || b[j] == b'.') {
+                j += 1;
+            }
+            if j + 1 < b.len() && b[j] == b'e' {
+                let mut k = j + 1;
+                if k < b.len() && (b[k] == b'-' || b[k] == b'+') {
+                    k += 1;
+                }
+                let digits = k;
+                while k < b.len() && b[k].is_ascii_digit() {
+                    k += 1;
+                }
+                let end_ok = k > digits && (k == b.len() || !b[k].is_ascii_alphanumeric());
+                if end_ok {
+                    if let Ok(v) = esc[i..k].parse::<f64>() {
+                        out.push_str(&eng(v));
+                        i = k;
+                        continue;
+                    }
+                }
+            }
+            out.push_str(&esc[i..j]);
+            i = j;
+            continue;
+        }
+        let ch = esc[i..].chars().next().unwrap_or(' ');
+        out.push(ch);
+        i += ch.len_utf8();
+    }
+    out
+}
+
+/// The machine table: every resolved input with its value and unit and where it came from.
+fn machine_table(model: &vibrosync::Model) -> String {
+    let mut h = String::from(
+        "<table class=\"machine\"><thead><tr><th>parameter</th><th>value</th><th>unit</th><th>from</th><th>note</th></tr></thead><tbody>",
+    );
+    for p in model.resolved() {
+        let (value, note) = if p.value.is_nan() {
+            (escape_html(&p.note), String::new())
+        } else {
+            (eng(p.value), html_text(&p.note))
+        };
+        let from = match p.source {
+            vibrosync::model::Source::Scenario => "scenario",
+            vibrosync::model::Source::Default => "default",
+            vibrosync::model::Source::Derived => "derived",
+            vibrosync::model::Source::Override => "override",
+        };
+        let _ = write!(
+            h,
+            "<tr class=\"{from}\"><td class=\"name\">{}</td><td>{value}</td><td class=\"unit\">{}</td><td class=\"from\">{from}</td><td class=\"note\">{note}</td></tr>",
+            escape_html(&p.name),
+            escape_html(&p.unit)
+        );
+    }
+    h.push_str("</tbody></table>");
+    let modes = model.machine().modes();
+    if !modes.is_empty() {
+        h.push_str("<table class=\"modes\"><thead><tr><th>body mode</th><th>natural frequency (Hz)</th><th>(r/min)</th><th>damping ratio</th><th>shape</th></tr></thead><tbody>");
+        for (i, m) in modes.iter().enumerate() {
+            let _ = write!(
+                h,
+                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td class=\"note\">{}</td></tr>",
+                i + 1,
+                eng(m.frequency_hz),
+                eng(m.frequency_hz * 60.0),
+                eng(m.damping_ratio),
+                escape_html(&m.describe())
+            );
+        }
+        h.push_str("</tbody></table>");
+    }
+    h
+}
+
+/// The whole report page.
+fn report_html(
+    model: &vibrosync::Model,
+    findings: &DesignFindings,
+    qa: &[(String, String)],
+    figs: &str,
+) -> String {
     let mut html = String::new();
     let _ = write!(
         html,
@@ -470,30 +758,37 @@ window.addEventListener('error',function(e){{window.__errors.push(String(e.messa
 return ce.apply(console,arguments);}};}})();</script><title>vibrosync design check: {name}</title>\
 <style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}}\
 h2{{border-bottom:1px solid #ccc}}figure{{margin:1em 0}}img{{max-width:100%;border:1px solid #ddd}}\
-table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:3px 8px;text-align:right}}\
-.q{{font-weight:bold;margin-top:1em}}.verdicts td{{text-align:left;vertical-align:top}}.verdicts td.grade{{font-weight:bold;white-space:nowrap}}\
-tr.pass td.grade{{color:#fff;background:#2e7d32}}tr.warn td.grade{{color:#000;background:#f9a825}}tr.fail td.grade{{color:#fff;background:#c62828}}pre{{background:#f6f6f6;padding:1em;overflow:auto;font-size:12px}}</style></head><body>\
-<h1>Design check: {name}</h1><p>{desc}</p>",
+table{{border-collapse:collapse;margin:0.5em 0}}td,th{{border:1px solid #ccc;padding:3px 8px;text-align:right;overflow-wrap:anywhere}}\
+td.name,td.note,td.unit,td.from,td.question,td.reason,th{{text-align:left}}.meta{{color:#555}}\
+.verdicts td{{text-align:left;vertical-align:top}}.verdicts td.grade{{font-weight:bold;white-space:nowrap}}\
+tr.pass td.grade{{color:#fff;background:#2e7d32}}tr.warn td.grade{{color:#000;background:#f9a825}}tr.fail td.grade{{color:#fff;background:#c62828}}\
+#selfcheck{{display:none}}\
+@media print{{body{{max-width:none;margin:0;padding:0;font-size:10pt}}h2{{break-after:avoid}}\
+figure,tr{{break-inside:avoid}}img{{max-width:100%;height:auto}}table{{width:100%;font-size:8.5pt}}\
+td,th{{padding:2px 4px}}a{{color:inherit}}}}\
+@page{{size:A4;margin:14mm}}</style></head><body>\
+<h1>Design check: {name}</h1><p>{desc}</p>\
+<p class=\"meta\">vibrosync {version} · {date} · <code>{command}</code> · all numbers: <a href=\"check.json\">check.json</a></p>",
         name = escape_html(model.name()),
-        desc = escape_html(model.machine().description())
+        desc = escape_html(model.machine().description()),
+        version = env!("CARGO_PKG_VERSION"),
+        date = utc_now(),
+        command = escape_html(&command_line()),
     );
-    html.push_str(&verdict_box(&findings));
-    for (q, a) in &qa {
-        let _ = write!(html, "<h2>{}</h2><p>{}</p>", escape_html(q), escape_html(a));
+    html.push_str(&verdict_box(findings));
+    html.push_str("<h2 id=\"machine\">The machine</h2><p>Every input as the check used it, with its unit and where it came from (the scenario, a documented default, derived from another input, or an override).</p>");
+    html.push_str(&machine_table(model));
+    for (q, a) in qa {
+        let _ = write!(html, "<h2>{}</h2><p>{}</p>", escape_html(q), html_text(a));
         if q == "How robust?" && findings.theory.applies {
             html.push_str(&robust_table(&findings.theory));
         }
     }
     html.push_str("<h2>Pictures</h2>");
-    html.push_str(&figs);
-    let _ = write!(
-        html,
-        "<h2>All numbers</h2><pre>{}</pre>",
-        escape_html(&json)
-    );
-    // Self-check of the page: every picture decoded (read by the browser test).
+    html.push_str(figs);
+    // Self-check of the page: every picture decoded (read by the browser test; not shown).
     html.push_str(
-        "<p id=\"selfcheck\"></p><script>window.addEventListener('load',function(){\
+        "<p id=\"selfcheck\" hidden></p><script>window.addEventListener('load',function(){\
 var imgs=Array.prototype.slice.call(document.images);\
 var bad=imgs.filter(function(i){return !i.complete||i.naturalWidth===0;});\
 var p=document.getElementById('selfcheck');\
@@ -501,11 +796,7 @@ p.setAttribute('data-images',imgs.length);p.setAttribute('data-broken',bad.lengt
 p.setAttribute('data-errors',window.__errors.length);\
 p.textContent=imgs.length+' pictures, '+bad.length+' missing, '+window.__errors.length+' script errors';});</script></body></html>",
     );
-    write_atomic(&dir.path().join("report.html"), html.as_bytes())?;
-    write_atomic(&dir.path().join("check.json"), json.as_bytes())?;
-    dir.commit()?;
-    println!("wrote {}", args.out.join("report.html").display());
-    Ok(findings.exit_status)
+    html
 }
 
 /// The verdict box at the top of the report: one row per question.

@@ -173,6 +173,8 @@ pub fn lock_time(r: &SimulationResult, tol_deg: f64) -> Option<f64> {
 
 /// The runs behind a [`SimulatedCheck`], for pictures: (model with the schedule used, result).
 pub struct CheckRuns {
+    /// The scenario's own schedule.
+    pub own: SimulationResult,
     /// The start-up run.
     pub startup: (Model, SimulationResult),
     /// One run per failing motor.
@@ -314,6 +316,7 @@ pub fn simulated_check(model: &Model) -> Result<(SimulatedCheck, CheckRuns)> {
     Ok((
         check,
         CheckRuns {
+            own,
             startup: (m0, r0),
             failures,
         },
