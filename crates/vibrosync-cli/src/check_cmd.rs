@@ -103,9 +103,10 @@ fn answers(f: &DesignFindings) -> Vec<(String, String)> {
     v.push((
         "In which state?".to_string(),
         format!(
-            "{} Amplitudes: {}.",
+            "{} Amplitudes: {}.{}",
             t.state_text,
-            amp.trim_end_matches(", ")
+            amp.trim_end_matches(", "),
+            vibrosync::measure::describe(s.startup.result.measured.as_ref())
         ),
     ));
     v.push((
@@ -128,6 +129,7 @@ fn answers(f: &DesignFindings) -> Vec<(String, String)> {
             }
         ),
     ));
+    v.push(("Start-up and run-down?".into(), s.start_stop.describe()));
     for (e, th) in s.motor_failure.iter().zip(&t.failure_text) {
         v.push((
             format!("What if {}?", e.label),

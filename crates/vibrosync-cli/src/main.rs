@@ -46,6 +46,13 @@ enum Command {
         /// Do not draw pictures.
         #[arg(long)]
         no_plots: bool,
+        /// Extra trajectory.csv columns, comma-separated: velocity, acceleration, power
+        /// (docs/measured.md); the default table is unchanged without them.
+        #[arg(long, value_delimiter = ',')]
+        columns: Vec<String>,
+        /// Keep every N-th sample in trajectory.csv (1: all).
+        #[arg(long, default_value_t = 1)]
+        every: usize,
     },
     /// Design check: will it synchronize, in which state, how robustly, what if a motor fails,
     /// what to change; terminal output and DIR/report.html.
@@ -228,7 +235,20 @@ fn run() -> Result<()> {
             summary_only,
             rtol,
             no_plots,
+            columns,
+            every,
         } => {
+            let columns = columns
+                .iter()
+                .map(|c| {
+                    vibrosync::trajectory_table::ExtraColumns::parse(c.trim()).ok_or_else(|| {
+                        anyhow::anyhow!(
+                            "--columns: \"{c}\" is not a column group (velocity, acceleration, power)"
+                        )
+                    })
+                })
+                .collect::<Result<Vec<_>>>()?;
+            anyhow::ensure!(every >= 1, "--every: must be at least 1, got {every}");
             if let Some(r) = rtol {
                 anyhow::ensure!(
                     r.is_finite() && (1e-14..=1e-2).contains(&r),
@@ -241,6 +261,8 @@ fn run() -> Result<()> {
                 summary_only,
                 rtol,
                 no_plots,
+                columns: &columns,
+                every,
             })
         }
         Command::Check {

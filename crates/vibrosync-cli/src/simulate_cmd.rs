@@ -20,6 +20,10 @@ pub struct SimulateArgs<'a> {
     pub rtol: Option<f64>,
     /// Skip the pictures.
     pub no_plots: bool,
+    /// Extra trajectory columns (none: the default table).
+    pub columns: &'a [vibrosync::trajectory_table::ExtraColumns],
+    /// Keep every N-th sample of the trajectory table.
+    pub every: usize,
 }
 
 /// Runs a model and builds its summary.
@@ -122,6 +126,13 @@ pub fn print_summary(model: &Model, s: &Summary) {
             };
             println!("      motion: body {}{points}", b.describe());
         }
+        if let Some(m) = &w.measured {
+            println!("      measured: {}", m.describe_points());
+            println!("      {}; {}", m.describe_supports(), m.describe_motors());
+        }
+    }
+    for p in &s.passages {
+        println!("passage: {}", p.describe());
     }
     println!(
         "energy: input {:.1} J, closure error {:.3e} J ({:.2e} of input)",
@@ -144,7 +155,11 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let (result, summary) = run_model(&model, args.rtol)?;
     let json = serde_json::to_string_pretty(&summary)?;
     if !args.summary_only {
-        let table = TrajectoryTable::from_run(&model, &result);
+        let table = if args.columns.is_empty() && args.every == 1 {
+            TrajectoryTable::from_run(&model, &result)
+        } else {
+            TrajectoryTable::with_extra(&model, &result.trajectory, args.columns, args.every)
+        };
         with_temp_file(&args.out.join("trajectory.csv"), |tmp| {
             let file = std::fs::File::create(tmp)
                 .with_context(|| format!("cannot write {}", tmp.display()))?;
@@ -154,6 +169,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         })?;
         if !args.no_plots {
             crate::plot::simulation::simulation_panel(&model, &result, args.out)?;
+            crate::plot::simulation::resonance_figure(&model, &result, args.out)?;
         }
     }
     write_atomic(&args.out.join("summary.json"), json.as_bytes())?;

@@ -722,6 +722,9 @@ struct PlanState {
     /// f64 bit pattern.
     tolerance_deg: u64,
     fingerprint: String,
+    /// The measured vibration's columns (absent in the state of an older plan: false).
+    #[serde(default)]
+    measured: bool,
 }
 
 #[pymethods]
@@ -848,6 +851,7 @@ impl SweepPlan {
                 .map_err(|e| sweep_err(py, sweep::SweepError::Parse(e.to_string())))?,
             tolerance_deg: f64::from_bits(s.tolerance_deg),
             fingerprint: String::new(),
+            measured: s.measured,
         };
         plan.fingerprint = plan.compute_fingerprint();
         if plan.fingerprint != s.fingerprint {
@@ -876,6 +880,7 @@ impl SweepPlan {
             base: toml::to_string(&p.base).map_err(|e| PyRuntimeError::new_err(e.to_string()))?,
             tolerance_deg: p.tolerance_deg.to_bits(),
             fingerprint: p.fingerprint.clone(),
+            measured: p.measured,
         };
         serde_json::to_string(&s).map_err(|e| PyRuntimeError::new_err(e.to_string()))
     }

@@ -57,6 +57,10 @@ pub struct WindowSummary {
     pub torque_nm: Vec<f64>,
     /// Mean current per motor (induction: stator RMS current; DC: |armature current|), A.
     pub current_rms_a: Vec<f64>,
+    /// Vibration as it is measured ([`crate::measure`], docs/measured.md): amplitudes of
+    /// displacement, velocity and acceleration at G and every point, support loads, motor
+    /// powers; `null` where the trajectory lacks the rates (e.g. a benchmark's record).
+    pub measured: Option<crate::measure::Measured>,
 }
 
 /// Integrator settings and statistics of a run.
@@ -98,6 +102,9 @@ pub struct Summary {
     pub modes: Vec<crate::model::Mode>,
     /// One entry per schedule interval.
     pub windows: Vec<WindowSummary>,
+    /// Every start-up and run-down of the schedule through the body's modes
+    /// ([`crate::resonance`], docs/measured.md §3).
+    pub passages: Vec<crate::resonance::Passage>,
     /// Energy balance of the whole run.
     pub energy: EnergyBalance,
     /// Integrator statistics.
@@ -228,6 +235,7 @@ pub fn analyze_window(
         body_motion: None,
         torque_nm: vec![],
         current_rms_a: vec![],
+        measured: None,
     };
     if idx.len() < 2 {
         return w;
@@ -312,6 +320,7 @@ pub fn analyze_window(
         w.current_rms_a
             .push(idx.iter().map(|&s| traj.current(s, k)).sum::<f64>() / n);
     }
+    w.measured = crate::measure::measure_window(model, traj, &idx, &on);
     w
 }
 
@@ -373,6 +382,10 @@ pub fn analyze_run(model: &Model, result: &SimulationResult, wall_seconds: f64) 
         derived: derived_quantities(model),
         modes: model.machine().modes(),
         windows: analyze_windows(model, &result.trajectory),
+        passages: crate::resonance::passages(model, &result.trajectory)
+            .into_iter()
+            .map(|(p, _)| p)
+            .collect(),
         energy: result.energy,
         solver: SolverSummary {
             method: result.method.to_string(),

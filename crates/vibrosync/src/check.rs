@@ -51,6 +51,9 @@ pub struct SimulatedCheck {
     pub modes: Vec<ModeNote>,
     /// Parameters that came from a default rather than the scenario.
     pub defaults: Vec<String>,
+    /// Start-up (the run above) and run-down (one extra coast-down run) through the body's
+    /// modes ([`crate::resonance::start_stop`], docs/measured.md §3).
+    pub start_stop: crate::resonance::StartStop,
 }
 
 /// A natural mode of the supported body seen from the averaged theory's assumptions.
@@ -296,7 +299,9 @@ pub fn simulated_check(model: &Model) -> Result<(SimulatedCheck, CheckRuns)> {
         motion: motion_of(&alt),
         result: alt,
     };
+    let (start_stop, _) = crate::resonance::start_stop(&m0, &r0)?;
     let check = SimulatedCheck {
+        start_stop,
         scenario_windows,
         startup,
         startup_alt,

@@ -728,6 +728,16 @@ impl<'m> Dynamics<'m> {
         self.motors[motor].switch_off(y)
     }
 
+    /// The body block `block` (0: coordinates, 1: velocities) of a state vector, or of its
+    /// derivative (1: accelerations), in full coordinates (inactive DOFs are zero).
+    pub fn body_rates(&self, y: &[f64], block: usize) -> [f64; NDOF] {
+        let mut q = [0.0; NDOF];
+        for (j, &d) in self.layout.dof_index.iter().enumerate() {
+            q[d] = y[block * self.layout.nb + j];
+        }
+        q
+    }
+
     /// Full body coordinates (x, y, z, psi, theta, rz) from the state (inactive DOFs are zero).
     pub fn body_coordinates(&self, y: &[f64]) -> [f64; NDOF] {
         let mut q = [0.0; NDOF];

@@ -65,12 +65,14 @@
 //! | equations | [`dynamics`] | error, fastmath, linalg, model, motor |
 //! | theory | [`theory`] | units, error, linalg, motion, model, motor, scenarios: never the simulator |
 //! | time domain | [`simulate`] | error, model, integrator, dynamics |
-//! | | [`analysis`] | units, motion, model, dynamics, simulate |
+//! | | [`measure`] (vibration as it is measured) | units, linalg, motion, model, motor, dynamics, simulate |
+//! | | [`resonance`] (start-up and run-down through the resonances) | units, error, model, dynamics, simulate |
+//! | | [`analysis`] | units, motion, model, dynamics, simulate, measure, resonance |
 //! | | [`trajectory_table`] | units, model, dynamics, simulate |
 //! | applications | [`bench`](mod@bench) | units, error, model, integrator, dynamics, simulate, analysis |
 //! | | [`stability`] (Floquet multipliers of the full model) | units, error, linalg, model, integrator, dynamics, simulate, analysis, theory |
-//! | | [`check`] | units, error, spec, model, simulate, analysis, theory |
-//! | | [`sweep`] | units, error, spec, model, scenarios, dynamics, simulate, analysis, theory |
+//! | | [`check`] | units, error, spec, model, simulate, analysis, theory, resonance |
+//! | | [`sweep`] | units, error, spec, model, scenarios, dynamics, simulate, measure, analysis, theory |
 //! | | [`design`] | units, error, model, theory, stability, check, sweep |
 //!
 //! (Unit tests inside a module may use any module.)
@@ -89,10 +91,12 @@ pub(crate) mod fastmath;
 pub mod field_check;
 pub mod integrator;
 pub mod linalg;
+pub mod measure;
 pub mod model;
 pub mod motion;
 pub mod motor;
 pub mod provenance;
+pub mod resonance;
 pub mod scenarios;
 pub mod simulate;
 pub mod spec;

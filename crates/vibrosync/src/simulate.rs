@@ -24,6 +24,16 @@ pub struct Trajectory {
     /// Motor currents per sample (sample * nm + k): stator RMS current of an induction motor,
     /// |armature current| of a DC motor, A.
     pub current: Vec<f64>,
+    /// Body velocities d/dt (x, y, z, psi, theta, rz) per sample (inactive DOFs zero); empty
+    /// where the recorder did not keep them (e.g. [`crate::bench`]).
+    pub qd: Vec<[f64; crate::model::NDOF]>,
+    /// Body accelerations d^2/dt^2 (x, ..., rz) per sample, from the right-hand side at the
+    /// sample (inactive DOFs zero); empty where not kept.
+    pub qdd: Vec<[f64; crate::model::NDOF]>,
+    /// Electrical input power per sample and motor (sample * nm + k), W; empty where not kept.
+    pub power_in: Vec<f64>,
+    /// Copper losses per sample and motor (sample * nm + k), W; empty where not kept.
+    pub copper_loss: Vec<f64>,
     /// Number of rotors.
     pub nr: usize,
     /// Number of motors.
@@ -54,6 +64,15 @@ impl Trajectory {
     /// Current of motor `k` at sample `s`.
     pub fn current(&self, s: usize, k: usize) -> f64 {
         self.current[s * self.nm + k]
+    }
+    /// Whether the velocities, accelerations and powers were kept for every sample (the input
+    /// of [`crate::measure`]).
+    pub fn has_rates(&self) -> bool {
+        let n = self.len();
+        self.qd.len() == n
+            && self.qdd.len() == n
+            && self.power_in.len() == n * self.nm
+            && self.copper_loss.len() == n * self.nm
     }
 }
 
@@ -330,10 +349,17 @@ pub fn simulate_dynamics_observed(
     traj.t.reserve(n_samples);
     traj.q.reserve(n_samples);
     let mut ws2 = dynamics.workspace();
+    let mut ws3 = dynamics.workspace();
+    let mut dy = vec![0.0; dynamics.layout.len];
     let (y, switching_loss) = run_schedule(dynamics, integrator.as_mut(), &mut |t, state, on| {
         dynamics.motor_outputs(on, state, &mut ws2);
+        // The accelerations: one more evaluation of the right-hand side at the sample, in its
+        // own workspace (the integration never sees it).
+        dynamics.rhs(on, state, &mut dy, &mut ws3);
         traj.t.push(t);
         traj.q.push(dynamics.body_coordinates(state));
+        traj.qd.push(dynamics.body_rates(state, 1));
+        traj.qdd.push(dynamics.body_rates(&dy, 1));
         for i in 0..nr {
             traj.phi.push(state[dynamics.layout.phi(i)]);
             traj.omega.push(state[dynamics.layout.omega(i)]);
@@ -341,6 +367,8 @@ pub fn simulate_dynamics_observed(
         for k in 0..nm {
             traj.torque.push(ws2.motor_out[k].torque);
             traj.current.push(ws2.motor_out[k].current_rms);
+            traj.power_in.push(ws2.motor_out[k].power_in);
+            traj.copper_loss.push(ws2.motor_out[k].copper_loss);
         }
         observe(t);
     })?;

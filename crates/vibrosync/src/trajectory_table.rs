@@ -33,6 +33,37 @@ impl NumberFormat {
     }
 }
 
+/// Optional column groups of the table ([`TrajectoryTable::with_extra`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum ExtraColumns {
+    /// Velocity (x, y, z) of G and every named point: `<point>_vx_m_s`, ..., m/s.
+    Velocity,
+    /// Acceleration (x, y, z) of G and every named point: `<point>_ax_m_s2`, ..., m/s^2.
+    Acceleration,
+    /// Per motor the electrical input, the mechanical output T_e omega and the copper losses:
+    /// `power_in_<motor>_w`, `power_out_<motor>_w`, `copper_loss_<motor>_w`, W.
+    Power,
+}
+
+impl ExtraColumns {
+    /// Every group, in table order.
+    pub const ALL: [ExtraColumns; 3] = [
+        ExtraColumns::Velocity,
+        ExtraColumns::Acceleration,
+        ExtraColumns::Power,
+    ];
+
+    /// The group of a name: `velocity`, `acceleration` or `power`.
+    pub fn parse(name: &str) -> Option<ExtraColumns> {
+        match name {
+            "velocity" => Some(ExtraColumns::Velocity),
+            "acceleration" => Some(ExtraColumns::Acceleration),
+            "power" => Some(ExtraColumns::Power),
+            _ => None,
+        }
+    }
+}
+
 /// One column of the table.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Column {
@@ -111,6 +142,85 @@ impl TrajectoryTable {
         TrajectoryTable { columns }
     }
 
+    /// The default table with the extra column groups `extra` appended (in the order of
+    /// [`ExtraColumns::ALL`]; docs/measured.md), every `every`-th sample kept (1: all; the first
+    /// sample always). Groups the trajectory cannot fill (no rates kept) are left out.
+    pub fn with_extra(
+        model: &Model,
+        tr: &Trajectory,
+        extra: &[ExtraColumns],
+        every: usize,
+    ) -> TrajectoryTable {
+        let mut t = TrajectoryTable::from_trajectory(model, tr);
+        let n = tr.len();
+        const SCI: NumberFormat = NumberFormat::Scientific(9);
+        let mut named: Vec<(String, [f64; 3])> = vec![("G".into(), [0.0; 3])];
+        named.extend(
+            model
+                .machine()
+                .points()
+                .iter()
+                .map(|p| (p.name.clone(), p.position)),
+        );
+        let col = |name: String, unit: &'static str, f: &dyn Fn(usize) -> f64| Column {
+            name,
+            unit,
+            format: SCI,
+            values: (0..n).map(f).collect(),
+        };
+        for g in ExtraColumns::ALL {
+            if !extra.contains(&g) || !tr.has_rates() {
+                continue;
+            }
+            match g {
+                ExtraColumns::Velocity | ExtraColumns::Acceleration => {
+                    let (src, sym, unit) = if g == ExtraColumns::Velocity {
+                        (&tr.qd, "v", "m_s")
+                    } else {
+                        (&tr.qdd, "a", "m_s2")
+                    };
+                    for (name, p) in &named {
+                        for (a, axis) in ["x", "y", "z"].iter().enumerate() {
+                            t.columns
+                                .push(col(format!("{name}_{sym}{axis}"), unit, &|s| {
+                                    point_displacement(&src[s], p)[a]
+                                }));
+                        }
+                    }
+                }
+                ExtraColumns::Power => {
+                    for (k, m) in model.machine().motors().iter().enumerate() {
+                        let rotor = model
+                            .machine()
+                            .rotors()
+                            .iter()
+                            .position(|r| r.motor == k)
+                            .unwrap_or(0);
+                        let nm = tr.nm;
+                        t.columns
+                            .push(col(format!("power_in_{}", m.name), "w", &|s| {
+                                tr.power_in[s * nm + k]
+                            }));
+                        t.columns
+                            .push(col(format!("power_out_{}", m.name), "w", &|s| {
+                                tr.torque(s, k) * tr.omega(s, rotor)
+                            }));
+                        t.columns
+                            .push(col(format!("copper_loss_{}", m.name), "w", &|s| {
+                                tr.copper_loss[s * nm + k]
+                            }));
+                    }
+                }
+            }
+        }
+        if every > 1 {
+            for c in &mut t.columns {
+                c.values = c.values.iter().copied().step_by(every).collect();
+            }
+        }
+        t
+    }
+
     /// Number of rows (samples).
     pub fn len(&self) -> usize {
         self.columns.first().map_or(0, |c| c.values.len())
@@ -183,6 +293,7 @@ mod tests {
             current: vec![0.0, 0.0, 3.25, 1.0],
             nr: 2,
             nm: 2,
+            ..Default::default()
         };
         TrajectoryTable::from_trajectory(&model, &tr)
     }

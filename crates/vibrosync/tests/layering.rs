@@ -57,9 +57,28 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ),
     // Time-domain simulation and its analysis.
     ("simulate", &["error", "model", "integrator", "dynamics"]),
+    // Vibration as it is measured, and the passage through the resonances.
+    (
+        "measure",
+        &[
+            "units", "linalg", "motion", "model", "motor", "dynamics", "simulate",
+        ],
+    ),
+    (
+        "resonance",
+        &["units", "error", "model", "dynamics", "simulate"],
+    ),
     (
         "analysis",
-        &["units", "motion", "model", "dynamics", "simulate"],
+        &[
+            "units",
+            "motion",
+            "model",
+            "dynamics",
+            "simulate",
+            "measure",
+            "resonance",
+        ],
     ),
     // The sampled run as a table of named columns with units (CSV).
     (
@@ -96,7 +115,14 @@ const ALLOWED: &[(&str, &[&str])] = &[
     (
         "check",
         &[
-            "units", "error", "spec", "model", "simulate", "analysis", "theory",
+            "units",
+            "error",
+            "spec",
+            "model",
+            "simulate",
+            "analysis",
+            "theory",
+            "resonance",
         ],
     ),
     (
@@ -109,6 +135,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
             "scenarios",
             "dynamics",
             "simulate",
+            "measure",
             "analysis",
             "theory",
         ],

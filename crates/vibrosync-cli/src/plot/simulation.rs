@@ -410,6 +410,78 @@ fn switch_label(model: &Model, e: &vibrosync::model::SwitchEvent) -> String {
     format!("{name} {}", if e.on { "on" } else { "off" })
 }
 
+/// `resonance.png`/`.svg`: for every start-up and run-down of the run through the body's modes
+/// ([`vibrosync::resonance::passages`]), the amplitude envelope of G and of every named point
+/// against the driving speed, one panel per passage, each mode marked by a dashed line and its
+/// band (±10 %) shaded. Nothing is written without a passage.
+pub fn resonance_figure(model: &Model, result: &SimulationResult, out: &Path) -> Result<()> {
+    let found = vibrosync::resonance::passages(model, &result.trajectory);
+    if found.is_empty() {
+        return Ok(());
+    }
+    let panels = found
+        .iter()
+        .map(|(p, c)| {
+            let mut shade_x = Vec::new();
+            let mut drawn: Vec<f64> = Vec::new();
+            for m in &p.modes {
+                // Modes within 0.5 % of one already drawn share its marker.
+                if drawn.iter().any(|f| (m.frequency_hz - f).abs() <= 5e-3 * f) {
+                    continue;
+                }
+                drawn.push(m.frequency_hz);
+                shade_x.push((m.band_rpm[0], m.band_rpm[1], String::new()));
+                shade_x.push((
+                    m.resonance_rpm,
+                    m.resonance_rpm,
+                    format!("{:.2} Hz", m.frequency_hz),
+                ));
+            }
+            Panel {
+                title: format!(
+                    "{} [{:.1}, {:.1}] s, rotor{} {}",
+                    p.kind.describe(),
+                    p.interval[0],
+                    p.interval[1],
+                    if p.driving_rotors.len() > 1 { "s" } else { "" },
+                    p.driving_rotors
+                        .iter()
+                        .map(|r| r.to_string())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+                x_label: "driving speed (r/min)".into(),
+                y_label: "amplitude envelope (mm)".into(),
+                series: c
+                    .names
+                    .iter()
+                    .zip(&c.envelope)
+                    .map(|(name, e)| Series {
+                        label: name.clone(),
+                        x: c.speed_rpm.clone(),
+                        y: e.iter().map(|v| v * 1e3).collect(),
+                        style: Style::Line,
+                    })
+                    .collect(),
+                shade_x,
+                ..Default::default()
+            }
+        })
+        .collect();
+    let fig = Figure {
+        title: format!(
+            "{}: passing the body's resonances (amplitude over the last period of the lowest mode)",
+            model.name()
+        ),
+        panels,
+        columns: 2,
+        panel_size: (640, 340),
+    };
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("cannot create output directory {}", out.display()))?;
+    draw_figure(&fig, &out.join("resonance"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -35,6 +35,10 @@ pub struct SweepSpec {
     /// How theory and simulation are compared.
     #[serde(default)]
     pub compare: Option<CompareSpec>,
+    /// Also the measured vibration of each window as columns (`w<k>_meas_*`, docs/sweeps.md;
+    /// default `false`).
+    #[serde(default)]
+    pub measured: Option<bool>,
 }
 
 /// One axis: a parameter path and its values (a range or a list).

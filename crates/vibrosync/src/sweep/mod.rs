@@ -138,6 +138,8 @@ pub struct Plan {
     pub tolerance_deg: f64,
     /// Hash of everything that determines the results (not of the thread count).
     pub fingerprint: String,
+    /// Whether the measured vibration's columns are written (`measured = true`).
+    pub measured: bool,
 }
 
 impl Plan {
@@ -288,6 +290,7 @@ impl Plan {
             base,
             tolerance_deg,
             fingerprint: String::new(),
+            measured: spec.measured.unwrap_or(false),
         };
         plan.fingerprint = plan.compute_fingerprint();
         Ok(plan)
@@ -363,6 +366,10 @@ impl Plan {
         }
         s.push_str(&point::fmt_f64(self.tolerance_deg));
         s.push('\n');
+        // Only when asked, so that the fingerprints of sweeps without it stay what they were.
+        if self.measured {
+            s.push_str("measured\n");
+        }
         s.push_str(&toml::to_string(&self.base).unwrap_or_default());
         format!("{:016x}", fnv1a(s.as_bytes()))
     }

@@ -399,6 +399,9 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
                     w.and_then(|w| w.amplitudes.get(n).copied()),
                 );
             }
+            if plan.measured {
+                measured_cells(model, &p, w.and_then(|w| w.measured.as_ref()), c);
+            }
         }
         if plan.compute.theory() && plan.compute.simulation() {
             let (err, agree) = match (theory[k].as_ref(), w) {
@@ -418,6 +421,45 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
             c.opt(format!("{p}phase_error_deg"), err);
             c.flag(format!("{p}agree"), agree);
         }
+    }
+}
+
+/// The measured vibration's columns of one window (`measured = true`; docs/sweeps.md): per
+/// point (G first) displacement, velocity, acceleration in g, stroke and direction; the total
+/// dynamic support force; per motor input, output, efficiency, power factor and RMS current.
+/// Empty cells where the window has no measurement.
+fn measured_cells(model: &Model, p: &str, m: Option<&crate::measure::Measured>, c: &mut Cells) {
+    let mut names = vec!["G".to_string()];
+    names.extend(model.machine().points().iter().map(|q| q.name.clone()));
+    for (k, n) in names.iter().enumerate() {
+        let pt = m.and_then(|m| m.points.get(k));
+        c.opt(format!("{p}meas_{n}.disp_m"), pt.map(|v| v.displacement_m));
+        c.opt(format!("{p}meas_{n}.vel_m_s"), pt.map(|v| v.velocity_m_s));
+        c.opt(format!("{p}meas_{n}.acc_g"), pt.map(|v| v.acceleration_g));
+        c.opt(format!("{p}meas_{n}.stroke_m"), pt.map(|v| v.stroke_m));
+        c.opt(format!("{p}meas_{n}.dir_deg"), pt.map(|v| v.direction_deg));
+    }
+    c.opt(
+        format!("{p}meas_support_force_n"),
+        m.map(|m| m.support_total.force_amplitude_n),
+    );
+    for (k, mo) in model.machine().motors().iter().enumerate() {
+        let q = m.and_then(|m| m.motors.get(k));
+        let n = &mo.name;
+        c.opt(format!("{p}meas_{n}.input_w"), q.map(|v| v.input_w));
+        c.opt(format!("{p}meas_{n}.output_w"), q.map(|v| v.output_w));
+        c.opt(
+            format!("{p}meas_{n}.efficiency"),
+            q.and_then(|v| v.efficiency),
+        );
+        c.opt(
+            format!("{p}meas_{n}.power_factor"),
+            q.and_then(|v| v.power_factor),
+        );
+        c.opt(
+            format!("{p}meas_{n}.current_rms_a"),
+            q.map(|v| v.current_rms_a),
+        );
     }
 }
 
