@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Opens the design-check report of a built-in scenario in headless Chromium and checks that it
 # loads without errors (the page's own self-check counts script errors, console.error calls and
-# failed resources; Chromium's console log is scanned as well), that every picture decodes, and
-# takes a screenshot.
+# failed resources; Chromium's console log is scanned as well), that every picture decodes, that
+# the verdict box and the machine table are there, and takes a screenshot; then prints it to PDF
+# and checks the page count, that no word runs off the page (pdftotext -bbox) and that nothing
+# of the page's self-check is visible.
 # Usage: tests/browser/check_report.sh [SCENARIO] [OUT_DIR]
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -14,7 +16,13 @@ if [ -z "$browser" ]; then
   exit 1
 fi
 rm -rf "$out"
-cargo run --release --quiet -- check "$scenario" --out "$out" --compact
+# The exit status is the verdict (0 pass, 3 warnings, 4 failure); only 1 and 2 are errors.
+status=0
+cargo run --release --quiet -- check "$scenario" --out "$out" --compact || status=$?
+if [ "$status" -ne 0 ] && [ "$status" -ne 3 ] && [ "$status" -ne 4 ]; then
+  echo "check_report: vibrosync check failed (exit status $status)" >&2
+  exit 1
+fi
 report="$(cd "$out" && pwd)/report.html"
 profile=$(mktemp -d)
 trap 'rm -rf "$profile"' EXIT
@@ -45,9 +53,57 @@ if grep -E 'CONSOLE\([0-9]+\).*(Error|error)|Uncaught' "$out/console.log" >&2; t
   echo "check_report: console errors (above)" >&2
   fail=1
 fi
+for id in verdicts machine; do
+  if ! grep -q "id=\"$id\"" "$out/dom.html"; then
+    echo "check_report: no element #$id (verdict box / machine table) in the page" >&2
+    fail=1
+  fi
+done
+rows=$(grep -o '<td class="grade">' "$out/dom.html" | wc -l)
+if [ "$rows" -lt 5 ]; then
+  echo "check_report: expected at least 5 verdict rows, found $rows" >&2
+  fail=1
+fi
+"$browser" "${flags[@]}" --no-pdf-header-footer --print-to-pdf="$out/report.pdf" "file://$report" \
+  >/dev/null 2>&1 || true
+if [ ! -s "$out/report.pdf" ]; then
+  echo "check_report: no PDF" >&2
+  fail=1
+else
+  pages=$(pdfinfo "$out/report.pdf" | awk '/^Pages:/ {print $2}')
+  if [ "${pages:-0}" -lt 2 ] || [ "${pages:-0}" -gt 30 ]; then
+    echo "check_report: the PDF has ${pages:-0} pages (expected 2 to 30)" >&2
+    fail=1
+  fi
+  pdftotext -bbox "$out/report.pdf" "$out/report-bbox.html"
+  off=$(python3 - "$out/report-bbox.html" <<'PY'
+import re, sys
+s = open(sys.argv[1]).read()
+bad = 0
+for w, body in re.findall(r'<page width="([\d.]+)" height="[\d.]+">(.*?)</page>', s, re.S):
+    for x0, x1 in re.findall(r'<word xMin="([\d.]+)" yMin="[\d.]+" xMax="([\d.]+)"', body):
+        if float(x0) < 1 or float(x1) > float(w) - 1:
+            bad += 1
+print(bad)
+PY
+)
+  if [ "$off" != "0" ]; then
+    echo "check_report: $off words run off the PDF's pages" >&2
+    fail=1
+  fi
+  pdftotext "$out/report.pdf" "$out/report.txt"
+  if grep -q "script errors" "$out/report.txt"; then
+    echo "check_report: the page's self-check text is visible in print" >&2
+    fail=1
+  fi
+  if ! grep -q "Verdict:" "$out/report.txt"; then
+    echo "check_report: no verdict box in the PDF" >&2
+    fail=1
+  fi
+fi
 if [ ! -s "$out/screenshot.png" ]; then
   echo "check_report: no screenshot" >&2
   fail=1
 fi
-[ $fail -eq 0 ] && echo "check_report: $scenario report OK ($images pictures, screenshot $out/screenshot.png)"
+[ $fail -eq 0 ] && echo "check_report: $scenario report OK ($images pictures, ${pages:-?} PDF pages, no text off the page, screenshot $out/screenshot.png)"
 exit $fail

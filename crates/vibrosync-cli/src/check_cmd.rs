@@ -136,9 +136,10 @@ fn answers(f: &DesignFindings) -> Vec<(String, String)> {
     v.push((
         "In which state?".to_string(),
         format!(
-            "{} Amplitudes: {}.",
+            "{} Amplitudes: {}.{}",
             t.state_text,
-            amp.trim_end_matches(", ")
+            amp.trim_end_matches(", "),
+            vibrosync::measure::describe(s.startup.result.measured.as_ref())
         ),
     ));
     v.push((
@@ -161,6 +162,7 @@ fn answers(f: &DesignFindings) -> Vec<(String, String)> {
             }
         ),
     ));
+    v.push(("Start-up and run-down?".into(), s.start_stop.describe()));
     for (e, th) in s.motor_failure.iter().zip(&t.failure_text) {
         v.push((
             format!("What if {}?", e.label),
@@ -419,6 +421,15 @@ fn pictures(
         figs.push_str(&img_tag(
             &d.join("simulation.png"),
             &format!("{} switched off", model.machine().motors()[k].name),
+        )?);
+    }
+    let d = scratch.join("resonance");
+    std::fs::create_dir_all(&d)?;
+    crate::plot::simulation::resonance_figure(m0, r0, &d)?;
+    if d.join("resonance.png").exists() {
+        figs.push_str(&img_tag(
+            &d.join("resonance.png"),
+            "Start-up with all motors on: the amplitude of each point against the driving speed through the body's resonances (docs/measured.md)",
         )?);
     }
     motor_curves(
@@ -717,7 +728,7 @@ fn machine_table(model: &vibrosync::Model) -> String {
         };
         let _ = write!(
             h,
-            "<tr class=\"{from}\"><td class=\"name\">{}</td><td>{value}</td><td class=\"unit\">{}</td><td class=\"from\">{from}</td><td class=\"note\">{note}</td></tr>",
+            "<tr class=\"{from}\"><td class=\"name\">{}</td><td class=\"value\">{value}</td><td class=\"unit\">{}</td><td class=\"from\">{from}</td><td class=\"note\">{note}</td></tr>",
             escape_html(&p.name),
             escape_html(&p.unit)
         );
@@ -759,7 +770,7 @@ return ce.apply(console,arguments);}};}})();</script><title>vibrosync design che
 <style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}}\
 h2{{border-bottom:1px solid #ccc}}figure{{margin:1em 0}}img{{max-width:100%;border:1px solid #ddd}}\
 table{{border-collapse:collapse;margin:0.5em 0}}td,th{{border:1px solid #ccc;padding:3px 8px;text-align:right;overflow-wrap:anywhere}}\
-td.name,td.note,td.unit,td.from,td.question,td.reason,th{{text-align:left}}.meta{{color:#555}}\
+td.name,td.note,td.unit,td.from,td.question,td.reason,th{{text-align:left}}td.unit,td.from,td.value{{white-space:nowrap;overflow-wrap:normal}}.meta{{color:#555}}\
 .verdicts td{{text-align:left;vertical-align:top}}.verdicts td.grade{{font-weight:bold;white-space:nowrap}}\
 tr.pass td.grade{{color:#fff;background:#2e7d32}}tr.warn td.grade{{color:#000;background:#f9a825}}tr.fail td.grade{{color:#fff;background:#c62828}}\
 #selfcheck{{display:none}}\

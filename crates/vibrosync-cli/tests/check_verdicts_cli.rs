@@ -60,8 +60,9 @@ fn the_papers_rig_passes_every_question_with_exit_status_0() {
     assert_eq!(code, 0, "{text}");
     assert_eq!(json["exit_status"], 0);
     let v = json["verdicts"].as_array().unwrap();
-    // Synchronize, operating point, state, robust, and one per failing motor.
-    assert_eq!(v.len(), 6, "{json}");
+    // Synchronize, operating point, state, robust, start-up and run-down, and one per failing
+    // motor.
+    assert_eq!(v.len(), 7, "{json}");
     assert!(v.iter().all(|v| v["grade"] == "pass"), "{text}");
     assert!(text.contains("PASS  Will it synchronize? synchronized after the start-up at 896.00 r/min, 2alpha = phi_1 - phi_2 = 180.00 deg"), "{text}");
     // The verdict box comes before the detailed answers.
@@ -107,6 +108,8 @@ fn ten_times_stiffer_springs_capture_the_rotors_below_resonance_and_fail() {
         text.contains("does not apply here: no operating range for the averaged theory"),
         "{text}"
     );
+    // The start-up does not pass the mode either.
+    assert_eq!(grade(&json, "Start-up and run-down?"), "fail", "{text}");
     // The rotors do lock (in the captured state): that question passes.
     assert_eq!(grade(&json, "Will it synchronize?"), "pass");
 }
@@ -199,7 +202,11 @@ fn motors_above_their_nameplate_rating_are_overloaded_and_fail() {
     assert!(load > 1.21 && load < 1.4, "{op}");
     // The same rotors without the friction: within the rating, and said so.
     let (code, text, json) = check("rated", example.to_str().unwrap());
-    assert_eq!(code, 0, "{text}");
+    assert_eq!(grade(&json, "Operating point?"), "pass", "{text}");
+    // Its 4 s V/f ramp lingers near the body's resonance: the start-up peak (about 21 mm at G)
+    // is far above the steady amplitude, a warning, and the only one.
+    assert_eq!(grade(&json, "Start-up and run-down?"), "warn", "{text}");
+    assert_eq!(code, 3, "{text}");
     assert!(json["verdicts"][1]["reason"]
         .as_str()
         .unwrap()

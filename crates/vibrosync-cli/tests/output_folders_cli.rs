@@ -46,6 +46,8 @@ fn a_summary_only_run_replaces_the_trajectory_and_pictures_of_an_earlier_run() {
         names(&out),
         [
             "manifest.json",
+            "resonance.png",
+            "resonance.svg",
             "simulation.png",
             "simulation.svg",
             "summary.json",

@@ -58,9 +58,28 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ),
     // Time-domain simulation and its analysis.
     ("simulate", &["error", "model", "integrator", "dynamics"]),
+    // Vibration as it is measured, and the passage through the resonances.
+    (
+        "measure",
+        &[
+            "units", "linalg", "motion", "model", "motor", "dynamics", "simulate",
+        ],
+    ),
+    (
+        "resonance",
+        &["units", "error", "model", "dynamics", "simulate"],
+    ),
     (
         "analysis",
-        &["units", "motion", "model", "dynamics", "simulate"],
+        &[
+            "units",
+            "motion",
+            "model",
+            "dynamics",
+            "simulate",
+            "measure",
+            "resonance",
+        ],
     ),
     // The sampled run as a table of named columns with units (CSV).
     (
@@ -97,7 +116,14 @@ const ALLOWED: &[(&str, &[&str])] = &[
     (
         "check",
         &[
-            "units", "error", "spec", "model", "simulate", "analysis", "theory",
+            "units",
+            "error",
+            "spec",
+            "model",
+            "simulate",
+            "analysis",
+            "theory",
+            "resonance",
         ],
     ),
     (
@@ -110,6 +136,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
             "scenarios",
             "dynamics",
             "simulate",
+            "measure",
             "analysis",
             "theory",
         ],
@@ -121,6 +148,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
             "error",
             "model",
             "analysis",
+            "resonance",
             "theory",
             "stability",
             "check",

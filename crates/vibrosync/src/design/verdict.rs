@@ -756,6 +756,97 @@ fn motor_fails(model: &Model, e: &Experiment) -> Verdict {
     }
 }
 
+/// A peak of a start-up or run-down over the largest steady amplitude after the start-up (of G,
+/// the named points and the rotor centres) above which the passage warns.
+pub const PASSAGE_PEAK_RATIO: f64 = 5.0;
+
+/// The steady amplitude of a point (`G` or a named point) in window `w`: the largest of its
+/// per-axis half peak-to-peak values, m (the envelope's measure, docs/measured.md).
+fn steady_amplitude(w: &WindowSummary, name: &str) -> Option<f64> {
+    let prefix = if name == "G" {
+        String::new()
+    } else {
+        format!("{name}.")
+    };
+    ["x_m", "y_m", "z_m"]
+        .iter()
+        .filter_map(|a| w.amplitudes.get(&format!("{prefix}{a}")).copied())
+        .reduce(f64::max)
+}
+
+fn start_and_stop(model: &Model, f: &DesignFindings) -> Verdict {
+    let q = "Start-up and run-down?";
+    let ss = &f.simulated.start_stop;
+    let w = &f.simulated.startup.result;
+    if let Some(p) = &ss.startup {
+        if let Some(m) = p.modes.iter().find(|m| m.in_range && !m.passed) {
+            return verdict(
+                q,
+                Grade::Fail,
+                format!(
+                    "the start-up does not pass the body mode at {:.1} r/min: the rotors stay below it (captured, the Sommerfeld effect)",
+                    m.resonance_rpm
+                ),
+                figure("natural frequency not passed", m.resonance_rpm, "r/min"),
+            );
+        }
+    }
+    // The largest peak over the machine's operating amplitude: the largest steady amplitude of
+    // G, the named points and the rotor centres (a point at rest in the steady motion, such as
+    // G in a cone motion, would make any peak look huge). A rotor centre's amplitude is bounded
+    // from the DOF amplitudes: |u_x| <= X + Theta |c| + Rz |b|, |u_y| <= Y + Psi |c| + Rz |a|.
+    let names =
+        std::iter::once("G".to_string()).chain(f.simulated.startup.result.motion.keys().cloned());
+    let amp = |k: &str| w.amplitudes.get(k).copied().unwrap_or(0.0);
+    let rotor_centres = model.machine().rotors().iter().map(|r| {
+        let [a, b, c] = r.position;
+        let ux = amp("x_m") + amp("theta_rad") * c.abs() + amp("rz_rad") * b.abs();
+        let uy = amp("y_m") + amp("psi_rad") * c.abs() + amp("rz_rad") * a.abs();
+        ux.max(uy)
+    });
+    let reference = names
+        .filter_map(|n| steady_amplitude(w, &n))
+        .chain(rotor_centres)
+        .fold(0.0, f64::max);
+    let mut worst: Option<(f64, &str, &crate::resonance::PointPeak)> = None;
+    for (what, p) in [("start-up", &ss.startup), ("run-down", &ss.rundown)] {
+        let Some(p) = p else { continue };
+        for pk in &p.peaks {
+            if reference > 0.0 {
+                let r = pk.amplitude_m / reference;
+                if worst.is_none_or(|x| r > x.0) {
+                    worst = Some((r, what, pk));
+                }
+            }
+        }
+    }
+    let passed = match &ss.startup {
+        Some(p) if p.modes.iter().any(|m| m.in_range) => "the start-up passes every body mode",
+        _ => "no body mode lies below the operating speed: nothing to pass",
+    };
+    match worst {
+        Some((r, what, pk)) => verdict(
+            q,
+            if r > PASSAGE_PEAK_RATIO { Grade::Warn } else { Grade::Pass },
+            format!(
+                "{passed}; the largest peak is {:.2} mm at {} during the {what} (at {:.0} r/min, t = {:.2} s), {:.1} x the largest steady amplitude{}",
+                pk.amplitude_m * 1e3,
+                pk.name,
+                pk.speed_rpm,
+                pk.t_s,
+                r,
+                if r > PASSAGE_PEAK_RATIO {
+                    format!(": above {PASSAGE_PEAK_RATIO} x, check the springs' travel and the clearances, or brake the run-down")
+                } else {
+                    String::new()
+                }
+            ),
+            figure("peak during start-up or run-down / operating amplitude", r, "1"),
+        ),
+        None => verdict(q, Grade::Pass, passed.to_string(), None),
+    }
+}
+
 /// The verdicts of a design check, in the order the check asks its questions.
 pub fn verdicts(model: &Model, f: &DesignFindings) -> Vec<Verdict> {
     let s = &f.simulated;
@@ -764,6 +855,7 @@ pub fn verdicts(model: &Model, f: &DesignFindings) -> Vec<Verdict> {
     v.push(verdict("Operating point?", g, why, fig));
     v.push(which_state(f));
     v.push(how_robust(f));
+    v.push(start_and_stop(model, f));
     for e in &s.motor_failure {
         v.push(motor_fails(model, e));
     }
