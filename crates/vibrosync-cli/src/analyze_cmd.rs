@@ -1,6 +1,7 @@
 //! `vibrosync analyze`: the averaged theory (docs/theory.md) for each motor configuration that
 //! a scenario's schedule visits, as a readable report and optionally as JSON.
 
+use crate::terminal::say;
 use anyhow::Result;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -40,7 +41,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         match theory::analyze(&model, &opts) {
             Ok(a) => Some(a),
             Err(vibrosync::Error::TheoryNotApplicable(why)) if !args.as_printed => {
-                println!("The paper's theory does not apply ({why}): the general theory answers.");
+                say!("The paper's theory does not apply ({why}): the general theory answers.");
                 None
             }
             Err(e) => return Err(e.into()),
@@ -83,11 +84,8 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
             let _ = writeln!(text, "  on: {on:<16} exact: {what}");
         }
     }
-    {
-        use std::io::Write as _;
-        // A closed pipe (e.g. `| head`) is not an error worth a panic.
-        let _ = std::io::stdout().lock().write_all(text.as_bytes());
-    }
+    // A closed pipe (e.g. `| head`) is not an error worth a panic.
+    crate::terminal::print_text(&text);
     if let Some(path) = args.json {
         let mut value = match &paper {
             Some(a) => serde_json::to_value(a)?,
@@ -98,7 +96,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         }
         let text = serde_json::to_string_pretty(&value)?;
         crate::output::write_atomic(path, text.as_bytes())?;
-        println!("wrote {}", path.display());
+        say!("wrote {}", path.display());
     }
     Ok(())
 }

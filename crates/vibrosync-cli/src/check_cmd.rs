@@ -18,6 +18,11 @@ pub struct CheckArgs<'a> {
     pub compact: bool,
     /// Parameters to find the nearest change of the stable state along.
     pub along: &'a [String],
+    /// The parameters not from the scenario as a table under "What was assumed?" instead of a
+    /// count line.
+    pub verbose: bool,
+    /// Only the one-line overall verdict on stdout (CI scripts read the exit status).
+    pub quiet: bool,
 }
 
 /// The motion of a window: the paper's type where it applies, else the body's motion from the
@@ -429,7 +434,9 @@ pub fn run(args: &CheckArgs) -> Result<i32> {
     }
     let (findings, runs) = vibrosync::design::full_check(&model, args.along)?;
     let qa = answers(&findings);
-    if args.compact {
+    if args.quiet {
+        // The one-line verdict is printed once the report is written.
+    } else if args.compact {
         for line in verdict_lines(&findings) {
             println!("{line}");
         }
@@ -448,7 +455,11 @@ pub fn run(args: &CheckArgs) -> Result<i32> {
         }
         println!();
         for (q, a) in &qa {
-            println!("{q}\n  {a}\n");
+            if q == ASSUMED {
+                print_assumed(&findings, &model, args.verbose);
+            } else {
+                println!("{q}\n  {a}\n");
+            }
         }
     }
     // Pictures into a scratch folder inside DIR, embedded into the report, then removed (also
@@ -504,8 +515,46 @@ p.textContent=imgs.length+' pictures, '+bad.length+' missing, '+window.__errors.
     write_atomic(&dir.path().join("report.html"), html.as_bytes())?;
     write_atomic(&dir.path().join("check.json"), json.as_bytes())?;
     dir.commit()?;
-    println!("wrote {}", args.out.join("report.html").display());
+    if args.quiet {
+        println!(
+            "check {}: exit status {}: {}",
+            findings.scenario,
+            findings.exit_status,
+            exit_words(findings.exit_status)
+        );
+    } else {
+        println!("wrote {}", args.out.join("report.html").display());
+    }
     Ok(findings.exit_status)
+}
+
+/// The question whose answer starts with the parameters not from the scenario.
+const ASSUMED: &str = "What was assumed?";
+
+/// "What was assumed?" in the terminal: the theory's assumptions as in the report, the
+/// parameters not from the scenario as a count line (check.json holds them,
+/// `simulated.defaults`), or with `verbose` as a table.
+fn print_assumed(f: &DesignFindings, model: &vibrosync::Model, verbose: bool) {
+    let rest: Vec<&str> = f
+        .assumptions
+        .iter()
+        .filter(|a| !a.starts_with("Not from the scenario:"))
+        .map(String::as_str)
+        .collect();
+    println!("{ASSUMED}\n  {}", rest.join(" "));
+    let defaults = crate::terminal::not_from_scenario(model.resolved());
+    if verbose && !defaults.is_empty() {
+        println!("  Not from the scenario (defaults/derived):");
+        for row in crate::terminal::table(&defaults) {
+            println!("    {row}");
+        }
+    } else if !defaults.is_empty() {
+        println!(
+            "  {}",
+            crate::terminal::count_line(defaults.len(), "check.json `simulated.defaults`")
+        );
+    }
+    println!();
 }
 
 /// The verdict box at the top of the report: one row per question.

@@ -3,6 +3,7 @@
 //! CSV and hands the curves to the plotting module.
 
 use crate::plot::{self, Figure, HeatMap, Panel, Series, Style};
+use crate::terminal::say;
 use anyhow::Result;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -35,7 +36,7 @@ pub fn run(args: &FiguresArgs) -> Result<()> {
         write_figure(&fig, dir.path())?;
     }
     dir.commit()?;
-    println!(
+    say!(
         "wrote Figs. 2-7 ({} formulas, {} r/min) to {}",
         if args.as_printed {
             "as-printed"

@@ -4,6 +4,7 @@
 //! module.
 
 use crate::plot::{self, Figure, Panel, Series, Style};
+use crate::terminal::say;
 use anyhow::Result;
 use std::path::Path;
 use vibrosync::error::{Error, FieldError};
@@ -69,7 +70,7 @@ pub fn run(args: &VsArgs) -> Result<()> {
     plot::draw_figure(&figure(&c), &dir.path().join(&stem))?;
     dir.commit()?;
     let stable = c.values.iter().filter(|p| p.stable.is_some()).count();
-    println!(
+    say!(
         "scenario {}: general theory, all motors on ({}), {} = {} .. {} ({} values): {} with a stable state",
         c.scenario,
         c.motors_on.join(" + "),
@@ -101,13 +102,13 @@ pub fn run(args: &VsArgs) -> Result<()> {
             end += 1;
         }
         if end == k {
-            println!("  {} = {}: {}", c.path, short(p.value), p.status);
+            say!("  {} = {}: {}", c.path, short(p.value), p.status);
         } else {
             let status = match p.status.strip_prefix("invalid: ") {
                 Some(rules) => format!("invalid (at {}: {rules})", short(p.value)),
                 None => p.status.clone(),
             };
-            println!(
+            say!(
                 "  {} = {} .. {} ({} values): {status}",
                 c.path,
                 short(p.value),
@@ -117,7 +118,7 @@ pub fn run(args: &VsArgs) -> Result<()> {
         }
         k = end + 1;
     }
-    println!(
+    say!(
         "wrote {stem}.csv, {stem}.png and {stem}.svg to {}",
         args.out.display()
     );

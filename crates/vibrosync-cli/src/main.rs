@@ -12,6 +12,7 @@ mod scenario_arg;
 mod simulate_cmd;
 mod stability_cmd;
 mod sweep_cmd;
+mod terminal;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -21,16 +22,43 @@ use std::path::PathBuf;
 #[command(
     name = "vibrosync",
     version,
-    about = "Self-synchronization of eccentric rotors on a vibrating body"
+    about = "Self-synchronization of eccentric rotors on a vibrating body",
+    after_help = "Examples:\n  vibrosync simulate paper-fig9 --out out/paper-fig9\n  vibrosync check paper-fig9 --out out/check-fig9\n  vibrosync scenarios paper-fig9 > my-machine.toml\n\n`vibrosync COMMAND --help` shows each command's options and an example."
 )]
 struct Cli {
     #[command(subcommand)]
     command: Command,
 }
 
+/// `--quiet`: for the commands that write files.
+#[derive(clap::Args)]
+struct Quiet {
+    /// Print nothing on success (errors still go to stderr); the exit status tells the outcome.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+/// `--quiet` and `--verbose`: for the commands whose summary lists the parameters not taken
+/// from the scenario.
+#[derive(clap::Args)]
+struct Talk {
+    /// Print nothing on success (errors still go to stderr; `check` prints its one-line overall
+    /// verdict); the exit status tells the outcome.
+    #[arg(long, short, conflicts_with = "verbose")]
+    quiet: bool,
+    /// List every parameter not taken from the scenario (defaults, derived values) as a table
+    /// with its value, unit, source and note, instead of their count.
+    #[arg(long, short)]
+    verbose: bool,
+}
+
+/// The `after_help` of `check`: its example and exit status.
+const CHECK_HELP: &str = "Example:\n  vibrosync check paper-fig9 --out out/check-fig9\n\nExit status: 0 every verdict passes, 3 warnings (no failure), 4 a failure, 2 an error (bad input, a folder that cannot be written). With --quiet, only the line `check NAME: exit status N: WORDS` is printed.";
+
 #[derive(Subcommand)]
 enum Command {
     /// Time-domain simulation of the full electromechanical model.
+    #[command(after_help = "Example:\n  vibrosync simulate paper-fig9 --out out/paper-fig9")]
     Simulate {
         /// Built-in scenario name or path to a scenario TOML file.
         #[arg(default_value = vibrosync::scenarios::DEFAULT)]
@@ -48,9 +76,12 @@ enum Command {
         /// Do not draw pictures.
         #[arg(long)]
         no_plots: bool,
+        #[command(flatten)]
+        talk: Talk,
     },
     /// Design check: will it synchronize, in which state, how robustly, what if a motor fails,
     /// what to change; terminal output and DIR/report.html.
+    #[command(after_help = CHECK_HELP)]
     Check {
         /// Built-in scenario name or path to a scenario TOML file.
         #[arg(default_value = vibrosync::scenarios::DEFAULT)]
@@ -66,10 +97,15 @@ enum Command {
         /// repeatable. Scanned +-100 % of its value with the general theory.
         #[arg(long = "along", value_name = "PATH")]
         along: Vec<String>,
+        #[command(flatten)]
+        talk: Talk,
     },
     /// Sweep a grid of machines (theory and/or simulation) in parallel; DIR/points.csv and maps.
     /// `vibrosync sweep merge DIR... --out DIR` joins the directories of shares (--shard) into
     /// the table of the whole sweep.
+    #[command(
+        after_help = "Examples:\n  vibrosync sweep paper-transmission --out out/sweep-paper-transmission\n  vibrosync sweep paper-regions --shard 1/2 --out out/regions-1\n  vibrosync sweep paper-regions --shard 2/2 --out out/regions-2\n  vibrosync sweep merge out/regions-1 out/regions-2 --out out/regions\n\n`vibrosync sweeps` lists the built-in sweeps, `vibrosync sweeps NAME` prints one as TOML."
+    )]
     Sweep {
         /// Built-in sweep name (paper-regions, paper-transmission) or path to a sweep TOML file;
         /// or `merge` followed by the directories to merge (a sweep file named `merge`: `./merge`).
@@ -89,9 +125,15 @@ enum Command {
         /// Do not draw maps.
         #[arg(long)]
         no_plots: bool,
+        /// Print nothing on success, no progress bar (errors still go to stderr).
+        #[arg(long, short)]
+        quiet: bool,
     },
     /// Averaged theory (docs/theory.md): synchronization condition, stable phase, speed and
     /// stability for each motor configuration of the scenario's schedule.
+    #[command(
+        after_help = "Example:\n  vibrosync analyze paper-fig10 --json out/analyze-fig10.json"
+    )]
     Analyze {
         /// Built-in scenario name or path to a scenario TOML file.
         #[arg(default_value = vibrosync::scenarios::DEFAULT)]
@@ -110,10 +152,15 @@ enum Command {
         /// multipliers, docs/stability.md) beside the averaged verdict.
         #[arg(long)]
         exact: bool,
+        #[command(flatten)]
+        quiet: Quiet,
     },
     /// Exact stability of the synchronous motion (docs/stability.md): the periodic orbit of the
     /// full model by Newton shooting and its Floquet multipliers, for each motor configuration
     /// of the schedule, beside the averaged theory's eigenvalues.
+    #[command(
+        after_help = "Examples:\n  vibrosync stability paper-fig9 --json out/stability-fig9.json\n  vibrosync stability paper-fig9 --vary r_psi 0.8 1.2 --steps 5 --out out/stability-r_psi"
+    )]
     Stability {
         /// Built-in scenario name or path to a scenario TOML file.
         #[arg(default_value = vibrosync::scenarios::DEFAULT)]
@@ -132,10 +179,15 @@ enum Command {
         /// Output directory of the continuation (default out/stability-SCENARIO).
         #[arg(long)]
         out: Option<PathBuf>,
+        #[command(flatten)]
+        quiet: Quiet,
     },
     /// Data (CSV) and pictures (PNG, SVG) of the paper's Figs. 2-7 from the averaged theory;
     /// with SCENARIO --vs PATH, the same kind of curves for that machine against one parameter
     /// from the general theory (DIR/vs-PATH.csv, .png, .svg).
+    #[command(
+        after_help = "Examples:\n  vibrosync figures --out out/figures\n  vibrosync figures paper-fig9 --vs r_psi --from 0.2 --to 2 --out out/figures-r_psi"
+    )]
     Figures {
         /// Built-in scenario name or path to a scenario TOML file (with --vs).
         scenario: Option<String>,
@@ -159,9 +211,14 @@ enum Command {
         /// (the paper's figures only).
         #[arg(long)]
         as_printed: bool,
+        #[command(flatten)]
+        quiet: Quiet,
     },
     /// Wall time, solver work and measured accuracy of a run (all states at the sample rate
     /// into memory, no files), or the work-precision diagram of every method.
+    #[command(
+        after_help = "Examples:\n  vibrosync bench paper-fig9 --repeat 5\n  vibrosync bench paper-fig9 --work-precision --out out/bench"
+    )]
     Bench {
         /// Built-in scenario name or path to a scenario TOML file.
         #[arg(default_value = vibrosync::scenarios::DEFAULT)]
@@ -191,6 +248,7 @@ enum Command {
     },
     /// Each motor as the simulation uses it: its circuit (fitted to its nameplate or given),
     /// supply, rating, and the nameplate's figures against the model (docs/motors.md).
+    #[command(after_help = "Example:\n  vibrosync motor paper-fig9 --json out/motors-fig9.json")]
     Motor {
         /// Built-in scenario name or path to a scenario TOML file.
         #[arg(default_value = vibrosync::scenarios::DEFAULT)]
@@ -200,10 +258,39 @@ enum Command {
         json: Option<PathBuf>,
     },
     /// List the built-in scenarios, or print one as TOML.
+    #[command(
+        after_help = "Examples:\n  vibrosync scenarios\n  vibrosync scenarios paper-fig9 > my-machine.toml"
+    )]
     Scenarios {
         /// Name of a built-in scenario to print.
         name: Option<String>,
     },
+    /// List the built-in sweeps, or print one as TOML (a start for a sweep file of one's own,
+    /// docs/sweeps.md).
+    #[command(
+        after_help = "Examples:\n  vibrosync sweeps\n  vibrosync sweeps paper-regions > my-sweep.toml"
+    )]
+    Sweeps {
+        /// Name of a built-in sweep to print.
+        name: Option<String>,
+    },
+}
+
+impl Command {
+    /// Whether `--quiet` was given (commands without the option: never).
+    fn quiet(&self) -> bool {
+        match self {
+            Command::Simulate { talk, .. } | Command::Check { talk, .. } => talk.quiet,
+            Command::Sweep { quiet, .. } => *quiet,
+            Command::Analyze { quiet, .. }
+            | Command::Stability { quiet, .. }
+            | Command::Figures { quiet, .. } => quiet.quiet,
+            Command::Bench { .. }
+            | Command::Motor { .. }
+            | Command::Scenarios { .. }
+            | Command::Sweeps { .. } => false,
+        }
+    }
 }
 
 /// `--repeat`: a whole number; a negative one is read as a value, not as an unknown option, and
@@ -215,6 +302,27 @@ fn parse_repeat(s: &str) -> Result<usize, String> {
         Ok(v) => Err(format!("{rule}, got {v}")),
         Err(_) => Err(format!("{rule}, got '{s}'")),
     }
+}
+
+/// `vibrosync sweeps [NAME]`: the built-in sweeps, one line each (name and description), or the
+/// TOML text of one.
+fn sweeps(name: Option<&str>) -> Result<()> {
+    match name {
+        Some(n) => match vibrosync::sweep::builtin_text(n) {
+            Some(text) => print!("{text}"),
+            None => anyhow::bail!(
+                "NAME: \"{n}\" must be a built-in sweep ({})",
+                vibrosync::sweep::builtin_names().join(", ")
+            ),
+        },
+        None => {
+            for (n, text) in vibrosync::sweep::BUILTIN {
+                let spec = vibrosync::sweep::SweepSpec::from_toml(text)?;
+                println!("{n:<19} {}", spec.description.unwrap_or_default());
+            }
+        }
+    }
+    Ok(())
 }
 
 fn main() {
@@ -239,6 +347,7 @@ fn main() {
 /// command).
 fn run() -> Result<i32> {
     let cli = Cli::parse();
+    terminal::set_quiet(cli.command.quiet());
     let done: Result<()> = match cli.command {
         Command::Simulate {
             scenario,
@@ -246,6 +355,7 @@ fn run() -> Result<i32> {
             summary_only,
             rtol,
             no_plots,
+            talk,
         } => {
             if let Some(r) = rtol {
                 anyhow::ensure!(
@@ -265,6 +375,7 @@ fn run() -> Result<i32> {
                 summary_only,
                 rtol,
                 no_plots,
+                verbose: talk.verbose,
             })
         }
         Command::Check {
@@ -272,12 +383,15 @@ fn run() -> Result<i32> {
             out,
             compact,
             along,
+            talk,
         } => {
             return check_cmd::run(&check_cmd::CheckArgs {
                 scenario: &scenario,
                 out: &out,
                 compact,
                 along: &along,
+                verbose: talk.verbose,
+                quiet: talk.quiet,
             })
         }
         Command::Sweep {
@@ -287,6 +401,7 @@ fn run() -> Result<i32> {
             shard,
             threads,
             no_plots,
+            quiet: _,
         } if sweep == "merge" => sweep_cmd::merge(&sweep_cmd::MergeArgs {
             dirs: &dirs,
             out: out.as_deref(),
@@ -301,6 +416,7 @@ fn run() -> Result<i32> {
             shard,
             threads,
             no_plots,
+            quiet: _,
         } => {
             if let Some(d) = dirs.first() {
                 anyhow::bail!(
@@ -322,6 +438,7 @@ fn run() -> Result<i32> {
             vary,
             steps,
             out,
+            quiet: _,
         } => match vary {
             None => stability_cmd::run(&scenario, json.as_deref()),
             Some(v) => stability_cmd::vary(&stability_cmd::VaryArgs {
@@ -340,6 +457,7 @@ fn run() -> Result<i32> {
             as_printed,
             general,
             exact,
+            quiet: _,
         } => analyze_cmd::run(&analyze_cmd::AnalyzeArgs {
             scenario: &scenario,
             json: json.as_deref(),
@@ -374,6 +492,7 @@ fn run() -> Result<i32> {
             count,
             out,
             as_printed,
+            quiet: _,
         } => match (scenario, vs) {
             (None, None) => {
                 let given = [
@@ -429,6 +548,7 @@ fn run() -> Result<i32> {
             }
             Ok(())
         }
+        Command::Sweeps { name } => sweeps(name.as_deref()),
     };
     done.map(|()| 0)
 }

@@ -20,6 +20,8 @@ pub struct SimulateArgs<'a> {
     pub rtol: Option<f64>,
     /// Skip the pictures.
     pub no_plots: bool,
+    /// The parameters not from the scenario as a table instead of a count line.
+    pub verbose: bool,
 }
 
 /// Runs a model and builds its summary.
@@ -64,8 +66,9 @@ pub fn not_synchronized(w: &vibrosync::analysis::WindowSummary) -> String {
     }
 }
 
-/// Short human-readable summary.
-pub fn print_summary(model: &Model, s: &Summary) {
+/// Short human-readable summary; the parameters not from the scenario as one count line, or
+/// with `verbose` as a table.
+pub fn print_summary(model: &Model, s: &Summary, verbose: bool) {
     println!(
         "scenario {}: {} rotors, {} motors, {:.1} s",
         s.scenario,
@@ -73,14 +76,17 @@ pub fn print_summary(model: &Model, s: &Summary) {
         model.machine().motors().len(),
         model.run().duration()
     );
-    let defaults: Vec<String> = s
-        .parameters
-        .iter()
-        .filter(|p| p.source != vibrosync::model::Source::Scenario)
-        .map(|p| p.describe())
-        .collect();
-    if !defaults.is_empty() {
-        println!("not from the scenario: {}", defaults.join("; "));
+    let defaults = crate::terminal::not_from_scenario(&s.parameters);
+    if verbose && !defaults.is_empty() {
+        println!("not from the scenario (defaults/derived):");
+        for row in crate::terminal::table(&defaults) {
+            println!("  {row}");
+        }
+    } else if !defaults.is_empty() {
+        println!(
+            "{}",
+            crate::terminal::count_line(defaults.len(), "summary.json `parameters`")
+        );
     }
     let modes: Vec<String> = s
         .modes
@@ -174,7 +180,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     }
     write_atomic(&dir.path().join("summary.json"), json.as_bytes())?;
     dir.commit()?;
-    print_summary(&model, &summary);
-    println!("wrote {}", args.out.display());
+    if !crate::terminal::quiet() {
+        print_summary(&model, &summary, args.verbose);
+        println!("wrote {}", args.out.display());
+    }
     Ok(())
 }

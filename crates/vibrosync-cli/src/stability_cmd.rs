@@ -1,6 +1,7 @@
 //! `vibrosync stability`: the exact stability of the synchronous motion (docs/stability.md)
 //! for each motor configuration that a scenario's schedule visits.
 
+use crate::terminal::say;
 use anyhow::Result;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -11,13 +12,10 @@ pub fn run(scenario: &str, json: Option<&Path>) -> Result<()> {
     let (_spec, model) = crate::scenario_arg::load(scenario)?;
     let a = stability::analyze_stability(&model, &StabilityOptions::default())?;
     let text = report(&a);
-    {
-        use std::io::Write as _;
-        let _ = std::io::stdout().lock().write_all(text.as_bytes());
-    }
+    crate::terminal::print_text(&text);
     if let Some(path) = json {
         crate::output::write_atomic(path, serde_json::to_string_pretty(&a)?.as_bytes())?;
-        println!("wrote {}", path.display());
+        say!("wrote {}", path.display());
     }
     Ok(())
 }
@@ -304,11 +302,8 @@ pub fn vary(args: &VaryArgs) -> Result<()> {
     if let Some(path) = args.json {
         crate::output::write_atomic(path, serde_json::to_string_pretty(&all)?.as_bytes())?;
     }
-    {
-        use std::io::Write as _;
-        let _ = std::io::stdout().lock().write_all(text.as_bytes());
-    }
-    println!(
+    crate::terminal::print_text(&text);
+    say!(
         "wrote {} and continuation.png, .svg",
         out.join("continuation.csv").display()
     );

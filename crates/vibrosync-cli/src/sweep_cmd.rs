@@ -3,6 +3,7 @@
 //! directory, and `vibrosync sweep merge`, which joins the shares' directories.
 
 use crate::plot::{self, Figure, HeatMap, Panel, Series, Style};
+use crate::terminal::say;
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
@@ -25,7 +26,8 @@ pub struct SweepArgs<'a> {
     pub no_plots: bool,
 }
 
-/// Progress on stderr: points done, rate, time left. Hidden when stderr is not a terminal.
+/// Progress on stderr: points done, rate, time left. Hidden when stderr is not a terminal and
+/// with `--quiet`.
 struct Progress(ProgressBar);
 
 impl Observer for Progress {
@@ -38,6 +40,9 @@ impl Observer for Progress {
         self.0.inc(1);
     }
     fn lock_taken_over(&self, lock: &Path, pid: u32) {
+        if crate::terminal::quiet() {
+            return;
+        }
         self.0.suspend(|| {
             eprintln!(
                 "note: took over {} from pid {pid}, which no longer runs (a sweep that was killed; its finished points are kept)",
@@ -48,7 +53,7 @@ impl Observer for Progress {
 }
 
 fn progress_bar() -> ProgressBar {
-    if !std::io::stderr().is_terminal() {
+    if crate::terminal::quiet() || !std::io::stderr().is_terminal() {
         return ProgressBar::hidden();
     }
     let pb = ProgressBar::new(0);
@@ -106,7 +111,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     let failed = t.column("status").map_or(0, |s| {
         s.iter().filter(|s| s.as_text() != Some("ok")).count()
     });
-    println!(
+    say!(
         "sweep {}{}: {} points ({} computed, {} already done), {} failed, {:.1} s, {:.2} points/s",
         plan.name,
         shard.map_or(String::new(), |s| format!(
@@ -125,9 +130,9 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         }
     );
     print_agreement(&plan, t);
-    println!("wrote {}", out.join(sweep::TABLE).display());
+    say!("wrote {}", out.join(sweep::TABLE).display());
     if let Some(s) = shard {
-        println!(
+        say!(
             "share {s}: join the shares with `vibrosync sweep merge DIR... --out DIR` (maps are drawn for the whole sweep)"
         );
         return Ok(());
@@ -135,7 +140,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     if !args.no_plots {
         let n = maps(&plan, t, &out)?;
         if n > 0 {
-            println!("wrote {n} maps (png + svg) in {}", out.display());
+            say!("wrote {n} maps (png + svg) in {}", out.display());
         }
     }
     Ok(())
@@ -171,7 +176,7 @@ pub fn merge(args: &MergeArgs) -> Result<()> {
         anyhow::bail!("sweep merge: name the sweep directories to join: `vibrosync sweep merge DIR... --out DIR`");
     }
     let rep = sweep::merge(args.dirs, out).context("sweep merge")?;
-    println!(
+    say!(
         "sweep {}: merged {} directories, {} of {} points",
         rep.header.name,
         args.dirs.len(),
@@ -179,14 +184,14 @@ pub fn merge(args: &MergeArgs) -> Result<()> {
         rep.header.points
     );
     if rep.missing.is_empty() {
-        println!("wrote {}", out.join(sweep::TABLE).display());
+        say!("wrote {}", out.join(sweep::TABLE).display());
         return Ok(());
     }
     for m in rep.missing.iter().take(MISSING_LISTED) {
-        println!("  missing {m}");
+        say!("  missing {m}");
     }
     if rep.missing.len() > MISSING_LISTED {
-        println!("  ... and {} more", rep.missing.len() - MISSING_LISTED);
+        say!("  ... and {} more", rep.missing.len() - MISSING_LISTED);
     }
     let mut shares: Vec<Shard> = rep.missing.iter().filter_map(|m| m.shard).collect();
     shares.sort_by_key(|s| s.k);
@@ -255,7 +260,7 @@ fn print_agreement(plan: &Plan, t: &Table) {
         let bad: Vec<usize> = (0..agree.len())
             .filter(|&i| agree[i] == Some(false))
             .collect();
-        println!(
+        say!(
             "interval {k} ({}): theory and simulation compared at {compared} points, disagree at {} (tolerance {} deg)",
             if motors.is_empty() { "no motor on" } else { &motors },
             bad.len(),
@@ -270,10 +275,10 @@ fn print_agreement(plan: &Plan, t: &Table) {
                     err.get(i).copied().unwrap_or(f64::NAN)
                 ),
             };
-            println!("  {}: {why}", point_label(plan, t, i));
+            say!("  {}: {why}", point_label(plan, t, i));
         }
         if bad.len() > 40 {
-            println!("  ... and {} more (column w{k}_agree)", bad.len() - 40);
+            say!("  ... and {} more (column w{k}_agree)", bad.len() - 40);
         }
     }
 }

@@ -89,6 +89,7 @@ fn simulate_lists_the_fitted_circuit_as_derived() {
         .arg("simulate")
         .arg(example())
         .arg("--summary-only")
+        .arg("--verbose")
         .arg("--out")
         .arg(&dir)
         .output()
@@ -102,10 +103,12 @@ fn simulate_lists_the_fitted_circuit_as_derived() {
     for p in ["rs", "rr", "ls", "lr", "lm"] {
         let line = text
             .lines()
-            .find(|l| l.contains(&format!("motor[0].{p} = ")))
+            .find(|l| l.trim_start().starts_with(&format!("motor[0].{p} ")))
             .unwrap_or_else(|| panic!("motor[0].{p} not listed in {text}"));
+        let cells: Vec<&str> = line.split("  ").filter(|c| !c.is_empty()).collect();
         assert!(
-            line.contains("(derived) — fitted from the nameplate"),
+            cells.iter().any(|c| c.trim() == "derived")
+                && line.contains("fitted from the nameplate"),
             "{line}"
         );
     }
