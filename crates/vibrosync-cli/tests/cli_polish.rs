@@ -348,10 +348,10 @@ fn the_examples_of_the_help_texts_run() {
     for c in subcommands() {
         for ex in examples(&help_of(&[&c])) {
             let line = ex.join(" ");
-            // Whole sweeps (hundreds of simulations), the work-precision experiment and a
-            // continuation take minutes or long seconds; their options are checked by
-            // sweep_cli.rs, bench_cli.rs and stability_cli.rs.
-            if c == "sweep" || line.contains("--work-precision") || line.contains("--vary") {
+            // The built-in sweeps (84 and 400 points, with their shares and merge) and the
+            // work-precision experiment take 5 to 10 s each on two cores; their options are
+            // tested by sweep_cli.rs, sweep_shard_cli.rs and bench_cli.rs.
+            if c == "sweep" || line.contains("--work-precision") {
                 continue;
             }
             let args: Vec<&str> = ex.iter().map(String::as_str).collect();
@@ -360,7 +360,8 @@ fn the_examples_of_the_help_texts_run() {
             ran += 1;
         }
     }
-    assert!(ran >= 9, "{ran} examples ran");
+    assert!(ran >= 10, "{ran} examples ran");
+    assert!(dir.join("out/stability-r_psi/continuation.csv").is_file());
     assert!(dir.join("out/paper-fig9/trajectory.csv").is_file());
     assert!(dir.join("out/check-fig9/report.html").is_file());
     let _ = std::fs::remove_dir_all(&dir);
