@@ -458,7 +458,7 @@ struct SimResult {
     #[pyo3(get)]
     summary: PyObject,
     /// trajectory.csv as a dict of numpy float64 arrays, keyed by its headers `name_unit`
-    /// (t_s, phi1_rad, speed1_rpm, phase_1_2_deg, x_m, psi_rad, torque_motor1_nm,
+    /// (t_s, phi1_rad, speed1_rpm, phase_1_2_unwrapped_deg, x_m, psi_rad, torque_motor1_nm,
     /// current_motor1_a, ...), one value per sample.
     #[pyo3(get)]
     trajectory: PyObject,

@@ -2,7 +2,7 @@
 //! and its CSV form (`trajectory.csv` of `vibrosync simulate`).
 //!
 //! Columns, in order: time; per rotor its angle and speed; the phase differences
-//! phi_1 - phi_k; the active body coordinates; the displacement (x, y, z) of every named point;
+//! phi_1 - phi_k, unwrapped (as integrated) and wrapped into [0, 360); the active body coordinates; the displacement (x, y, z) of every named point;
 //! per motor its electromagnetic torque and current (induction: stator RMS; DC: |armature
 //! current|).
 
@@ -116,10 +116,21 @@ impl TrajectoryTable {
                 rpm(tr.omega(s, i))
             }));
         }
+        // phi_1 - phi_k as integrated (unwrapped: it grows by 360 deg per slip) and wrapped
+        // into [0, 360).
         for k in 1..tr.nr {
-            columns.push(col(format!("phase_1_{}", k + 1), "deg", FIX, &|s| {
-                (tr.phi(s, 0) - tr.phi(s, k)).to_degrees()
-            }));
+            columns.push(col(
+                format!("phase_1_{}_unwrapped", k + 1),
+                "deg",
+                FIX,
+                &|s| (tr.phi(s, 0) - tr.phi(s, k)).to_degrees(),
+            ));
+            columns.push(col(
+                format!("phase_1_{}_wrapped", k + 1),
+                "deg",
+                FIX,
+                &|s| crate::units::wrap_360((tr.phi(s, 0) - tr.phi(s, k)).to_degrees()),
+            ));
         }
         for d in &model.machine().body().dofs {
             columns.push(col(d.name().into(), d.unit(), SCI, &|s| tr.q[s][d.index()]));
@@ -310,7 +321,7 @@ mod tests {
         assert!(text.ends_with('\n'));
         assert_eq!(
             lines[0],
-            "t_s,phi1_rad,speed1_rpm,phi2_rad,speed2_rpm,phase_1_2_deg,x_m,y_m,psi_rad,theta_rad,\
+            "t_s,phi1_rad,speed1_rpm,phi2_rad,speed2_rpm,phase_1_2_unwrapped_deg,phase_1_2_wrapped_deg,x_m,y_m,psi_rad,theta_rad,\
              p5_x_m,p5_y_m,p5_z_m,p6_x_m,p6_y_m,p6_z_m,torque_motor1_nm,current_motor1_a,\
              torque_motor2_nm,current_motor2_a"
         );
@@ -318,7 +329,7 @@ mod tests {
         // with z = 0.5 m; phase phi_1 - phi_2 = pi/2 = 90 deg.
         assert_eq!(
             lines[2],
-            "0.500000,3.000000000e0,900.000000,1.429203673e0,900.000000,90.000000,\
+            "0.500000,3.000000000e0,900.000000,1.429203673e0,900.000000,90.000000,90.000000,\
              1.000000000e-3,-2.000000000e-3,4.000000000e-3,5.000000000e-4,\
              1.250000000e-3,-4.000000000e-3,0.000000000e0,\
              1.000000000e-3,-2.000000000e-3,0.000000000e0,\
@@ -369,7 +380,7 @@ mod run_tests {
         let tr = &result.trajectory;
         let table = TrajectoryTable::from_run(&model, &result);
         assert_eq!(table.len(), tr.len());
-        assert_eq!(table.columns.len(), 1 + 2 * 2 + 1 + 4 + 2 * 3 + 2 * 2);
+        assert_eq!(table.columns.len(), 1 + 2 * 2 + 2 + 4 + 2 * 3 + 2 * 2);
         let mut buf = Vec::new();
         table.write_csv(&mut buf).unwrap();
         let text = String::from_utf8(buf).unwrap();
@@ -386,10 +397,12 @@ mod run_tests {
         assert!(close(last[0], tr.t[n], 5e-7));
         assert!(close(last[1], tr.phi(n, 0), 5e-10 * tr.phi(n, 0).abs()));
         assert!(close(last[2], rpm(tr.omega(n, 0)), 5e-7));
-        // The phase column is phi_1 - phi_2 in degrees, unwrapped.
+        // The phase columns are phi_1 - phi_2 in degrees, unwrapped and wrapped to [0, 360).
         let phase = (tr.phi(n, 0) - tr.phi(n, 1)).to_degrees();
         assert!(close(last[5], phase, 5e-7));
-        assert!(close(last[16], tr.torque(n, 0), 5e-7));
+        assert!(close(last[6], crate::units::wrap_360(phase), 5e-7));
+        assert!((0.0..360.0).contains(&last[6]));
+        assert!(close(last[17], tr.torque(n, 0), 5e-7));
         // Both motors run near 896 r/min after 4 s.
         assert!((last[2] - 896.0).abs() < 5.0 && (last[4] - 896.0).abs() < 5.0);
     }

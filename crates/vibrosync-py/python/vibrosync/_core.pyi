@@ -74,7 +74,7 @@ class SimResult:
     summary: Dict[str, Any]
     """summary.json as a dict (scenario, parameters, derived, modes, windows, energy, solver)."""
     trajectory: Dict[str, npt.NDArray[np.float64]]
-    """trajectory.csv's columns (``t_s``, ``speed1_rpm``, ``phase_1_2_deg``, ...), shape (n,)."""
+    """trajectory.csv's columns (``t_s``, ``speed1_rpm``, ``phase_1_2_unwrapped_deg``, ``phase_1_2_wrapped_deg``, ...), shape (n,)."""
     t: npt.NDArray[np.float64]
     """Sample times, s, shape (n,)."""
     q: npt.NDArray[np.float64]
