@@ -241,6 +241,11 @@ fn rpm(w: f64) -> f64 {
     crate::units::rpm(w)
 }
 
+/// r/min to rad/s (the inverse of [`crate::units::rpm`]).
+fn rad_s(n: f64) -> f64 {
+    n * std::f64::consts::PI / 30.0
+}
+
 /// Findings about the operating point of the motors that are on in window `w`: a capture below
 /// resonance, a motor past breakdown, closeness to a resonance. (grade, reason, figure).
 fn operating_point(model: &Model, w: &WindowSummary) -> (Grade, String, Option<Figure>) {
@@ -260,7 +265,7 @@ fn operating_point(model: &Model, w: &WindowSummary) -> (Grade, String, Option<F
         let Some(&n) = w.speed_rpm.get(i) else {
             continue;
         };
-        let omega = n.abs() * std::f64::consts::PI / 30.0;
+        let omega = rad_s(n.abs());
         let torque = w.torque_nm.get(k).copied().unwrap_or(f64::NAN);
         let free = free_speed(model, k);
         if let Some(wf) = free {
@@ -398,17 +403,12 @@ fn operating_point(model: &Model, w: &WindowSummary) -> (Grade, String, Option<F
             fig,
         );
     }
+    let omega0 = w.speed_rpm.first().map_or(f64::NAN, |n| rad_s(n.abs()));
     let nearest = modes.iter().map(|(wn, _)| *wn).min_by(|a, b| {
-        let o = w
-            .speed_rpm
-            .first()
-            .map_or(1.0, |n| n.abs() * std::f64::consts::PI / 30.0);
-        (a / o - 1.0).abs().total_cmp(&(b / o - 1.0).abs())
+        (a / omega0 - 1.0)
+            .abs()
+            .total_cmp(&(b / omega0 - 1.0).abs())
     });
-    let omega0 = w
-        .speed_rpm
-        .first()
-        .map_or(f64::NAN, |n| n.abs() * std::f64::consts::PI / 30.0);
     (
         Grade::Pass,
         format!(
