@@ -130,6 +130,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         }
     );
     print_agreement(&plan, t);
+    print_exact_agreement(&plan, t);
     say!("wrote {}", out.join(sweep::TABLE).display());
     if let Some(s) = shard {
         say!(
@@ -283,6 +284,64 @@ fn print_agreement(plan: &Plan, t: &Table) {
     }
 }
 
+/// The averaged theory versus the full model's exact stability (`exact = true`), per schedule
+/// interval: counts of each category and the points where they disagree.
+fn print_exact_agreement(plan: &Plan, t: &Table) {
+    for k in windows(t) {
+        let Some(cat) = t.column(&format!("w{k}_exact_agreement")) else {
+            continue;
+        };
+        let motors = t
+            .column(&format!("w{k}_motors_on"))
+            .and_then(|c| c.first().map(|s| s.to_string()))
+            .unwrap_or_default();
+        let text = |col: &str, i: usize| {
+            t.column(&format!("w{k}_{col}"))
+                .and_then(|c| c.get(i).map(|v| v.to_string()))
+                .unwrap_or_default()
+        };
+        let count = |label: &str| cat.iter().filter(|c| c.as_text() == Some(label)).count();
+        let bad: Vec<usize> = (0..cat.len())
+            .filter(|&i| matches!(cat[i].as_text(), Some("averaged_only" | "exact_only")))
+            .collect();
+        say!(
+            "interval {k} ({}): averaged theory and full model (Floquet) compared at {} points: both stable {}, neither stable {}, marginal {}; disagree at {}",
+            if motors.is_empty() { "no motor on" } else { &motors },
+            cat.iter().filter(|c| !c.is_missing()).count(),
+            count("both_stable"),
+            count("neither_stable"),
+            count("marginal"),
+            bad.len()
+        );
+        for &i in bad.iter().take(40) {
+            let why = if cat[i].as_text() == Some("averaged_only") {
+                let v = text("exact_verdict", i);
+                let mode = text("exact_mode", i);
+                if mode.is_empty() {
+                    format!(
+                        "averaged theory stable, full model: {}",
+                        v.replace('_', " ")
+                    )
+                } else {
+                    format!("averaged theory stable, full model {v} ({mode})")
+                }
+            } else {
+                format!(
+                    "full model stable, averaged theory: {}",
+                    text("averaged_class", i).replace('_', " ")
+                )
+            };
+            say!("  {}: {why}", point_label(plan, t, i));
+        }
+        if bad.len() > 40 {
+            say!(
+                "  ... and {} more (column w{k}_exact_agreement)",
+                bad.len() - 40
+            );
+        }
+    }
+}
+
 /// Sorted order of an axis and the sorted values (the maps need increasing cell centres).
 fn sorted_axis(values: &[f64], log: bool) -> (Vec<usize>, Vec<f64>) {
     let mut order: Vec<usize> = (0..values.len()).collect();
@@ -413,6 +472,29 @@ fn agreement_codes(t: &Table, k: usize) -> Option<Vec<f64>> {
     )
 }
 
+/// The categories of `w<k>_exact_agreement` and their codes on the maps.
+const EXACT_AGREEMENT: [(&str, f64, &str); 5] = [
+    ("both_stable", 1.0, "both stable"),
+    ("neither_stable", 2.0, "neither stable"),
+    ("averaged_only", 3.0, "averaged theory stable only"),
+    ("exact_only", 4.0, "full model (Floquet) stable only"),
+    ("marginal", 5.0, "full model marginal"),
+];
+
+fn exact_agreement_codes(t: &Table, k: usize) -> Option<Vec<f64>> {
+    let c = t.column(&format!("w{k}_exact_agreement"))?;
+    Some(
+        c.iter()
+            .map(|r| {
+                EXACT_AGREEMENT
+                    .iter()
+                    .find(|(n, _, _)| r.as_text() == Some(*n))
+                    .map_or(f64::NAN, |(_, v, _)| *v)
+            })
+            .collect(),
+    )
+}
+
 /// Draws the maps; returns how many.
 fn maps(plan: &Plan, t: &Table, out: &Path) -> Result<usize> {
     match plan.axes.len() {
@@ -534,6 +616,38 @@ fn heat_maps(plan: &Plan, t: &Table, out: &Path) -> Result<usize> {
                 )?;
             }
         }
+        if let Some(v) = exact_agreement_codes(t, k) {
+            draw(
+                format!("w{k}_exact_agreement"),
+                HeatMap {
+                    title: format!("Averaged theory versus full model (Floquet) - {when}"),
+                    values: g.layout(&v),
+                    color_label: "stability".into(),
+                    categories: Some(
+                        EXACT_AGREEMENT
+                            .iter()
+                            .map(|(_, c, l)| (*c, l.to_string()))
+                            .collect(),
+                    ),
+                    overlay: overlay.clone(),
+                    ..base.clone()
+                },
+            )?;
+        }
+        if let Some(v) = cont("exact_rate_per_s") {
+            if v.iter().any(|x| x.is_finite()) {
+                draw(
+                    format!("w{k}_exact_rate"),
+                    HeatMap {
+                        title: format!("Dominant Floquet exponent (> 0: unstable) - {when}"),
+                        values: v,
+                        color_label: "rate (1/s)".into(),
+                        overlay: overlay.clone(),
+                        ..base.clone()
+                    },
+                )?;
+            }
+        }
         if let Some(v) = agreement_codes(t, k) {
             draw(
                 format!("w{k}_agreement"),
@@ -624,6 +738,70 @@ fn line_plots(plan: &Plan, t: &Table, out: &Path) -> Result<usize> {
                 ..Default::default()
             });
         }
+        let mut exact = Panel {
+            title: "Stability: growth rates (> 0: unstable)".into(),
+            x_label: axis_label(a),
+            y_label: "rate (1/s)".into(),
+            ..Default::default()
+        };
+        exact.series.extend(series(
+            "full model, dominant",
+            "exact_rate_per_s",
+            Style::Points,
+        ));
+        exact.series.extend(series(
+            "full model, slowest rotor mode",
+            "exact_rotor_rate_per_s",
+            Style::Line,
+        ));
+        exact.series.extend(series(
+            "averaged theory, slowest",
+            "averaged_rate_per_s",
+            Style::Line,
+        ));
+        if exact
+            .series
+            .iter()
+            .any(|s| s.y.iter().any(|v| v.is_finite()))
+        {
+            panels.push(exact);
+        }
+        // Stable or not by each verdict, from the label columns.
+        let is_stable = |col: &str| {
+            t.column(&format!("w{k}_{col}")).map(|c| {
+                order
+                    .iter()
+                    .map(|&i| match c[i].as_text() {
+                        Some("stable") => 1.0,
+                        Some(_) => 0.0,
+                        None => f64::NAN,
+                    })
+                    .collect::<Vec<f64>>()
+            })
+        };
+        if let (Some(e), Some(av)) = (is_stable("exact_verdict"), is_stable("averaged_class")) {
+            panels.push(Panel {
+                title: "Stable (1) or not (0): averaged theory and full model".into(),
+                x_label: axis_label(a),
+                y_label: "stable".into(),
+                y_range: Some((-0.1, 1.1)),
+                series: vec![
+                    Series {
+                        label: "averaged theory".into(),
+                        x: x.clone(),
+                        y: av,
+                        style: Style::Line,
+                    },
+                    Series {
+                        label: "full model (Floquet)".into(),
+                        x: x.clone(),
+                        y: e,
+                        style: Style::Points,
+                    },
+                ],
+                ..Default::default()
+            });
+        }
         if panels.is_empty() {
             continue;
         }
@@ -631,7 +809,7 @@ fn line_plots(plan: &Plan, t: &Table, out: &Path) -> Result<usize> {
             .column(&format!("w{k}_motors_on"))
             .and_then(|c| c.first().map(|s| s.to_string()))
             .unwrap_or_default();
-        let cols = panels.len();
+        let cols = panels.len().min(3);
         plot::draw_figure(
             &Figure {
                 title: format!("{} - interval {k} ({motors} on)", plan.name),

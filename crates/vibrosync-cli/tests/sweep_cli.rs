@@ -147,3 +147,61 @@ fn an_invalid_override_is_refused_before_any_point() {
     assert!(!out.exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `exact = true` on a grid: the sweep prints where the averaged theory and the full model
+/// disagree (the lightly damped body's growing x mode) and draws the agreement and the
+/// dominant-exponent maps.
+#[test]
+fn an_exact_sweep_prints_the_disagreements_and_draws_their_map() {
+    let dir = temp_dir("exact");
+    let desc = dir.join("exact.toml");
+    std::fs::write(
+        &desc,
+        r#"
+name = "exact"
+base = "paper-fig9"
+compute = "theory"
+exact = true
+[overrides]
+duration = 25.0
+"rotor[1].initial_angle" = 0.3
+schedule = [
+    { t = 0.0, motor = "motor1", action = "on" },
+    { t = 0.0, motor = "motor2", action = "on" },
+]
+[[axis]]
+path = "r_psi"
+values = [0.6, 1.2]
+[[axis]]
+path = "body.damping.x"
+values = [5.0, 270.0]
+"#,
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let st = run(&[desc.to_str().unwrap()], &out);
+    let stdout = String::from_utf8_lossy(&st.stdout);
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    assert!(
+        stdout.contains(
+            "compared at 4 points: both stable 2, neither stable 0, marginal 0; disagree at 2"
+        ),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("r_psi = 0.6, body.damping.x = 5: averaged theory stable, full model unstable (body (x))"),
+        "{stdout}"
+    );
+    for f in [
+        "w1_exact_agreement.png",
+        "w1_exact_rate.png",
+        "w1_exact_agreement.svg",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -725,6 +725,9 @@ struct PlanState {
     /// The measured vibration's columns (absent in the state of an older plan: false).
     #[serde(default)]
     measured: bool,
+    /// The exact stability's columns (absent in the state of an older plan: false).
+    #[serde(default)]
+    exact: bool,
 }
 
 #[pymethods]
@@ -852,6 +855,7 @@ impl SweepPlan {
             tolerance_deg: f64::from_bits(s.tolerance_deg),
             fingerprint: String::new(),
             measured: s.measured,
+            exact: s.exact,
         };
         plan.fingerprint = plan.compute_fingerprint();
         if plan.fingerprint != s.fingerprint {
@@ -881,6 +885,7 @@ impl SweepPlan {
             tolerance_deg: p.tolerance_deg.to_bits(),
             fingerprint: p.fingerprint.clone(),
             measured: p.measured,
+            exact: p.exact,
         };
         serde_json::to_string(&s).map_err(|e| PyRuntimeError::new_err(e.to_string()))
     }

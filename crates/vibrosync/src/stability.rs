@@ -173,8 +173,14 @@ pub struct ConfigurationStability {
     /// The averaged theory's eigenvalues of its stable state nearest the orbit's speed (re, im),
     /// 1/s, when it has one.
     pub averaged_eigenvalues: Vec<[f64; 2]>,
+    /// Where Newton's method started: the end of a settling run of the schedule, a given
+    /// state (a neighbouring orbit), or a run started in the averaged theory's stable state.
+    pub start: String,
     /// The averaged theory's verdict in words.
     pub averaged_verdict: String,
+    /// The averaged theory's class of its state nearest the orbit (its stable state of highest
+    /// speed where there is no orbit): `stable`, `unstable` or `no state`.
+    pub averaged_class: String,
     /// Whether the two verdicts agree, and if not, which mode is responsible.
     pub comparison: String,
     /// The trivial multiplier's distance from 1.
@@ -311,7 +317,89 @@ pub fn configuration_stability_from(
             return Ok(c);
         }
     }
-    stability_with_start(model, on, interval, None, opts)
+    let c = stability_with_start(model, on, interval, None, opts)?;
+    if c.orbit.is_some() {
+        return Ok(c);
+    }
+    // No orbit from the schedule's own run: where the averaged theory has a stable state, a
+    // settling run started in it (its phases and speed) is tried too, so that "no orbit" is
+    // not only a start that fell outside the state's basin.
+    let cfg = crate::theory::general::general_configuration(
+        model,
+        on,
+        &crate::theory::general::GeneralOptions::default(),
+    );
+    let Some(state) = cfg.stable() else {
+        return Ok(c);
+    };
+    let (x, _) = averaged_start(model, on, state, opts)?;
+    let mut d = stability_with_start(model, on, interval, Some(x), opts)?;
+    if d.orbit.is_some() {
+        d.start = format!(
+            "the end of a {} s run started in the averaged theory's stable state ({:.3} r/min); the schedule's own run found none: {}",
+            opts.settle,
+            state.speed_rpm,
+            c.no_orbit.as_deref().unwrap_or("")
+        );
+        Ok(d)
+    } else {
+        let mut c = c;
+        c.no_orbit = Some(format!(
+            "{}; from a run started in the averaged theory's stable state ({:.3} r/min) none either: {}",
+            c.no_orbit.as_deref().unwrap_or("no periodic orbit"),
+            state.speed_rpm,
+            d.no_orbit.as_deref().unwrap_or("")
+        ));
+        Ok(c)
+    }
+}
+
+/// The state after `opts.settle` s of configuration `on` (its motors on from t = 0), started
+/// with the rotors at the averaged theory's `state` (phases phi_1 - phi_k and speed) and the
+/// body at rest, and its last analysis window.
+fn averaged_start(
+    model: &Model,
+    on: &[bool],
+    state: &crate::theory::general::GeneralSteadyState,
+    opts: &StabilityOptions,
+) -> Result<(Vec<f64>, crate::analysis::WindowSummary)> {
+    let names: Vec<String> = model
+        .machine()
+        .motors()
+        .iter()
+        .map(|m| m.name.clone())
+        .collect();
+    let m = model.variant(
+        "started in the averaged theory's stable state, held to settle",
+        |s| {
+            s.schedule = names
+                .iter()
+                .zip(on)
+                .filter(|(_, &o)| o)
+                .map(|(n, _)| crate::spec::SwitchSpec {
+                    t: 0.0,
+                    motor: n.clone(),
+                    action: "on".into(),
+                })
+                .collect();
+            s.duration = opts.settle;
+            for (i, r) in s.rotors.iter_mut().enumerate() {
+                let phase = if i == 0 {
+                    0.0
+                } else {
+                    state.phases_deg.get(i - 1).copied().unwrap_or(0.0)
+                };
+                r.initial_angle = Some(-phase.to_radians());
+                r.initial_speed = Some(state.omega);
+            }
+        },
+    )?;
+    let r = crate::simulate::simulate(&m)?;
+    let w = crate::analysis::analyze_windows(&m, &r.trajectory)
+        .pop()
+        .ok_or_else(|| Error::TheoryNotApplicable("the run has no analysis window".into()))?;
+    let n = Layout::with_energy(&m, false).len;
+    Ok((r.final_state[..n].to_vec(), w))
 }
 
 fn stability_with_start(
@@ -337,7 +425,13 @@ fn stability_with_start(
         verdict: None,
         no_orbit: None,
         averaged_eigenvalues: vec![],
+        start: if given.is_some() {
+            "a given state (a neighbouring orbit)".into()
+        } else {
+            "the end of a settling run of the schedule".into()
+        },
         averaged_verdict: String::new(),
+        averaged_class: String::new(),
         comparison: String::new(),
         trivial_error: f64::NAN,
         trivial_angle: f64::NAN,
@@ -349,6 +443,7 @@ fn stability_with_start(
         &crate::theory::general::GeneralOptions::default(),
     );
     out.averaged_verdict = cfg.verdict.clone();
+    out.averaged_class = class_of(cfg.stable()).into();
 
     let dynamics = Dynamics::with_energy(model, false);
     let lay = &dynamics.layout;
@@ -374,7 +469,13 @@ fn stability_with_start(
                 ));
                 return Ok(out);
             }
-            if window.synchronized != Some(true) {
+            // A window that is not locked yet but drifts by less than half a turn (a slow
+            // phase mode, e.g. near a change of stability: the 5 deg lock rule of the
+            // analysis fails while the orbit exists) is still a start for Newton's method; a
+            // pair that slips by half a turn or more in the window has no orbit near it.
+            let slipping = window.phase_drift_deg.iter().any(|d| d.abs() >= 180.0)
+                || (window.synchronized != Some(true) && window.phase_drift_deg.is_empty());
+            if slipping {
                 out.no_orbit = Some(format!(
                     "no periodic orbit found from this start: the rotors slip at {speeds} r/min"
                 ));
@@ -476,6 +577,7 @@ fn stability_with_start(
     let mut iterations = 0;
     while norm > opts.tolerance && iterations < opts.max_iterations {
         iterations += 1;
+        let fresh = jac.is_none();
         let a = match &jac {
             Some(a) => a.clone(),
             None => {
@@ -500,26 +602,37 @@ fn stability_with_start(
         if !solve(a, m, &mut dx) {
             break;
         }
-        let mut xt = x0.clone();
-        for (c, &j) in free.iter().enumerate() {
-            xt[j] += dx[c];
-        }
-        let tt = period + dx[m - 1];
-        if !(tt.is_finite() && tt > 0.0) {
-            break;
-        }
-        let yt = flow.period_map(&xt, tt, steps)?;
-        let rt = residual_of(&xt, &yt);
-        let nt = scaled_norm(&rt);
-        if !nt.is_finite() {
-            break;
-        }
-        if nt > 0.5 * norm {
-            // The chord iteration stalls: rebuild the Jacobian (once per stall).
-            if jac.is_some() && nt >= norm {
-                jac = None;
-                continue;
+        // The full step; with a fresh Jacobian, halved until the residual falls (a damped
+        // Newton step: from a start far along a slow phase mode the full step overshoots).
+        let mut accepted = None;
+        let mut lambda = 1.0;
+        for _ in 0..if fresh { 8 } else { 1 } {
+            let mut xt = x0.clone();
+            for (c, &j) in free.iter().enumerate() {
+                xt[j] += lambda * dx[c];
             }
+            let tt = period + lambda * dx[m - 1];
+            if tt.is_finite() && tt > 0.0 {
+                let yt = flow.period_map(&xt, tt, steps)?;
+                let rt = residual_of(&xt, &yt);
+                let nt = scaled_norm(&rt);
+                if nt.is_finite() && nt < norm {
+                    accepted = Some((xt, tt, yt, rt, nt));
+                    break;
+                }
+            }
+            lambda *= 0.5;
+        }
+        let Some((xt, tt, yt, rt, nt)) = accepted else {
+            if fresh {
+                break;
+            }
+            // The chord iteration stalls: rebuild the Jacobian.
+            jac = None;
+            continue;
+        };
+        if nt > 0.5 * norm {
+            // Slow progress: a fresh Jacobian for the next step.
             jac = None;
         }
         x0 = xt;
@@ -658,6 +771,7 @@ fn stability_with_start(
         .orbit
         .as_ref()
         .and_then(|o| nearest_state(&cfg.steady_states, o.speed_rpm, &o.phases_deg));
+    out.averaged_class = class_of(averaged).into();
     out.comparison = match (averaged, &out.verdict) {
         (Some(s), Some(v)) => {
             out.averaged_eigenvalues = s.eigenvalues.clone();
@@ -781,10 +895,79 @@ fn averaged_class(model: &Model, on: &[bool], orbit: Option<(f64, Vec<f64>)>) ->
         Some((rpm, phases)) => nearest_state(&cfg.steady_states, *rpm, phases),
         None => cfg.stable(),
     };
-    match near {
-        Some(s) if s.stable => "stable".into(),
-        Some(_) => "unstable".into(),
-        None => "no state".into(),
+    class_of(near).into()
+}
+
+/// The averaged theory's class of one of its states (or of none).
+fn class_of(state: Option<&crate::theory::general::GeneralSteadyState>) -> &'static str {
+    match state {
+        Some(s) if s.stable => "stable",
+        Some(_) => "unstable",
+        None => "no state",
+    }
+}
+
+/// How the exact verdict and the averaged theory's compare, as a category (the sweep's
+/// `w<k>_exact_agreement` column and map; docs/stability.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Agreement {
+    /// Both have a stable state there.
+    BothStable,
+    /// Neither has a stable state (the full model's orbit unstable or absent; the averaged
+    /// state unstable or absent).
+    NeitherStable,
+    /// The averaged theory has a stable state; the full model's is unstable or there is no
+    /// orbit.
+    AveragedOnly,
+    /// The full model's orbit is stable; the averaged theory's nearest state is unstable or
+    /// absent.
+    ExactOnly,
+    /// The full model's orbit is marginal (a multiplier within the tolerance of the unit
+    /// circle): no verdict to compare.
+    Marginal,
+}
+
+impl Agreement {
+    /// The label written in tables: `both_stable`, `neither_stable`, `averaged_only`,
+    /// `exact_only`, `marginal`.
+    pub fn label(self) -> &'static str {
+        match self {
+            Agreement::BothStable => "both_stable",
+            Agreement::NeitherStable => "neither_stable",
+            Agreement::AveragedOnly => "averaged_only",
+            Agreement::ExactOnly => "exact_only",
+            Agreement::Marginal => "marginal",
+        }
+    }
+
+    /// Whether the two verdicts agree (`None` for a marginal orbit).
+    pub fn agree(self) -> Option<bool> {
+        match self {
+            Agreement::BothStable | Agreement::NeitherStable => Some(true),
+            Agreement::AveragedOnly | Agreement::ExactOnly => Some(false),
+            Agreement::Marginal => None,
+        }
+    }
+}
+
+impl ConfigurationStability {
+    /// `stable`, `unstable` or `marginal` (the exact verdict), or `no orbit`.
+    pub fn exact_class(&self) -> &str {
+        self.verdict
+            .as_ref()
+            .map_or("no orbit", |v| v.class.as_str())
+    }
+
+    /// The exact verdict against the averaged theory's ([`Agreement`]).
+    pub fn agreement(&self) -> Agreement {
+        let averaged = self.averaged_class == "stable";
+        match self.exact_class() {
+            "marginal" => Agreement::Marginal,
+            "stable" if averaged => Agreement::BothStable,
+            "stable" => Agreement::ExactOnly,
+            _ if averaged => Agreement::AveragedOnly,
+            _ => Agreement::NeitherStable,
+        }
     }
 }
 
@@ -1118,6 +1301,68 @@ mod tests {
             ((seen - mode.rate) / mode.rate).abs() < 0.1,
             "Floquet {} against the simulation's {seen}",
             mode.rate
+        );
+    }
+
+    /// A case where the two verdicts differ: the paper's rig with a very lightly damped body in
+    /// x (f_x = 5 N s/m instead of 270). The averaged theory, which freezes the body's free
+    /// vibration, keeps the anti-phase state stable; the full model's Floquet multipliers say
+    /// the body's x mode grows (a weak negative damping from the rotors and the motors). A long
+    /// simulation by another integrator sides with Floquet: the orbit perturbed by 10 um in x,
+    /// beside the unperturbed one (dop853 at rtol 1e-10), separates at the Floquet rate (within
+    /// 10 %), sampled once per period (a Poincare section) 60 s apart after 30 s.
+    #[test]
+    fn a_growing_body_mode_the_averaged_theory_cannot_see_is_seen_in_a_long_simulation() {
+        let mut spec = crate::scenarios::builtin("paper-fig9").unwrap();
+        spec.body.damping.as_mut().unwrap().x = Some(5.0);
+        let m = spec.validate().unwrap();
+        let opts = StabilityOptions::default();
+        let on = [true, true];
+        let c = configuration_stability(&m, &on, [3.0, 30.0], &opts).unwrap();
+        let v = c.verdict.as_ref().expect("an orbit");
+        println!("{}; averaged: {}", v.text, c.averaged_class);
+        assert_eq!(v.class, "unstable");
+        assert_eq!(v.dominant_mode, "body (x)");
+        assert_eq!(c.averaged_class, "stable");
+        assert_eq!(c.agreement(), Agreement::AveragedOnly);
+        let orbit = c.orbit.as_ref().unwrap();
+        let dynamics = Dynamics::with_energy(&m, false);
+        let mut flow = Flow::new(&dynamics, on.to_vec());
+        let mut perturbed = orbit.state.clone();
+        perturbed[0] += 1e-5;
+        // Both integrated period by period; the x deviation at each whole period (a Poincare
+        // section), its envelope the largest value over blocks of 5 s (the deviation turns by
+        // arg mu per period, many turns per block).
+        let step = |y: &mut Vec<f64>, flow: &mut Flow| {
+            let mut d = Dop853::new(1e-10, 0.01, 10_000_000);
+            d.integrate(flow, 0.0, orbit.period, y, &mut |_: &dyn DenseStep| {})
+                .unwrap();
+        };
+        let (mut a, mut b) = (orbit.state.clone(), perturbed);
+        let per_block = (5.0 / orbit.period).round() as usize;
+        let mut envelope = vec![];
+        let mut block_max = 0.0f64;
+        for k in 1..=18 * per_block {
+            step(&mut a, &mut flow);
+            step(&mut b, &mut flow);
+            block_max = block_max.max((b[0] - a[0]).abs());
+            if k % per_block == 0 {
+                envelope.push(block_max);
+                block_max = 0.0;
+            }
+        }
+        // Blocks 7 (30-35 s) and 18 (85-90 s), 11 blocks apart.
+        let (d0, d1) = (envelope[6], envelope[17]);
+        let seen = (d1 / d0).ln() / (11.0 * per_block as f64 * orbit.period);
+        println!(
+            "Floquet rate {:.5}/s, seen {seen:.5}/s (envelope {d0:.3e} -> {d1:.3e} m; blocks {envelope:?})",
+            v.dominant_rate
+        );
+        assert!(seen > 0.0, "the deviation must grow: {d0} -> {d1}");
+        assert!(
+            ((seen - v.dominant_rate) / v.dominant_rate).abs() < 0.1,
+            "Floquet {} against the simulation's {seen}",
+            v.dominant_rate
         );
     }
 }

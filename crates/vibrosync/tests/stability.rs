@@ -183,12 +183,15 @@ fn the_continuation_brackets_where_the_anti_phase_state_loses_stability() {
     );
 }
 
-/// With motor 2 switched off, rotor 2 is carried by the vibration only inside a window of
-/// r_psi; the averaged theory puts the window's upper edge at 1.0514, the full model at 1.0625.
-/// In between (r_psi = 1.057) the averaged theory has a stable carried state, the full model
-/// has no orbit, and a long simulation sides with the full model: rotor 2 stops.
+/// With motor 2 switched off, rotor 2 is carried by the vibration only outside a gap of r_psi.
+/// The full model's edge of the gap (where its orbit is lost) and the averaged theory's (where
+/// |T_D| <= T_C stops holding) coincide near r_psi = 1.0514. Just above it (1.057) the carried
+/// state exists and is stable in both, but it is not reached from every start: switched off
+/// after both motors ran, rotor 2 runs down (the stopped rotor is a second attractor), while a
+/// run started in the averaged theory's state keeps rotor 2 carried at the orbit's phase.
 #[test]
-fn where_the_carried_rotors_window_differs_the_simulation_sides_with_floquet() {
+fn the_carried_rotors_window_edge_is_the_same_in_both_and_the_state_coexists_with_a_stopped_rotor()
+{
     let values = [1.045, 1.057, 1.07];
     let c = vibrosync::stability::continuation(
         &at_r_psi,
@@ -205,22 +208,21 @@ fn where_the_carried_rotors_window_differs_the_simulation_sides_with_floquet() {
             .find(|p| (p.value - v).abs() < 1e-12)
             .unwrap()
     };
-    assert!(at(1.057).stability.orbit.is_none());
+    assert!(at(1.045).stability.orbit.is_none());
+    let inside = &at(1.057).stability;
+    assert_eq!(inside.verdict.as_ref().unwrap().class, "stable");
+    assert_eq!(inside.averaged_class, "stable");
     assert!(at(1.07).stability.orbit.is_some());
     let exact = c.changes.iter().find(|ch| ch.which == "exact").unwrap();
     let averaged = c.changes.iter().find(|ch| ch.which == "averaged").unwrap();
     println!("exact {exact:?}\naveraged {averaged:?}");
-    assert!((exact.bracket[0] - 1.0625).abs() < 2e-3, "{exact:?}");
-    assert!((averaged.bracket[0] - 1.0514).abs() < 2e-3, "{averaged:?}");
-    // The averaged theory at 1.057: a stable state with rotor 2 carried.
-    let m = at_r_psi(1.057).unwrap();
-    let cfg = vibrosync::theory::general::general_configuration(
-        &m,
-        &[true, false],
-        &vibrosync::theory::general::GeneralOptions::default(),
+    assert!((averaged.bracket[0] - 1.0514).abs() < 1e-3, "{averaged:?}");
+    assert!(
+        (exact.bracket[0] - averaged.bracket[0]).abs() < 1e-4,
+        "{exact:?} {averaged:?}"
     );
-    assert!(cfg.stable().is_some(), "{}", cfg.verdict);
-    // The simulation: both motors on, motor 2 off at 30 s, 60 s more: rotor 2 stops.
+    // The schedule: both motors on, motor 2 off at 30 s, 60 s more: rotor 2 stops.
+    let m = at_r_psi(1.057).unwrap();
     let long = m
         .variant("60 s after motor 2 is switched off", |s| s.duration = 90.0)
         .unwrap();
@@ -229,10 +231,44 @@ fn where_the_carried_rotors_window_differs_the_simulation_sides_with_floquet() {
         .pop()
         .unwrap();
     println!(
-        "simulation: {:?} r/min, running {:?}",
+        "after the switch-off: {:?} r/min, running {:?}",
         w.speed_rpm, w.running
     );
     assert_eq!(w.running, vec![true, false], "{:?}", w.speed_rpm);
+    // Started in the orbit's phase and speed (motor 1 alone from t = 0): rotor 2 stays carried
+    // for 60 s, locked at the orbit's phase.
+    let o = inside.orbit.as_ref().unwrap();
+    let carried = m
+        .variant(
+            "motor 1 alone, started at the carried orbit's phase and speed",
+            |s| {
+                s.duration = 60.0;
+                s.schedule.retain(|e| e.motor == "motor1" && e.t == 0.0);
+                s.rotors[0].initial_angle = Some(0.0);
+                s.rotors[1].initial_angle = Some(-o.phases_deg[0].to_radians());
+                for r in &mut s.rotors {
+                    r.initial_speed = Some(o.omega);
+                }
+            },
+        )
+        .unwrap();
+    let r = vibrosync::simulate::simulate(&carried).unwrap();
+    let w = vibrosync::analysis::analyze_windows(&carried, &r.trajectory)
+        .pop()
+        .unwrap();
+    println!(
+        "started on the orbit: {:?} r/min, phase {:?} deg (orbit {:.3} deg)",
+        w.speed_rpm, w.phase_deg, o.phases_deg[0]
+    );
+    assert_eq!(w.running, vec![true, true]);
+    assert_eq!(w.synchronized, Some(true));
+    let d = (w.phase_deg[0] - o.phases_deg[0] + 180.0).rem_euclid(360.0) - 180.0;
+    assert!(
+        d.abs() < 1.0,
+        "phase {} against the orbit's {}",
+        w.phase_deg[0],
+        o.phases_deg[0]
+    );
 }
 
 /// With quasi-static motors (no flux states, eq. 18) the full model's rotor modes are the

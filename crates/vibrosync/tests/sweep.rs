@@ -1069,3 +1069,70 @@ fn the_directory_lock_is_released_empty_and_a_killed_runs_pid_is_taken_over() {
     assert!(e.contains("is a directory, not a sweep file"), "{e}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// `exact = true`: the exact stability's columns for each window. On the paper's rig with a
+/// lightly damped body in x (f_x = 5 N s/m) the full model's body x mode grows while the
+/// averaged theory keeps the anti-phase state stable (`averaged_only`); with the paper's
+/// damping both are stable, and the slowest rotor mode's rate is the averaged theory's within
+/// 10 % (docs/stability.md). Without `exact` the columns are absent and the fingerprint is
+/// another.
+#[test]
+fn exact_columns_show_where_the_averaged_theory_and_the_full_model_disagree() {
+    let text = r#"
+base = "paper-fig9"
+compute = "theory"
+exact = true
+[overrides]
+duration = 25.0
+"rotor[1].initial_angle" = 0.3
+schedule = [
+    { t = 0.0, motor = "motor1", action = "on" },
+    { t = 0.0, motor = "motor2", action = "on" },
+]
+[[axis]]
+path = "body.damping.x"
+values = [5.0, 270.0]
+"#;
+    let p = plan(text);
+    let light = sweep::evaluate(&p, 0);
+    let paper = sweep::evaluate(&p, 1);
+    assert_eq!(light.status(), "ok");
+    assert_eq!(paper.status(), "ok");
+    let text_of = |r: &PointRecord, c: &str| r.get(c).and_then(Cell::as_text).unwrap().to_string();
+    let num = |r: &PointRecord, c: &str| r.get(c).and_then(Cell::as_f64).unwrap();
+    assert_eq!(text_of(&light, "w1_exact_verdict"), "unstable");
+    assert_eq!(text_of(&light, "w1_exact_mode"), "body (x)");
+    assert_eq!(text_of(&light, "w1_averaged_class"), "stable");
+    assert_eq!(text_of(&light, "w1_exact_agreement"), "averaged_only");
+    assert_eq!(
+        light.get("w1_exact_agree").and_then(Cell::as_bool),
+        Some(false)
+    );
+    assert!(num(&light, "w1_exact_rate_per_s") > 0.0);
+    assert!(num(&light, "w1_exact_modulus") > 1.0);
+    assert!((num(&light, "w1_exact_2alpha_deg") - 180.0).abs() < 1e-3);
+    assert!(light.get("w1_exact_no_orbit").unwrap().is_missing());
+
+    assert_eq!(text_of(&paper, "w1_exact_verdict"), "stable");
+    assert_eq!(text_of(&paper, "w1_exact_agreement"), "both_stable");
+    assert_eq!(
+        paper.get("w1_exact_agree").and_then(Cell::as_bool),
+        Some(true)
+    );
+    let (e, a) = (
+        num(&paper, "w1_exact_rotor_rate_per_s"),
+        num(&paper, "w1_averaged_rate_per_s"),
+    );
+    println!("slowest rotor mode: Floquet {e}/s, averaged {a}/s");
+    assert!(e < 0.0 && ((e - a) / a).abs() < 0.1, "{e} {a}");
+    // The journal's text form reads back to the same cells (the label and bool kinds).
+    let back = PointRecord::from_text(light.index, light.text_cells());
+    assert_eq!(back, light);
+    assert_eq!(CellKind::of("w1_exact_agree"), CellKind::Bool);
+    assert_eq!(CellKind::of("w1_exact_mode"), CellKind::Label);
+
+    let without = plan(&text.replace("exact = true\n", ""));
+    let r = sweep::evaluate(&without, 0);
+    assert!(r.cells.iter().all(|(c, _)| !c.contains("exact")));
+    assert_ne!(without.fingerprint, p.fingerprint);
+}

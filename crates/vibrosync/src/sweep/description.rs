@@ -39,6 +39,11 @@ pub struct SweepSpec {
     /// default `false`).
     #[serde(default)]
     pub measured: Option<bool>,
+    /// Also the exact stability of each window's motor configuration (Floquet multipliers of
+    /// the full model, `crate::stability`) as columns (`w<k>_exact_*`, docs/sweeps.md; default
+    /// `false`).
+    #[serde(default)]
+    pub exact: Option<bool>,
 }
 
 /// One axis: a parameter path and its values (a range or a list).

@@ -150,6 +150,8 @@ pub struct Plan {
     pub fingerprint: String,
     /// Whether the measured vibration's columns are written (`measured = true`).
     pub measured: bool,
+    /// Whether the exact stability's columns are written (`exact = true`).
+    pub exact: bool,
 }
 
 impl Plan {
@@ -321,6 +323,7 @@ impl Plan {
             tolerance_deg,
             fingerprint: String::new(),
             measured: spec.measured.unwrap_or(false),
+            exact: spec.exact.unwrap_or(false),
         };
         plan.fingerprint = plan.compute_fingerprint();
         Ok(plan)
@@ -399,6 +402,9 @@ impl Plan {
         // Only when asked, so that the fingerprints of sweeps without it stay what they were.
         if self.measured {
             s.push_str("measured\n");
+        }
+        if self.exact {
+            s.push_str("exact\n");
         }
         s.push_str(&toml::to_string(&self.base).unwrap_or_default());
         format!("{:016x}", fnv1a(s.as_bytes()))

@@ -144,8 +144,13 @@ impl CellKind {
             .map(|(_, s)| s);
         match suffix {
             Some("motors_on") => CellKind::Text,
-            Some("theory_region") => CellKind::Label,
-            Some("theory_synchronized" | "synchronized" | "settled" | "agree") => CellKind::Bool,
+            Some(
+                "theory_region" | "exact_verdict" | "exact_mode" | "exact_agreement"
+                | "exact_no_orbit" | "averaged_class",
+            ) => CellKind::Label,
+            Some("theory_synchronized" | "synchronized" | "settled" | "agree" | "exact_agree") => {
+                CellKind::Bool
+            }
             _ => CellKind::Number,
         }
     }
@@ -332,6 +337,22 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
         }
     }
 
+    // The exact stability of every configuration the schedule visits (its own settling runs).
+    let exact = if plan.exact {
+        match crate::stability::analyze_stability(
+            model,
+            &crate::stability::StabilityOptions::default(),
+        ) {
+            Ok(a) => Some(a),
+            Err(e) => {
+                errs.push(format!("exact stability: {}", one_line(&e.to_string())));
+                None
+            }
+        }
+    } else {
+        None
+    };
+
     let nr = model.machine().rotors().len();
     let names = amplitude_names(model);
     for k in 0..n_windows {
@@ -347,6 +368,7 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
             .collect();
         c.text(format!("{p}motors_on"), on_names.join("+"));
         if plan.compute.theory() {
+            // Numbers the theory does not have (no state: NaN) are empty cells, not NaN.
             let t = theory[k].as_ref();
             c.flag(
                 format!("{p}theory_synchronized"),
@@ -356,7 +378,10 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
                 format!("{p}theory_2alpha_deg"),
                 t.and_then(|t| t.two_alpha_deg),
             );
-            c.opt(format!("{p}theory_speed_rpm"), t.map(|t| t.speed_rpm));
+            c.opt(
+                format!("{p}theory_speed_rpm"),
+                t.map(|t| t.speed_rpm).filter(|v| v.is_finite()),
+            );
             // The margin of a state where there is one; where there is none, the best value
             // over the operating range in its own column (never a margin of a state that does
             // not exist).
@@ -368,10 +393,22 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
                 format!("{p}theory_best_margin"),
                 t.and_then(|t| t.best_margin),
             );
-            c.opt(format!("{p}theory_tc_nm"), t.map(|t| t.tc_nm));
-            c.opt(format!("{p}theory_td_nm"), t.map(|t| t.td_nm));
-            c.opt(format!("{p}theory_zeta"), t.map(|t| t.zeta));
-            c.opt(format!("{p}theory_h0"), t.map(|t| t.h0));
+            c.opt(
+                format!("{p}theory_tc_nm"),
+                t.map(|t| t.tc_nm).filter(|v| v.is_finite()),
+            );
+            c.opt(
+                format!("{p}theory_td_nm"),
+                t.map(|t| t.td_nm).filter(|v| v.is_finite()),
+            );
+            c.opt(
+                format!("{p}theory_zeta"),
+                t.map(|t| t.zeta).filter(|v| v.is_finite()),
+            );
+            c.opt(
+                format!("{p}theory_h0"),
+                t.map(|t| t.h0).filter(|v| v.is_finite()),
+            );
             c.label(format!("{p}theory_region"), t.map(|t| t.region().label()));
         }
         let w = windows.as_ref().and_then(|ws| ws.get(k));
@@ -415,6 +452,12 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
                 measured_cells(model, &p, w.and_then(|w| w.measured.as_ref()), c);
             }
         }
+        if plan.exact {
+            let st = exact
+                .as_ref()
+                .and_then(|a| a.configurations.iter().find(|c| c.motors_on == on));
+            exact_cells(&p, nr, st, c);
+        }
         if plan.compute.theory() && plan.compute.simulation() {
             let (err, agree) = match (theory[k].as_ref(), w) {
                 (Some(t), Some(w)) => {
@@ -434,6 +477,71 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
             c.flag(format!("{p}agree"), agree);
         }
     }
+}
+
+/// The exact stability's columns of one window (`exact = true`; docs/sweeps.md): the verdict
+/// of the full model's orbit for the window's motor configuration, its dominant multiplier
+/// (rate, modulus, mode), the orbit's speed and phases, the averaged theory's class and slowest
+/// eigenvalue, and how the two compare. Empty cells where there is no orbit (the verdict says
+/// `no_orbit`) or the exact analysis failed (then the point's status says why).
+fn exact_cells(
+    p: &str,
+    nr: usize,
+    st: Option<&crate::stability::ConfigurationStability>,
+    c: &mut Cells,
+) {
+    let label = |s: &str| s.replace(' ', "_");
+    c.label(
+        format!("{p}exact_verdict"),
+        st.map(|s| label(s.exact_class())).as_deref(),
+    );
+    let v = st.and_then(|s| s.verdict.as_ref());
+    c.opt(format!("{p}exact_rate_per_s"), v.map(|v| v.dominant_rate));
+    c.opt(format!("{p}exact_modulus"), v.map(|v| v.dominant_modulus));
+    c.label(
+        format!("{p}exact_mode"),
+        v.map(|v| v.dominant_mode.as_str()),
+    );
+    // The slowest rotor mode, the one the averaged theory's eigenvalues describe.
+    c.opt(
+        format!("{p}exact_rotor_rate_per_s"),
+        st.filter(|s| s.verdict.is_some()).and_then(|s| {
+            s.multipliers
+                .iter()
+                .filter(|m| m.kind == crate::stability::ModeKind::Rotors)
+                .map(|m| m.rate)
+                .reduce(f64::max)
+        }),
+    );
+    let o = st.and_then(|s| s.orbit.as_ref());
+    c.opt(format!("{p}exact_speed_rpm"), o.map(|o| o.speed_rpm));
+    for j in 1..nr {
+        let sfx = if nr == 2 {
+            String::new()
+        } else {
+            format!("_1{}", j + 1)
+        };
+        c.opt(
+            format!("{p}exact_2alpha_deg{sfx}"),
+            o.and_then(|o| o.phases_deg.get(j - 1).copied()),
+        );
+    }
+    c.opt(format!("{p}exact_residual"), o.map(|o| o.residual));
+    c.label(
+        format!("{p}exact_no_orbit"),
+        st.and_then(|s| s.no_orbit.as_deref()),
+    );
+    c.label(
+        format!("{p}averaged_class"),
+        st.map(|s| label(&s.averaged_class)).as_deref(),
+    );
+    c.opt(
+        format!("{p}averaged_rate_per_s"),
+        st.and_then(|s| s.averaged_eigenvalues.iter().map(|e| e[0]).reduce(f64::max)),
+    );
+    let a = st.map(|s| s.agreement());
+    c.label(format!("{p}exact_agreement"), a.map(|a| a.label()));
+    c.flag(format!("{p}exact_agree"), a.and_then(|a| a.agree()));
 }
 
 /// The measured vibration's columns of one window (`measured = true`; docs/sweeps.md): per
