@@ -212,3 +212,24 @@ fn motors_above_their_nameplate_rating_are_overloaded_and_fail() {
         .unwrap()
         .contains("% of its rated torque"));
 }
+
+/// The paper's rig with a very lightly damped body in x (5 N s/m instead of 270): the averaged
+/// theory keeps the state stable, the full model's body x mode grows (docs/stability.md §5);
+/// "How robust?" fails on the exact verdict, names the disagreement, and says that the check's
+/// 20 s run is too short to see a mode that doubles in about 51 s.
+#[test]
+fn a_growing_body_mode_fails_how_robust_on_the_exact_verdict() {
+    let s = variant("light", |t| t.replacen("x = 270.0", "x = 5.0", 1));
+    let (code, text, json) = check("light", s.to_str().unwrap());
+    assert_eq!(code, 4, "{text}");
+    assert_eq!(grade(&json, "How robust?"), "fail", "{text}");
+    assert_eq!(grade(&json, "Will it synchronize?"), "pass", "{text}");
+    assert!(
+        text.contains("DISAGREE: the averaged theory calls the state at 896.000 r/min stable, the full model is unstable (body (x))"),
+        "{text}"
+    );
+    assert!(
+        text.contains("is too short to see it: the body (x) mode doubles in 51."),
+        "{text}"
+    );
+}

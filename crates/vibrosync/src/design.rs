@@ -166,7 +166,22 @@ fn exact_answer(question: String, model: &Model, run_s: f64) -> crate::error::Re
                 .map(|m| m.rate.abs())
                 .unwrap_or(f64::NAN);
             let needed = 5.0 / slow;
-            let note = if !needed.is_finite() {
+            // An unstable mode: the run must last three doubling times to show a disturbance
+            // grow eightfold.
+            let grow = 3.0 * v.doubling_or_halving_time;
+            let note = if v.class == "unstable" && grow.is_finite() {
+                if run_s >= grow {
+                    format!(
+                        "the run ({run_s:.0} s) is long enough to see it: the {} mode grows eightfold in {grow:.1} s",
+                        v.dominant_mode
+                    )
+                } else {
+                    format!(
+                        "the run ({run_s:.0} s) is too short to see it: the {} mode doubles in {:.1} s, so a disturbance grows eightfold only in {grow:.0} s",
+                        v.dominant_mode, v.doubling_or_halving_time
+                    )
+                }
+            } else if !needed.is_finite() {
                 String::new()
             } else if run_s >= needed {
                 format!(
