@@ -92,6 +92,12 @@ fn py_err(py: Python<'_>, e: Error) -> PyErr {
             let _ = err.value(py).setattr("t", *t);
             err
         }
+        // Refused before its start (over its work budget): a simulation error at t = 0.
+        Error::Budget(_) => {
+            let err = SimulationError::new_err(e.to_string());
+            let _ = err.value(py).setattr("t", 0.0);
+            err
+        }
         Error::ScenarioRead { .. } => pyo3::exceptions::PyOSError::new_err(e.to_string()),
         _ => {
             let fields = fields_of(&e);

@@ -186,6 +186,7 @@ pub struct CheckRuns {
 
 /// Runs the time-domain part of the design check.
 pub fn simulated_check(model: &Model) -> Result<(SimulatedCheck, CheckRuns)> {
+    check_budget(model)?;
     let own = simulate(model)?;
     let scenario_windows = analyze_windows(model, &own.trajectory);
     let (m0, r0, w0) = run(model, all_on(model), STARTUP_S)?;
@@ -326,4 +327,49 @@ pub fn simulated_check(model: &Model) -> Result<(SimulatedCheck, CheckRuns)> {
             failures,
         },
     ))
+}
+
+/// The check's own budget (docs/limits.md): its runs together, the scenario's, two start-ups
+/// of [`STARTUP_S`], one failure run of [`STARTUP_S`] + [`AFTER_FAILURE_S`] per motor and the
+/// run-down, estimated from the scenario's work per simulated second
+/// ([`crate::simulate::estimate_work`]), and the memory of the runs it keeps for its pictures
+/// (all but the second start-up and the run-down). With N motors the check simulates about
+/// 40 N s, each step of cost ~N: its work grows as N^2, so that a large machine is refused
+/// here rather than running for many minutes. Lifted like a run's budget.
+pub fn check_budget(model: &Model) -> Result<()> {
+    let w = crate::simulate::estimate_work(&crate::dynamics::Dynamics::new(model));
+    let lim = model.run().limits();
+    if lim.allow_long || crate::simulate::allow_long() {
+        return Ok(());
+    }
+    let d = model.run().duration();
+    let nm = model.machine().motors().len() as f64;
+    let each = STARTUP_S + AFTER_FAILURE_S;
+    let simulated = d + 2.0 * STARTUP_S + nm * each + crate::resonance::RUNDOWN_S;
+    let kept = d + STARTUP_S + nm * each;
+    let seconds = w.seconds / d * simulated;
+    let memory_mb = w.memory_mb / d * kept;
+    let what = format!(
+        "the design check simulates {simulated} s ({} motors: the scenario, two start-ups of \
+         {STARTUP_S} s, one {each} s failure run per motor, the run-down), estimated {seconds:.3e} s \
+         of computing ({:.3e} steps per simulated second, {} states) and {memory_mb:.1} MB of kept samples",
+        nm,
+        w.steps / d,
+        w.states
+    );
+    if seconds > lim.max_seconds {
+        return Err(crate::Error::Budget(format!(
+            "{what}: over the time budget limits.max_seconds = {} s; check a smaller machine, \
+             or run anyway with --allow-long (or limits.allow_long = true)",
+            lim.max_seconds
+        )));
+    }
+    if memory_mb > lim.max_memory_mb {
+        return Err(crate::Error::Budget(format!(
+            "{what}: over the memory budget limits.max_memory_mb = {} MB; lower sample_rate, \
+             or run anyway with --allow-long (or limits.allow_long = true)",
+            lim.max_memory_mb
+        )));
+    }
+    Ok(())
 }

@@ -54,6 +54,10 @@ pub enum Error {
     /// Settings of a command (not of the scenario) break a rule.
     #[error("invalid settings:\n{}", format_list(.0))]
     InvalidSettings(Vec<FieldError>),
+    /// A run refused before it starts: its estimated work exceeds the budget
+    /// (docs/limits.md); the message names the estimate and the setting to change.
+    #[error("run refused before it starts: {0}")]
+    Budget(String),
     /// The integrator failed (step size underflow, non-finite state, too many steps).
     #[error("integration failed at t = {t:.6} s: {reason}")]
     Integration {

@@ -239,6 +239,7 @@ pub fn run_schedule(
     sample: &mut Sampler<'_>,
 ) -> Result<(Vec<f64>, f64)> {
     let model = dynamics.model;
+    check_budget(dynamics)?;
     let mut y = dynamics.initial_state();
     let mut sys = System::new(dynamics, vec![false; model.machine().motors().len()]);
     let n_samples =
@@ -257,12 +258,21 @@ pub fn run_schedule(
     boundaries.push(model.run().duration());
     let mut ybuf = vec![0.0; y.len()];
 
+    // The schedule is sorted by time: one pass over it for the whole run (no search per
+    // interval, which would cost events x intervals).
+    let schedule = model.run().schedule();
+    let mut next_event = 0usize;
     for w in boundaries.windows(2) {
         let (ta, tb) = (w[0], w[1]);
         // Apply the events at ta.
-        for e in model.run().schedule().iter().filter(|e| e.t == ta) {
+        while next_event < schedule.len() && schedule[next_event].t < ta {
+            next_event += 1;
+        }
+        while next_event < schedule.len() && schedule[next_event].t == ta {
+            let e = &schedule[next_event];
             switching_loss += dynamics.apply_switch(e.motor, e.on, &mut y);
             sys.on[e.motor] = e.on;
+            next_event += 1;
         }
         let on_now = sys.on.clone();
         if dynamics.ramped() {
@@ -276,7 +286,7 @@ pub fn run_schedule(
             }
             next_sample += 1;
         }
-        integrator.integrate(&mut sys, ta, tb, &mut y, &mut |d: &dyn DenseStep| {
+        let done = integrator.integrate(&mut sys, ta, tb, &mut y, &mut |d: &dyn DenseStep| {
             while next_sample < n_samples {
                 let ts = next_sample as f64 * dt;
                 if ts > d.t_end() + 1e-9 * dt || (ts >= tb - 1e-12 && tb < model.run().duration()) {
@@ -286,7 +296,17 @@ pub fn run_schedule(
                 sample(ts, &ybuf, &on_now);
                 next_sample += 1;
             }
-        })?;
+        });
+        match done {
+            Err(crate::Error::Integration { t, reason }) if reason.starts_with("non-finite") => {
+                let why = explain_non_finite(dynamics, &mut sys, &y, t);
+                return Err(crate::Error::Integration {
+                    t,
+                    reason: format!("{reason}: {why}"),
+                });
+            }
+            other => other?,
+        }
     }
     Ok((y, switching_loss))
 }
@@ -436,4 +456,439 @@ pub fn simulate_dynamics_observed(
         method: integrator.name(),
         final_state: y,
     })
+}
+
+// ---------------------------------------------------------------------------------------------
+// The work budget (docs/limits.md): every run is estimated before it starts.
+
+static ALLOW_LONG: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Lets every run of this process exceed the work budget, as `limits.allow_long = true` in
+/// each scenario (the command line's `--allow-long`). The step budget `solver.max_steps`
+/// still applies.
+pub fn set_allow_long(allow: bool) {
+    ALLOW_LONG.store(allow, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// Whether [`set_allow_long`] lifted the budget for this process.
+pub fn allow_long() -> bool {
+    ALLOW_LONG.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// Estimated cost of one evaluation of the right-hand side per state, s: measured ~60 ns on
+/// `paper-fig9` (28 states, 119 260 evaluations in 0.20 s), rounded up.
+pub const SECONDS_PER_STATE_EVALUATION: f64 = 1e-7;
+/// Estimated cost of one evaluation of the right-hand side per pair of rotors, s (the rotors
+/// couple through the body's inertia): measured on 64 rotors (582 states, 65 680 evaluations
+/// in 10.95 s: 1.67e-4 s per evaluation, 5.8e-5 s of it by the states' share), rounded up.
+pub const SECONDS_PER_ROTOR_PAIR_EVALUATION: f64 = 3e-8;
+
+/// One time scale of the model: a rate and the inputs that set it.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct TimeScale {
+    /// Rate, 1/s (a natural angular frequency or an inverse time constant).
+    pub rate: f64,
+    /// The inputs, in words (`rotor[0].shaft_damping / J_0 (1e6 / 0.0184)`).
+    pub what: String,
+    /// Whether an implicit method (ark436) treats it implicitly (the motors' electrical states).
+    pub electrical: bool,
+}
+
+/// The work of a run estimated from the model before it starts.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct WorkEstimate {
+    /// Steps of the integrator (a lower bound for the adaptive methods: the stability limit of
+    /// the fastest eigenvalue and the largest step; accuracy may need more).
+    pub steps: f64,
+    /// Right-hand-side evaluations per step of the method.
+    pub evaluations_per_step: f64,
+    /// States of the integrated system.
+    pub states: usize,
+    /// Estimated computing time, s: steps x evaluations x (states x
+    /// [`SECONDS_PER_STATE_EVALUATION`] + rotors^2 x [`SECONDS_PER_ROTOR_PAIR_EVALUATION`]).
+    pub seconds: f64,
+    /// Samples kept in memory.
+    pub samples: usize,
+    /// Estimated memory of the samples, MB.
+    pub memory_mb: f64,
+    /// Spectral radius of the Jacobian of the (explicit part of the) right-hand side at the
+    /// start with every motor on, 1/s (power iteration).
+    pub spectral_radius: f64,
+    /// The fastest of the model's named time scales.
+    pub fastest: Option<TimeScale>,
+    /// What limits the step: `"solver.max_step"`, `"solver.step"` or `"stability"`.
+    pub step_limit: &'static str,
+}
+
+/// The named time scales of the model (the candidates for its fastest eigenvalue), fastest
+/// first: body modes sqrt(k / m) and damping rates f / m per DOF, the rotors' shaft damping
+/// f_i / J_0i, friction slope T_fi / (0.5 rad/s J_0i) and gravity sqrt(m_i g r_i / J_0i), and the
+/// motors' electrical rates: R_s / (sigma L_s), R_r / (sigma L_r) and omega_s of an induction
+/// motor (sigma = 1 - L_m^2 / (L_s L_r)), R / L of a DC motor.
+pub fn time_scales(model: &Model) -> Vec<TimeScale> {
+    use crate::motor::MotorParams;
+    let mut out = Vec::new();
+    let m = model.machine();
+    let b = m.body();
+    for &d in &b.dofs {
+        let (mass, k, c) = (
+            b.diagonal_inertia(d),
+            b.diagonal_stiffness(d),
+            b.diagonal_damping(d),
+        );
+        let n = d.name();
+        out.push(TimeScale {
+            rate: (k / mass).sqrt(),
+            what: format!("body.stiffness.{n} / inertia ({k:e} / {mass:e})"),
+            electrical: false,
+        });
+        out.push(TimeScale {
+            rate: c / mass,
+            what: format!("body.damping.{n} / inertia ({c:e} / {mass:e})"),
+            electrical: false,
+        });
+    }
+    for (i, r) in m.rotors().iter().enumerate() {
+        let j0 = r.total_inertia();
+        out.push(TimeScale {
+            rate: r.shaft_damping / j0,
+            what: format!(
+                "rotor[{i}].shaft_damping / J_0 ({:e} / {j0:e})",
+                r.shaft_damping
+            ),
+            electrical: false,
+        });
+        out.push(TimeScale {
+            rate: r.friction_torque / (crate::model::FRICTION_SPEED * j0),
+            what: format!(
+                "rotor[{i}].friction_torque / (0.5 rad/s J_0) ({:e} / {:e})",
+                r.friction_torque,
+                crate::model::FRICTION_SPEED * j0
+            ),
+            electrical: false,
+        });
+        let g = m.gravity();
+        out.push(TimeScale {
+            rate: (r.mass * g * r.radius / j0).sqrt(),
+            what: format!(
+                "gravity x rotor[{i}] m r / J_0 ({g:e} x {:e} x {:e} / {j0:e})",
+                r.mass, r.radius
+            ),
+            electrical: false,
+        });
+    }
+    for (k, mo) in m.motors().iter().enumerate() {
+        if mo.model == crate::motor::MotorModel::QuasiStatic {
+            continue;
+        }
+        match &mo.params {
+            MotorParams::Induction(p) => {
+                let sigma = 1.0 - p.lm * p.lm / (p.ls * p.lr);
+                out.push(TimeScale {
+                    rate: p.rs / (sigma * p.ls),
+                    what: format!(
+                        "motor[{k}].rs / (sigma ls) ({:e} / ({sigma:.3e} x {:e}))",
+                        p.rs, p.ls
+                    ),
+                    electrical: true,
+                });
+                out.push(TimeScale {
+                    rate: p.rr / (sigma * p.lr),
+                    what: format!(
+                        "motor[{k}].rr / (sigma lr) ({:e} / ({sigma:.3e} x {:e}))",
+                        p.rr, p.lr
+                    ),
+                    electrical: true,
+                });
+                out.push(TimeScale {
+                    rate: p.omega_s,
+                    what: format!("motor[{k}].frequency (omega_s = {:.4e} rad/s)", p.omega_s),
+                    electrical: true,
+                });
+            }
+            MotorParams::Dc(p) => out.push(TimeScale {
+                rate: p.armature_resistance / p.armature_inductance,
+                what: format!(
+                    "motor[{k}].armature_resistance / armature_inductance ({:e} / {:e})",
+                    p.armature_resistance, p.armature_inductance
+                ),
+                electrical: true,
+            }),
+        }
+    }
+    out.retain(|s| s.rate > 0.0 && !s.rate.is_nan());
+    out.sort_by(|a, b| b.rate.total_cmp(&a.rate));
+    out
+}
+
+/// The spectral radius of the Jacobian of the right-hand side (its explicit part for an IMEX
+/// method) at the start of the run with every motor on at the rated supply, 1/s: 40 steps of
+/// power iteration on finite-difference products J v in the states' nominal scales; the
+/// rotor angles are moved 0.7 rad off the start so that gravity's torque has a slope.
+/// Infinite when the right-hand side is not finite there.
+fn spectral_radius(dynamics: &Dynamics<'_>, explicit_only: bool) -> f64 {
+    let n = dynamics.layout.len;
+    let mut sys = System::new(
+        dynamics,
+        vec![true; dynamics.model.machine().motors().len()],
+    );
+    let mut y0 = dynamics.initial_state();
+    for i in 0..dynamics.layout.nr {
+        y0[dynamics.layout.phi(i)] += 0.7;
+    }
+    let scales: Vec<f64> = (0..n)
+        .map(|i| sys.scale(i).max(y0[i].abs()).max(1e-12))
+        .collect();
+    let mut f = |y: &[f64], out: &mut [f64]| {
+        if explicit_only {
+            let mut fi = vec![0.0; n];
+            sys.rhs_split(0.0, y, out, &mut fi);
+        } else {
+            sys.rhs(0.0, y, out);
+        }
+    };
+    let mut f0 = vec![0.0; n];
+    f(&y0, &mut f0);
+    if f0.iter().any(|v| !v.is_finite()) {
+        return f64::INFINITY;
+    }
+    // A deterministic start vector with a share of every state.
+    let mut v: Vec<f64> = (0..n)
+        .map(|i| 1.0 + 0.37 * ((i * 7919) % 13) as f64)
+        .collect();
+    let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let nv = norm(&v);
+    v.iter_mut().for_each(|x| *x /= nv);
+    let (mut y, mut f1) = (vec![0.0; n], vec![0.0; n]);
+    let eps = 1e-7;
+    let mut logs = Vec::new();
+    for _ in 0..40 {
+        for i in 0..n {
+            y[i] = y0[i] + eps * v[i] * scales[i];
+        }
+        f(&y, &mut f1);
+        for i in 0..n {
+            v[i] = (f1[i] - f0[i]) / (eps * scales[i]);
+        }
+        let nv = norm(&v);
+        if !nv.is_finite() {
+            return f64::INFINITY;
+        }
+        if nv == 0.0 {
+            return 0.0;
+        }
+        logs.push(nv.ln());
+        v.iter_mut().for_each(|x| *x /= nv);
+    }
+    // The mean growth over the last 20 products (a complex pair makes single ratios swing).
+    let tail = &logs[logs.len() - 20..];
+    (tail.iter().sum::<f64>() / tail.len() as f64).exp()
+}
+
+/// Estimates the work of running `dynamics` over its schedule ([`WorkEstimate`]).
+pub fn estimate_work(dynamics: &Dynamics<'_>) -> WorkEstimate {
+    let model = dynamics.model;
+    let run = model.run();
+    let solver = run.solver();
+    let states = dynamics.layout.len;
+    let intervals = run.event_times().len() as f64 + 1.0;
+    let implicit = solver.method == Method::Ark436;
+    let scales: Vec<TimeScale> = time_scales(model)
+        .into_iter()
+        .filter(|s| !(implicit && s.electrical))
+        .collect();
+    let named = scales.first().map_or(0.0, |s| s.rate);
+    let rho = spectral_radius(dynamics, implicit);
+    let rate = rho.max(named);
+    // Stability limits h |lambda| of the methods' regions along the negative real axis
+    // (Hairer & Wanner, Solving ODEs II, §IV.2): rk4 2.8, dp54 3.3, dop853 6; the explicit
+    // part of ark436 about 3.
+    let (evals, stability) = match solver.method {
+        Method::Dop853 => (12.0, 6.0),
+        Method::Dp54 => (6.0, 3.3),
+        Method::Ark436 => (6.0, 3.0),
+        Method::Rk4 => (4.0, 2.8),
+    };
+    let d = run.duration();
+    let (steps, step_limit) = if solver.method == Method::Rk4 {
+        (d / solver.step + intervals, "solver.step")
+    } else if rate / stability > 1.0 / solver.max_step {
+        (d * rate / stability + intervals, "stability")
+    } else {
+        (d / solver.max_step + intervals, "solver.max_step")
+    };
+    let samples = (d / run.sample_interval() + 1e-9).floor() as usize + 1;
+    let nr = model.machine().rotors().len() as f64;
+    let nm = model.machine().motors().len() as f64;
+    // The trajectory keeps per sample: t, q, qd, qdd (6 each), phi and omega per rotor,
+    // torque, current, input power and copper loss per motor; 8 bytes each.
+    let memory_mb = samples as f64 * 8.0 * (19.0 + 2.0 * nr + 4.0 * nm) / 1e6;
+    WorkEstimate {
+        steps,
+        evaluations_per_step: evals,
+        states,
+        seconds: steps
+            * evals
+            * (states as f64 * SECONDS_PER_STATE_EVALUATION
+                + nr * nr * SECONDS_PER_ROTOR_PAIR_EVALUATION),
+        samples,
+        memory_mb,
+        spectral_radius: rho,
+        fastest: scales.into_iter().next(),
+        step_limit,
+    }
+}
+
+/// The estimate in words, for a refusal: steps, what sets them, time and memory.
+fn describe_estimate(model: &Model, w: &WorkEstimate) -> String {
+    let solver = model.run().solver();
+    let why = match w.step_limit {
+        "solver.step" => format!("rk4 with solver.step = {:e} s", solver.step),
+        "solver.max_step" => format!("solver.max_step = {:e} s", solver.max_step),
+        _ => format!(
+            "the fastest eigenvalue, |lambda| = {:.3e} 1/s{}",
+            w.spectral_radius
+                .max(w.fastest.as_ref().map_or(0.0, |s| s.rate)),
+            w.fastest
+                .as_ref()
+                .map(|s| format!(
+                    " (largest named time scale: {} = {:.3e} 1/s)",
+                    s.what, s.rate
+                ))
+                .unwrap_or_default()
+        ),
+    };
+    format!(
+        "estimated {:.3e} steps over {} s, set by {why}; about {:.3e} s of computing \
+         ({} states, {} evaluations per step) and {:.1} MB of samples",
+        w.steps,
+        model.run().duration(),
+        w.seconds,
+        w.states,
+        w.evaluations_per_step,
+        w.memory_mb
+    )
+}
+
+/// Refuses a run whose estimate exceeds its budget: the step budget `solver.max_steps` always
+/// (the run could not finish), the time and memory budgets of `[limits]` unless
+/// `limits.allow_long` or [`set_allow_long`].
+pub fn check_budget(dynamics: &Dynamics<'_>) -> Result<WorkEstimate> {
+    let model = dynamics.model;
+    let w = estimate_work(dynamics);
+    let lim = model.run().limits();
+    let max_steps = model.run().solver().max_steps;
+    let what = || describe_estimate(model, &w);
+    let remedy =
+        "raise solver.max_step (adaptive methods) or solver.step (rk4), shorten duration, \
+                  or correct the input that sets the fastest time scale";
+    if !w.steps.is_finite() || w.steps > max_steps as f64 {
+        return Err(crate::Error::Budget(format!(
+            "{}: more than the step budget solver.max_steps = {max_steps}; {remedy}",
+            what()
+        )));
+    }
+    if lim.allow_long || allow_long() {
+        return Ok(w);
+    }
+    if w.seconds > lim.max_seconds {
+        return Err(crate::Error::Budget(format!(
+            "{}: over the time budget limits.max_seconds = {} s; {remedy}, or run anyway with \
+             --allow-long (or limits.allow_long = true)",
+            what(),
+            lim.max_seconds
+        )));
+    }
+    if w.memory_mb > lim.max_memory_mb {
+        return Err(crate::Error::Budget(format!(
+            "{}: over the memory budget limits.max_memory_mb = {} MB; lower sample_rate or \
+             duration, or run anyway with --allow-long (or limits.allow_long = true)",
+            what(),
+            lim.max_memory_mb
+        )));
+    }
+    Ok(w)
+}
+
+/// The name of state `i` of the layout, in the scenario's terms.
+fn state_name(dynamics: &Dynamics<'_>, i: usize) -> String {
+    let l = &dynamics.layout;
+    let m = dynamics.model.machine();
+    let dof = |j: usize| m.body().dofs[j].name();
+    if i < l.nb {
+        format!("body {}", dof(i))
+    } else if i < 2 * l.nb {
+        format!("body d{}/dt", dof(i - l.nb))
+    } else if i < 2 * l.nb + l.nr {
+        format!("rotor[{}] angle phi", i - 2 * l.nb)
+    } else if i < 2 * l.nb + 2 * l.nr {
+        format!("rotor[{}] speed omega", i - 2 * l.nb - l.nr)
+    } else if let Some((k, r)) = l
+        .motor_states
+        .iter()
+        .enumerate()
+        .find(|(_, r)| r.contains(&i))
+    {
+        let mo = &m.motors()[k];
+        let info = mo.params.states(mo.model).get(i - r.start);
+        format!("motor[{k}] {}", info.map_or("electrical state", |s| s.name))
+    } else {
+        "an energy accumulator".into()
+    }
+}
+
+/// A "non-finite state" failure made specific: the state that went non-finite (or whose rate
+/// is not finite, or else the fastest-changing one) at the last accepted state `y`, and the
+/// model's fastest time scale, the input most likely responsible.
+fn explain_non_finite(
+    dynamics: &Dynamics<'_>,
+    sys: &mut System<'_, '_>,
+    y: &[f64],
+    t: f64,
+) -> String {
+    let n = dynamics.layout.len;
+    let mut dy = vec![0.0; n];
+    sys.rhs(t, y, &mut dy);
+    let state = if let Some(i) = (0..n).find(|&i| !y[i].is_finite()) {
+        format!("{} = {}", state_name(dynamics, i), y[i])
+    } else if let Some(i) = (0..n).find(|&i| !dy[i].is_finite()) {
+        format!("the rate of {} is {}", state_name(dynamics, i), dy[i])
+    } else {
+        let i = (0..n)
+            .max_by(|&a, &b| (dy[a].abs() / sys.scale(a)).total_cmp(&(dy[b].abs() / sys.scale(b))))
+            .unwrap_or(0);
+        format!(
+            "the fastest-changing state is {} (rate {:.3e})",
+            state_name(dynamics, i),
+            dy[i]
+        )
+    };
+    let w = estimate_work(dynamics);
+    let solver = dynamics.model.run().solver();
+    let rate = w
+        .spectral_radius
+        .max(w.fastest.as_ref().map_or(0.0, |s| s.rate));
+    let unstable = if solver.method == Method::Rk4 && solver.step * rate > 2.8 {
+        format!(
+            "; rk4's fixed step solver.step = {:e} s times the fastest eigenvalue |lambda| = \
+             {rate:.3e} 1/s is {:.3}, beyond its stability limit 2.8: lower solver.step below \
+             {:.3e} s or use an adaptive method",
+            solver.step,
+            solver.step * rate,
+            2.8 / rate
+        )
+    } else {
+        String::new()
+    };
+    let culprit = time_scales(dynamics.model)
+        .into_iter()
+        .next()
+        .map(|s| {
+            format!(
+                "; most likely responsible: {} = {:.3e} 1/s, the model's fastest time scale",
+                s.what, s.rate
+            )
+        })
+        .unwrap_or_default();
+    format!("{state}{unstable}{culprit}")
 }

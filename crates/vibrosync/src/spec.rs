@@ -48,6 +48,29 @@ pub struct Spec {
     /// Steady-window analysis settings.
     #[serde(default)]
     pub analysis: Option<AnalysisSpec>,
+    /// The work budget of a run and the opt-ins for machines outside the usual range
+    /// (docs/limits.md).
+    #[serde(default)]
+    pub limits: Option<LimitsSpec>,
+}
+
+/// The `[limits]` table: the budget a run must fit before it starts, and opt-ins.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct LimitsSpec {
+    /// Run even when the estimated work exceeds the budget (as `--allow-long`); the step
+    /// budget `solver.max_steps` still applies.
+    #[serde(default)]
+    pub allow_long: Option<bool>,
+    /// Budget of the estimated computing time of one run, s (default 300).
+    #[serde(default)]
+    pub max_seconds: Option<f64>,
+    /// Budget of the estimated memory of one run's samples, MB (default 4096).
+    #[serde(default)]
+    pub max_memory_mb: Option<f64>,
+    /// Accept a gravity beyond 2 x 9.81 m/s^2 (another planet, a centrifuge test).
+    #[serde(default)]
+    pub any_gravity: Option<bool>,
 }
 
 /// Values per body degree of freedom (x, y, z: translations; psi, theta, rz: rotations about

@@ -83,6 +83,8 @@ pub struct AnalysisOptions {
 /// The validated run settings.
 #[derive(Debug, Clone, Serialize)]
 pub struct Run {
+    /// The work budget.
+    pub(super) limits: Limits,
     pub(super) duration: f64,
     pub(super) sample_interval: f64,
     pub(super) schedule: Vec<SwitchEvent>,
@@ -93,6 +95,10 @@ pub struct Run {
 }
 
 impl Run {
+    /// The work budget (`[limits]`).
+    pub fn limits(&self) -> &Limits {
+        &self.limits
+    }
     /// Simulated time, s.
     pub fn duration(&self) -> f64 {
         self.duration
@@ -138,4 +144,24 @@ impl Run {
         }
         on
     }
+}
+
+/// Default budget of a run's estimated computing time, s (docs/limits.md).
+pub const DEFAULT_MAX_SECONDS: f64 = 300.0;
+/// Default budget of a run's estimated sample memory, MB (docs/limits.md).
+pub const DEFAULT_MAX_MEMORY_MB: f64 = 4096.0;
+/// Largest gravity accepted without `limits.any_gravity`, m/s^2 (twice Earth's).
+pub const MAX_GRAVITY: f64 = 2.0 * 9.81;
+
+/// The work budget of a run (`[limits]`, docs/limits.md).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Limits {
+    /// Run even when the estimate exceeds the budget.
+    pub allow_long: bool,
+    /// Budget of the estimated computing time, s.
+    pub max_seconds: f64,
+    /// Budget of the estimated sample memory, MB.
+    pub max_memory_mb: f64,
+    /// Gravity beyond [`MAX_GRAVITY`] accepted.
+    pub any_gravity: bool,
 }

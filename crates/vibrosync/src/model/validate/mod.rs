@@ -50,12 +50,14 @@ impl Spec {
         let spec = self;
         let mut c = Checker::default();
         let sample_rate = run::duration_and_sampling(&mut c, spec);
-        let gravity = run::gravity(&mut c, spec);
+        let limits = run::limits(&mut c, spec);
+        let gravity = run::gravity(&mut c, spec, &limits);
         let mut body = body::body(&mut c, &spec.body, &spec.supports);
         let motors = motor::motors(&mut c, &spec.motors);
         run::sampling_resolves_motors(&mut c, sample_rate, &motors);
         let rotors = rotor::rotors(&mut c, spec, &body);
         rotor::body_with_rotors(&mut c, spec, &mut body, &rotors);
+        rotor::motors_start_rotors(&mut c, &rotors, &motors, gravity);
         let schedule = schedule::schedule(&mut c, spec, &rotors);
         let points = points::points(&mut c, spec);
         let solver = solver::solver(&mut c, spec);
@@ -75,6 +77,7 @@ impl Spec {
                 points,
             },
             run: Run {
+                limits,
                 duration: spec.duration,
                 sample_interval: 1.0 / sample_rate,
                 schedule,

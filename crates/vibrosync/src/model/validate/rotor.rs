@@ -1,8 +1,12 @@
 //! Validation of the `[[rotor]]` sections and of what the rotors imply for the body.
 
 use super::{src, Checker};
-use crate::model::{Body, Dof, Rotor, Source};
+use crate::model::{Body, Dof, Motor, Rotor, Source};
 use crate::spec::Spec;
+/// Largest eccentric radius, m.
+pub const MAX_RADIUS: f64 = 1.0;
+/// Largest free amplitude m_i r_i / M of the body that one rotor may impose, m.
+pub const MAX_FREE_AMPLITUDE: f64 = 0.1;
 /// The most rotors a machine may have.
 pub const MAX_ROTORS: usize = 64;
 
@@ -37,6 +41,34 @@ pub(super) fn rotors(c: &mut Checker, spec: &Spec, body: &Body) -> Vec<Rotor> {
         let p = |f: &str| format!("rotor[{i}].{f}");
         c.positive(&p("mass"), r.mass);
         c.positive(&p("radius"), r.radius);
+        // Proportion to the body: an eccentric radius is centimetres to decimetres, and the
+        // free amplitude m r / M of the body driven far above its modes (model-notes §2) must
+        // stay a small vibration, which the model (linear supports, small rotations) assumes.
+        if r.radius.is_finite() && r.radius > MAX_RADIUS {
+            c.err(
+                p("radius"),
+                r.radius,
+                format!("must be <= {MAX_RADIUS} m (an eccentric radius, not a body size)"),
+            );
+        } else if r.radius.is_finite()
+            && r.mass.is_finite()
+            && b.mass.is_finite()
+            && b.mass > 0.0
+            && r.mass * r.radius / b.mass > MAX_FREE_AMPLITUDE
+        {
+            c.err(
+                p("radius"),
+                r.radius,
+                format!(
+                    "makes the body's free amplitude m r / M = {:.3} m (mass {} kg, body.mass {} kg) \
+                     larger than {MAX_FREE_AMPLITUDE} m: out of proportion to the body, beyond \
+                     the small vibrations the model assumes",
+                    r.mass * r.radius / b.mass,
+                    r.mass,
+                    b.mass
+                ),
+            );
+        }
         c.positive(&p("inertia"), r.inertia);
         let shaft = r.shaft_damping.unwrap_or(0.0);
         c.non_negative(&p("shaft_damping"), shaft);
@@ -336,5 +368,49 @@ pub(super) fn body_exceeds_eccentric_share(c: &mut Checker, body: &Body, rotors:
                 );
             }
         }
+    }
+}
+
+/// Every motor can start its rotor: its locked-rotor torque (the steady torque at standstill
+/// with the rated supply: eq. (18) at slip 1 for an induction motor, k U / R for a DC motor)
+/// is not below the rotor's load at rest, its friction torque plus, with gravity, the largest
+/// torque of gravity on its eccentric mass, m g r (the shaft damping gives no torque at rest).
+/// A motor of 0 V (no torque, and no load) is left to the run, which reports "not running".
+pub(super) fn motors_start_rotors(c: &mut Checker, rotors: &[Rotor], motors: &[Motor], g: f64) {
+    for (i, r) in rotors.iter().enumerate() {
+        let Some(m) = motors.get(r.motor) else {
+            continue;
+        };
+        let own = format!("motor[{}].", r.motor);
+        if c.errors.iter().any(|e| e.path.starts_with(&own)) {
+            continue;
+        }
+        let locked = m.params.steady_torque(0.0).abs();
+        let gravity = r.mass * g * r.radius;
+        let load = r.friction_torque + gravity;
+        if locked.is_finite() && load.is_finite() && locked < load {
+            c.err(
+                format!("motor[{}]", r.motor),
+                format!("\"{}\"", m.name),
+                format!(
+                    "cannot start rotor[{i}]: its locked-rotor torque {} N m is below the \
+                     rotor's load at rest {} N m (friction_torque {} N m + m g r {} N m); raise \
+                     the motor's voltage or lower the load",
+                    num(locked),
+                    num(load),
+                    num(r.friction_torque),
+                    num(gravity)
+                ),
+            );
+        }
+    }
+}
+
+/// A torque for a message: 4 decimals in the usual range, else exponent form.
+fn num(x: f64) -> String {
+    if x == 0.0 || (1e-3..1e6).contains(&x.abs()) {
+        format!("{x:.4}")
+    } else {
+        format!("{x:.4e}")
     }
 }

@@ -1,7 +1,10 @@
 //! Validation of the run's duration and output sampling, and of gravity.
 
 use super::{src, Checker};
-use crate::model::{Motor, Source, DEFAULT_SAMPLE_RATE};
+use crate::model::{
+    Limits, Motor, Source, DEFAULT_MAX_MEMORY_MB, DEFAULT_MAX_SECONDS, DEFAULT_SAMPLE_RATE,
+    MAX_GRAVITY,
+};
 use crate::spec::Spec;
 /// `duration` and `sample_rate`; returns the sample rate (default applied).
 pub(super) fn duration_and_sampling(c: &mut Checker, spec: &Spec) -> f64 {
@@ -30,10 +33,51 @@ pub(super) fn duration_and_sampling(c: &mut Checker, spec: &Spec) -> f64 {
     sample_rate
 }
 
-/// `gravity` (along -y, 0 = off); returns it.
-pub(super) fn gravity(c: &mut Checker, spec: &Spec) -> f64 {
+/// The `[limits]` table (docs/limits.md).
+pub(super) fn limits(c: &mut Checker, spec: &Spec) -> Limits {
+    let l = spec.limits.clone().unwrap_or_default();
+    let max_seconds = l.max_seconds.unwrap_or(DEFAULT_MAX_SECONDS);
+    c.positive("limits.max_seconds", max_seconds);
+    c.note(
+        "limits.max_seconds",
+        max_seconds,
+        "s",
+        src(l.max_seconds.is_some()),
+        "budget of a run's estimated computing time",
+    );
+    let max_memory_mb = l.max_memory_mb.unwrap_or(DEFAULT_MAX_MEMORY_MB);
+    c.positive("limits.max_memory_mb", max_memory_mb);
+    c.note(
+        "limits.max_memory_mb",
+        max_memory_mb,
+        "MB",
+        src(l.max_memory_mb.is_some()),
+        "budget of a run's estimated sample memory",
+    );
+    Limits {
+        allow_long: l.allow_long.unwrap_or(false),
+        max_seconds,
+        max_memory_mb,
+        any_gravity: l.any_gravity.unwrap_or(false),
+    }
+}
+
+/// `gravity` (along -y, 0 = off); returns it. Beyond [`MAX_GRAVITY`] only with
+/// `limits.any_gravity = true`: the model is meant for machines on Earth, and a gravity of, say,
+/// 1e12 m/s^2 is a typo, not a machine.
+pub(super) fn gravity(c: &mut Checker, spec: &Spec, limits: &Limits) -> f64 {
     let gravity = spec.gravity.unwrap_or(0.0);
     c.non_negative("gravity", gravity);
+    if gravity.is_finite() && gravity > MAX_GRAVITY && !limits.any_gravity {
+        c.err(
+            "gravity",
+            gravity,
+            format!(
+                "must be <= {MAX_GRAVITY} m/s^2 (twice Earth's); set limits.any_gravity = true \
+                 for a machine under another gravity"
+            ),
+        );
+    }
     c.note(
         "gravity",
         gravity,
