@@ -85,6 +85,10 @@ enum Command {
         every: usize,
         #[command(flatten)]
         talk: Talk,
+        /// Run even when the run's estimated computing time or memory exceeds the budget
+        /// (docs/limits.md); the step budget solver.max_steps still applies.
+        #[arg(long)]
+        allow_long: bool,
     },
     /// Design check: will it synchronize, in which state, how robustly, what if a motor fails,
     /// what to change; terminal output and DIR/report.html.
@@ -106,6 +110,10 @@ enum Command {
         along: Vec<String>,
         #[command(flatten)]
         talk: Talk,
+        /// Run even when the run's estimated computing time or memory exceeds the budget
+        /// (docs/limits.md); the step budget solver.max_steps still applies.
+        #[arg(long)]
+        allow_long: bool,
     },
     /// Sweep a grid of machines (theory and/or simulation) in parallel; DIR/points.csv and maps.
     /// `vibrosync sweep merge DIR... --out DIR` joins the directories of shares (--shard) into
@@ -135,6 +143,10 @@ enum Command {
         /// Print nothing on success, no progress bar (errors still go to stderr).
         #[arg(long, short)]
         quiet: bool,
+        /// Run even when the run's estimated computing time or memory exceeds the budget
+        /// (docs/limits.md); the step budget solver.max_steps still applies.
+        #[arg(long)]
+        allow_long: bool,
     },
     /// Averaged theory (docs/theory.md): synchronization condition, stable phase, speed and
     /// stability for each motor configuration of the scenario's schedule.
@@ -161,6 +173,10 @@ enum Command {
         exact: bool,
         #[command(flatten)]
         quiet: Quiet,
+        /// Run even when the run's estimated computing time or memory exceeds the budget
+        /// (docs/limits.md); the step budget solver.max_steps still applies.
+        #[arg(long)]
+        allow_long: bool,
     },
     /// Exact stability of the synchronous motion (docs/stability.md): the periodic orbit of the
     /// full model by Newton shooting and its Floquet multipliers, for each motor configuration
@@ -188,6 +204,10 @@ enum Command {
         out: Option<PathBuf>,
         #[command(flatten)]
         quiet: Quiet,
+        /// Run even when the run's estimated computing time or memory exceeds the budget
+        /// (docs/limits.md); the step budget solver.max_steps still applies.
+        #[arg(long)]
+        allow_long: bool,
     },
     /// Data (CSV) and pictures (PNG, SVG) of the paper's Figs. 2-7 from the averaged theory;
     /// with SCENARIO --vs PATH, the same kind of curves for that machine against one parameter
@@ -284,6 +304,18 @@ enum Command {
 }
 
 impl Command {
+    /// Whether `--allow-long` was given (commands without the option: never).
+    fn allow_long(&self) -> bool {
+        match self {
+            Command::Simulate { allow_long, .. }
+            | Command::Check { allow_long, .. }
+            | Command::Sweep { allow_long, .. }
+            | Command::Analyze { allow_long, .. }
+            | Command::Stability { allow_long, .. } => *allow_long,
+            _ => false,
+        }
+    }
+
     /// Whether `--quiet` was given (commands without the option: never).
     fn quiet(&self) -> bool {
         match self {
@@ -355,6 +387,7 @@ fn main() {
 fn run() -> Result<i32> {
     let cli = Cli::parse();
     terminal::set_quiet(cli.command.quiet());
+    vibrosync::simulate::set_allow_long(cli.command.allow_long());
     let done: Result<()> = match cli.command {
         Command::Simulate {
             scenario,
@@ -365,6 +398,7 @@ fn run() -> Result<i32> {
             columns,
             every,
             talk,
+            ..
         } => {
             let columns = columns
                 .iter()
@@ -406,6 +440,7 @@ fn run() -> Result<i32> {
             compact,
             along,
             talk,
+            ..
         } => {
             return check_cmd::run(&check_cmd::CheckArgs {
                 scenario: &scenario,
@@ -424,6 +459,7 @@ fn run() -> Result<i32> {
             threads,
             no_plots,
             quiet: _,
+            ..
         } if sweep == "merge" => sweep_cmd::merge(&sweep_cmd::MergeArgs {
             dirs: &dirs,
             out: out.as_deref(),
@@ -439,6 +475,7 @@ fn run() -> Result<i32> {
             threads,
             no_plots,
             quiet: _,
+            ..
         } => {
             if let Some(d) = dirs.first() {
                 anyhow::bail!(
@@ -461,6 +498,7 @@ fn run() -> Result<i32> {
             steps,
             out,
             quiet: _,
+            ..
         } => match vary {
             None => stability_cmd::run(&scenario, json.as_deref()),
             Some(v) => stability_cmd::vary(&stability_cmd::VaryArgs {
@@ -480,6 +518,7 @@ fn run() -> Result<i32> {
             general,
             exact,
             quiet: _,
+            ..
         } => analyze_cmd::run(&analyze_cmd::AnalyzeArgs {
             scenario: &scenario,
             json: json.as_deref(),

@@ -252,6 +252,14 @@ bad_inputs! {
         "must differ from schedule[1].t, which switches motor \"motor2\" on at the same instant (the order would be ambiguous)",
     )]);
     negative_gravity: "negative-gravity" => Invalid(&[("gravity", "-9.81", "must be >= 0")]);
+    gravity_far_from_earths: "gravity-1e12" => Invalid(&[
+        ("gravity", "1000000000000", "must be <= 19.62 m/s^2 (twice Earth's); set limits.any_gravity = true for a machine under another gravity"),
+        ("motor[0]", "\"motor1\"", "cannot start rotor[0]: its locked-rotor torque 8.1447 N m is below the rotor's load at rest 3.1920e11 N m (friction_torque 0.0000 N m + m g r 3.1920e11 N m); raise the motor's voltage or lower the load"),
+        ("motor[1]", "\"motor2\"", "cannot start rotor[1]: its locked-rotor torque 8.1447 N m is below the rotor's load at rest 3.1920e11 N m (friction_torque 0.0000 N m + m g r 3.1920e11 N m); raise the motor's voltage or lower the load"),
+    ]);
+    rotor_resistance_of_a_gigaohm: "rr-1e9" => Invalid(&[("motor[0].rr", "1000000000", "must lie within [1e-4, 1e4] ohm, the range of any real motor")]);
+    eccentric_radius_of_a_megametre: "radius-1e6" => Invalid(&[("rotor[0].radius", "1000000", "must be <= 1 m (an eccentric radius, not a body size)")]);
+    motor_that_cannot_start_its_rotor: "locked-rotor" => Invalid(&[("motor[1]", "\"motor2\"", "cannot start rotor[1]: its locked-rotor torque 8.1447 N m is below the rotor's load at rest 12.0000 N m (friction_torque 12.0000 N m + m g r 0.0000 N m); raise the motor's voltage or lower the load")]);
     all_violations_of_a_multi_error_file_are_listed: "many-errors" => Invalid(&[
         ("sample_rate", "NaN", "must be a finite number"),
         ("motor[1].rr", "0", "must be > 0"),
@@ -333,11 +341,81 @@ fn rk4_step_beyond_the_step_budget_fails_at_once() {
         start.elapsed()
     );
     for piece in [
-        "integration failed at t = 0.000000 s",
-        "step budget solver.max_steps = 50000000 too small",
-        "rk4 with solver.step = 1e-12 s needs 200000000000 steps to reach t = 0.2 s",
-        "raise solver.step or solver.max_steps",
+        "run refused before it starts: estimated 4.000e13 steps over 40 s",
+        "set by rk4 with solver.step = 1e-12 s",
+        "more than the step budget solver.max_steps = 50000000",
+        "raise solver.max_step (adaptive methods) or solver.step (rk4)",
     ] {
         assert!(stderr.contains(piece), "{piece:?} missing from:\n{stderr}");
+    }
+}
+
+/// A scenario that is `good/small.toml` with `edit` applied to its text.
+fn small_with(tag: &str, edit: impl FnOnce(String) -> String) -> PathBuf {
+    let base = std::fs::read_to_string(data("good/small.toml")).expect("good/small.toml");
+    let dir = fresh_dir(&format!("{tag}-scenario"));
+    let scenario = dir.join(format!("{tag}.toml"));
+    std::fs::write(&scenario, edit(base)).expect("write the scenario");
+    scenario
+}
+
+#[test]
+fn extreme_shaft_damping_and_max_step_are_refused_before_the_run() {
+    // Before the work estimate both ran for minutes until the 5e7-step budget was spent. (The
+    // 0.5 s of the small machine at this damping fit the budget: 4.7e6 steps estimated, 4.46e6
+    // taken in 46 s; its 40 s need 3.7e8.)
+    let damped = small_with("shaft-damping-1e6", |t| {
+        t.replacen("shaft_damping = 0.003473", "shaft_damping = 1e6", 1)
+            .replacen("\nduration = 0.5\n", "\nduration = 40.0\n", 1)
+    });
+    let stderr = run_refused(&damped, "shaft-damping-1e6");
+    for piece in [
+        "run refused before it starts: estimated",
+        "set by the fastest eigenvalue",
+        "rotor[0].shaft_damping / J_0 (1e6 / 1.84064e-2)",
+        "estimated 3.7",
+        "steps over 40 s",
+        "more than the step budget solver.max_steps = 50000000",
+    ] {
+        assert!(stderr.contains(piece), "{piece:?} missing from:\n{stderr}");
+    }
+    let tiny = small_with("max-step-1e-300", |t| t + "\n[solver]\nmax_step = 1e-300\n");
+    let stderr = run_refused(&tiny, "max-step-1e-300");
+    assert!(
+        stderr.contains("steps over 0.5 s, set by solver.max_step = 1e-300 s"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn a_run_over_its_time_budget_is_refused_unless_allow_long() {
+    let long = small_with("time-budget", |t| t + "\n[limits]\nmax_seconds = 1e-6\n");
+    let stderr = run_refused(&long, "time-budget");
+    assert!(
+        stderr.contains("over the time budget limits.max_seconds = 0.000001 s")
+            && stderr.contains("--allow-long"),
+        "{stderr}"
+    );
+    let out = fresh_dir("time-budget-allowed").join("out");
+    let o = Command::new(env!("CARGO_BIN_EXE_vibrosync"))
+        .args(["simulate", "--allow-long", "--summary-only", "--quiet"])
+        .arg(&long)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("run the vibrosync binary");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.join("summary.json").exists());
+}
+
+#[test]
+fn allow_long_is_offered_by_every_command_that_simulates() {
+    for cmd in ["simulate", "check", "sweep", "analyze", "stability"] {
+        let o = Command::new(env!("CARGO_BIN_EXE_vibrosync"))
+            .args([cmd, "--help"])
+            .output()
+            .expect("run the vibrosync binary");
+        let help = String::from_utf8_lossy(&o.stdout);
+        assert!(help.contains("--allow-long"), "{cmd} --help:\n{help}");
     }
 }

@@ -94,28 +94,58 @@ fn wrapped_with_breaks(t: &[f64], diff: &[f64], wrap: Wrap) -> (Vec<f64>, Vec<f6
     (x, y)
 }
 
-/// Vertical markers at the switching times; labelled ("M2 on") when `labelled`.
+/// At most this many switching times are labelled in the pictures and listed in the title;
+/// beyond it the markers stay unlabelled and the title counts the events (a label per event
+/// of a schedule of thousands would only overprint, and stacking them cost events^2).
+pub const MAX_LABELLED_EVENTS: usize = 12;
+
+/// Vertical markers at the switching times; labelled ("M2 on") when `labelled` and the
+/// schedule has at most [`MAX_LABELLED_EVENTS`] distinct times. One pass over the sorted
+/// schedule.
 fn event_markers(model: &Model, labelled: bool) -> Vec<(f64, f64, String)> {
-    model
-        .run()
-        .event_times()
+    let times = model.run().event_times();
+    let labelled = labelled && times.len() <= MAX_LABELLED_EVENTS;
+    let schedule = model.run().schedule();
+    let mut next = 0usize;
+    times
         .into_iter()
         .map(|te| {
-            let label = if labelled {
-                model
-                    .run()
-                    .schedule()
-                    .iter()
-                    .filter(|e| e.t == te)
-                    .map(|e| switch_label(model, e))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            } else {
-                String::new()
-            };
-            (te, te, label)
+            while next < schedule.len() && schedule[next].t < te {
+                next += 1;
+            }
+            let mut labels = Vec::new();
+            while next < schedule.len() && schedule[next].t == te {
+                if labelled {
+                    labels.push(switch_label(model, &schedule[next]));
+                }
+                next += 1;
+            }
+            (te, te, labels.join(", "))
         })
         .collect()
+}
+
+/// The picture's title: the scenario and its schedule, the events listed when there are at
+/// most [`MAX_LABELLED_EVENTS`] of them, else counted.
+fn title_of(model: &Model) -> String {
+    let schedule = model.run().schedule();
+    if schedule.is_empty() {
+        format!("{}: simulated run", model.name())
+    } else if schedule.len() > MAX_LABELLED_EVENTS {
+        format!(
+            "{}: simulated run ({} switching events from {} s to {} s)",
+            model.name(),
+            schedule.len(),
+            schedule[0].t,
+            schedule[schedule.len() - 1].t
+        )
+    } else {
+        let list: Vec<String> = schedule
+            .iter()
+            .map(|e| format!("{} at {} s", switch_label(model, e), e.t))
+            .collect();
+        format!("{}: simulated run ({})", model.name(), list.join(", "))
+    }
 }
 
 fn panel_letter(i: usize) -> char {
@@ -275,17 +305,7 @@ pub fn simulation_panel(model: &Model, result: &SimulationResult, out: &Path) ->
     for (i, p) in panels.iter_mut().enumerate() {
         p.title = format!("({}) {}", panel_letter(i), p.title);
     }
-    let schedule: Vec<String> = model
-        .run()
-        .schedule()
-        .iter()
-        .map(|e| format!("{} at {} s", switch_label(model, e), e.t))
-        .collect();
-    let title = if schedule.is_empty() {
-        format!("{}: simulated run", model.name())
-    } else {
-        format!("{}: simulated run ({})", model.name(), schedule.join(", "))
-    };
+    let title = title_of(model);
     let fig = Figure {
         title,
         panels,
@@ -521,5 +541,40 @@ mod tests {
         if std::env::var_os("VIBROSYNC_KEEP_TEST_PLOTS").is_none() {
             let _ = std::fs::remove_dir_all(&dir);
         }
+    }
+
+    /// paper-fig9's rig with `events` switching events of its two motors over 1 s.
+    fn with_events(events: usize) -> Model {
+        let mut spec = vibrosync::scenarios::builtin("paper-fig9").expect("built-in");
+        spec.duration = 1.0;
+        spec.schedule = (0..events)
+            .map(|k| vibrosync::spec::SwitchSpec {
+                t: k as f64 / events as f64,
+                motor: if k % 2 == 0 { "motor1" } else { "motor2" }.into(),
+                action: if (k / 2) % 2 == 0 { "on" } else { "off" }.into(),
+            })
+            .collect();
+        spec.validate().expect("valid schedule")
+    }
+
+    #[test]
+    fn a_schedule_of_many_events_gets_unlabelled_markers_and_a_short_title() {
+        // Before: a label per event, stacked into one row per overlapping label, and every
+        // event in the wrapped title: 14 s of drawing for 1,000 events, 49 s for 2,000.
+        let few = with_events(4);
+        let marks = event_markers(&few, true);
+        assert_eq!(marks.len(), 3); // the events inside (0, duration)
+        assert_eq!(marks[0].2, "motor2 on");
+        assert!(title_of(&few).contains("motor1 on at 0 s, motor2 on at 0.25 s"));
+        let many = with_events(10_000);
+        let marks = event_markers(&many, true);
+        assert_eq!(marks.len(), 9_999);
+        assert!(marks.iter().all(|m| m.2.is_empty()));
+        let title = title_of(&many);
+        assert!(
+            title.contains("10000 switching events from 0 s to 0.9999 s"),
+            "{title}"
+        );
+        assert!(title.len() < 120, "{title}");
     }
 }
