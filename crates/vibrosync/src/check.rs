@@ -332,12 +332,12 @@ pub fn simulated_check(model: &Model) -> Result<(SimulatedCheck, CheckRuns)> {
 /// The check's own budget (docs/limits.md): its runs together, the scenario's, two start-ups
 /// of [`STARTUP_S`], one failure run of [`STARTUP_S`] + [`AFTER_FAILURE_S`] per motor and the
 /// run-down, estimated from the scenario's work per simulated second
-/// ([`crate::simulate::estimate_work`]), and the memory of the runs it keeps for its pictures
+/// ([`crate::simulate::estimate_model_work`]), and the memory of the runs it keeps for its pictures
 /// (all but the second start-up and the run-down). With N motors the check simulates about
 /// 40 N s, each step of cost ~N: its work grows as N^2, so that a large machine is refused
 /// here rather than running for many minutes. Lifted like a run's budget.
 pub fn check_budget(model: &Model) -> Result<()> {
-    let w = crate::simulate::estimate_work(&crate::dynamics::Dynamics::new(model));
+    let w = crate::simulate::estimate_model_work(model);
     let lim = model.run().limits();
     if lim.allow_long || crate::simulate::allow_long() {
         return Ok(());

@@ -6,7 +6,7 @@ use crate::error::Result;
 use crate::integrator::{
     Ark436, DenseStep, Dop853, Dp54, Integrator, OdeSystem, Rk4, SplitSystem, Stats,
 };
-use crate::model::{Method, Model, SolverOptions};
+use crate::model::{Method, Model, SolverOptions, TimeScale};
 
 /// Sampled time response of a run.
 #[derive(Debug, Clone, Default)]
@@ -483,17 +483,6 @@ pub const SECONDS_PER_STATE_EVALUATION: f64 = 1e-7;
 /// in 10.95 s: 1.67e-4 s per evaluation, 5.8e-5 s of it by the states' share), rounded up.
 pub const SECONDS_PER_ROTOR_PAIR_EVALUATION: f64 = 3e-8;
 
-/// One time scale of the model: a rate and the inputs that set it.
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct TimeScale {
-    /// Rate, 1/s (a natural angular frequency or an inverse time constant).
-    pub rate: f64,
-    /// The inputs, in words (`rotor[0].shaft_damping / J_0 (1e6 / 0.0184)`).
-    pub what: String,
-    /// Whether an implicit method (ark436) treats it implicitly (the motors' electrical states).
-    pub electrical: bool,
-}
-
 /// The work of a run estimated from the model before it starts.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct WorkEstimate {
@@ -520,105 +509,16 @@ pub struct WorkEstimate {
     pub step_limit: &'static str,
 }
 
-/// The named time scales of the model (the candidates for its fastest eigenvalue), fastest
-/// first: body modes sqrt(k / m) and damping rates f / m per DOF, the rotors' shaft damping
-/// f_i / J_0i, friction slope T_fi / (0.5 rad/s J_0i) and gravity sqrt(m_i g r_i / J_0i), and the
-/// motors' electrical rates: R_s / (sigma L_s), R_r / (sigma L_r) and omega_s of an induction
-/// motor (sigma = 1 - L_m^2 / (L_s L_r)), R / L of a DC motor.
+/// The named time scales of the model, fastest first ([`Machine::time_scales`]).
+///
+/// [`Machine::time_scales`]: crate::model::Machine::time_scales
 pub fn time_scales(model: &Model) -> Vec<TimeScale> {
-    use crate::motor::MotorParams;
-    let mut out = Vec::new();
-    let m = model.machine();
-    let b = m.body();
-    for &d in &b.dofs {
-        let (mass, k, c) = (
-            b.diagonal_inertia(d),
-            b.diagonal_stiffness(d),
-            b.diagonal_damping(d),
-        );
-        let n = d.name();
-        out.push(TimeScale {
-            rate: (k / mass).sqrt(),
-            what: format!("body.stiffness.{n} / inertia ({k:e} / {mass:e})"),
-            electrical: false,
-        });
-        out.push(TimeScale {
-            rate: c / mass,
-            what: format!("body.damping.{n} / inertia ({c:e} / {mass:e})"),
-            electrical: false,
-        });
-    }
-    for (i, r) in m.rotors().iter().enumerate() {
-        let j0 = r.total_inertia();
-        out.push(TimeScale {
-            rate: r.shaft_damping / j0,
-            what: format!(
-                "rotor[{i}].shaft_damping / J_0 ({:e} / {j0:e})",
-                r.shaft_damping
-            ),
-            electrical: false,
-        });
-        out.push(TimeScale {
-            rate: r.friction_torque / (crate::model::FRICTION_SPEED * j0),
-            what: format!(
-                "rotor[{i}].friction_torque / (0.5 rad/s J_0) ({:e} / {:e})",
-                r.friction_torque,
-                crate::model::FRICTION_SPEED * j0
-            ),
-            electrical: false,
-        });
-        let g = m.gravity();
-        out.push(TimeScale {
-            rate: (r.mass * g * r.radius / j0).sqrt(),
-            what: format!(
-                "gravity x rotor[{i}] m r / J_0 ({g:e} x {:e} x {:e} / {j0:e})",
-                r.mass, r.radius
-            ),
-            electrical: false,
-        });
-    }
-    for (k, mo) in m.motors().iter().enumerate() {
-        if mo.model == crate::motor::MotorModel::QuasiStatic {
-            continue;
-        }
-        match &mo.params {
-            MotorParams::Induction(p) => {
-                let sigma = 1.0 - p.lm * p.lm / (p.ls * p.lr);
-                out.push(TimeScale {
-                    rate: p.rs / (sigma * p.ls),
-                    what: format!(
-                        "motor[{k}].rs / (sigma ls) ({:e} / ({sigma:.3e} x {:e}))",
-                        p.rs, p.ls
-                    ),
-                    electrical: true,
-                });
-                out.push(TimeScale {
-                    rate: p.rr / (sigma * p.lr),
-                    what: format!(
-                        "motor[{k}].rr / (sigma lr) ({:e} / ({sigma:.3e} x {:e}))",
-                        p.rr, p.lr
-                    ),
-                    electrical: true,
-                });
-                out.push(TimeScale {
-                    rate: p.omega_s,
-                    what: format!("motor[{k}].frequency (omega_s = {:.4e} rad/s)", p.omega_s),
-                    electrical: true,
-                });
-            }
-            MotorParams::Dc(p) => out.push(TimeScale {
-                rate: p.armature_resistance / p.armature_inductance,
-                what: format!(
-                    "motor[{k}].armature_resistance / armature_inductance ({:e} / {:e})",
-                    p.armature_resistance, p.armature_inductance
-                ),
-                electrical: true,
-            }),
-        }
-    }
-    out.retain(|s| s.rate > 0.0 && !s.rate.is_nan());
-    out.sort_by(|a, b| b.rate.total_cmp(&a.rate));
-    out
+    model.machine().time_scales()
+}
+
+/// [`estimate_work`] of a model's own equations.
+pub fn estimate_model_work(model: &Model) -> WorkEstimate {
+    estimate_work(&Dynamics::new(model))
 }
 
 /// The spectral radius of the Jacobian of the right-hand side (its explicit part for an IMEX

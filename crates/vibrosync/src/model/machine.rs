@@ -393,6 +393,106 @@ impl Machine {
         self.body.active(m)
     }
 
+    /// The named time scales of the model (the candidates for its fastest eigenvalue), fastest
+    /// first: body modes sqrt(k / m) and damping rates f / m per DOF, the rotors' shaft damping
+    /// f_i / J_0i, friction slope T_fi / (0.5 rad/s J_0i) and gravity sqrt(m_i g r_i / J_0i), and the
+    /// motors' electrical rates: R_s / (sigma L_s), R_r / (sigma L_r) and omega_s of an induction
+    /// motor (sigma = 1 - L_m^2 / (L_s L_r)), R / L of a DC motor.
+    pub fn time_scales(&self) -> Vec<TimeScale> {
+        let mut out = Vec::new();
+        let m = self;
+        let b = m.body();
+        for &d in &b.dofs {
+            let (mass, k, c) = (
+                b.diagonal_inertia(d),
+                b.diagonal_stiffness(d),
+                b.diagonal_damping(d),
+            );
+            let n = d.name();
+            out.push(TimeScale {
+                rate: (k / mass).sqrt(),
+                what: format!("body.stiffness.{n} / inertia ({k:e} / {mass:e})"),
+                electrical: false,
+            });
+            out.push(TimeScale {
+                rate: c / mass,
+                what: format!("body.damping.{n} / inertia ({c:e} / {mass:e})"),
+                electrical: false,
+            });
+        }
+        for (i, r) in m.rotors().iter().enumerate() {
+            let j0 = r.total_inertia();
+            out.push(TimeScale {
+                rate: r.shaft_damping / j0,
+                what: format!(
+                    "rotor[{i}].shaft_damping / J_0 ({:e} / {j0:e})",
+                    r.shaft_damping
+                ),
+                electrical: false,
+            });
+            out.push(TimeScale {
+                rate: r.friction_torque / (FRICTION_SPEED * j0),
+                what: format!(
+                    "rotor[{i}].friction_torque / (0.5 rad/s J_0) ({:e} / {:e})",
+                    r.friction_torque,
+                    FRICTION_SPEED * j0
+                ),
+                electrical: false,
+            });
+            let g = m.gravity();
+            out.push(TimeScale {
+                rate: (r.mass * g * r.radius / j0).sqrt(),
+                what: format!(
+                    "gravity x rotor[{i}] m r / J_0 ({g:e} x {:e} x {:e} / {j0:e})",
+                    r.mass, r.radius
+                ),
+                electrical: false,
+            });
+        }
+        for (k, mo) in m.motors().iter().enumerate() {
+            if mo.model == MotorModel::QuasiStatic {
+                continue;
+            }
+            match &mo.params {
+                MotorParams::Induction(p) => {
+                    let sigma = 1.0 - p.lm * p.lm / (p.ls * p.lr);
+                    out.push(TimeScale {
+                        rate: p.rs / (sigma * p.ls),
+                        what: format!(
+                            "motor[{k}].rs / (sigma ls) ({:e} / ({sigma:.3e} x {:e}))",
+                            p.rs, p.ls
+                        ),
+                        electrical: true,
+                    });
+                    out.push(TimeScale {
+                        rate: p.rr / (sigma * p.lr),
+                        what: format!(
+                            "motor[{k}].rr / (sigma lr) ({:e} / ({sigma:.3e} x {:e}))",
+                            p.rr, p.lr
+                        ),
+                        electrical: true,
+                    });
+                    out.push(TimeScale {
+                        rate: p.omega_s,
+                        what: format!("motor[{k}].frequency (omega_s = {:.4e} rad/s)", p.omega_s),
+                        electrical: true,
+                    });
+                }
+                MotorParams::Dc(p) => out.push(TimeScale {
+                    rate: p.armature_resistance / p.armature_inductance,
+                    what: format!(
+                        "motor[{k}].armature_resistance / armature_inductance ({:e} / {:e})",
+                        p.armature_resistance, p.armature_inductance
+                    ),
+                    electrical: true,
+                }),
+            }
+        }
+        out.retain(|s| s.rate > 0.0 && !s.rate.is_nan());
+        out.sort_by(|a, b| b.rate.total_cmp(&a.rate));
+        out
+    }
+
     /// The undamped natural modes of the supported body on its active DOFs (K v = omega^2 M_b v,
     /// the rotors' masses at their centres included), by increasing frequency. A free
     /// direction (zero stiffness) is a mode at 0 Hz.
@@ -466,4 +566,15 @@ impl Mode {
             .collect();
         parts.join(", ")
     }
+}
+
+/// One time scale of the model: a rate and the inputs that set it.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct TimeScale {
+    /// Rate, 1/s (a natural angular frequency or an inverse time constant).
+    pub rate: f64,
+    /// The inputs, in words (`rotor[0].shaft_damping / J_0 (1e6 / 0.0184)`).
+    pub what: String,
+    /// Whether an implicit method (ark436) treats it implicitly (the motors' electrical states).
+    pub electrical: bool,
 }

@@ -18,8 +18,8 @@ mod validate;
 
 pub use crate::provenance::{Resolved, Source};
 pub use machine::{
-    point_map, Body, BodyPoint, Dof, Machine, Mat6, Mode, Motor, Rotor, Support, FRICTION_SPEED,
-    NDOF,
+    point_map, Body, BodyPoint, Dof, Machine, Mat6, Mode, Motor, Rotor, Support, TimeScale,
+    FRICTION_SPEED, NDOF,
 };
 pub use run::{
     AnalysisOptions, Limits, Method, Run, SolverOptions, SwitchEvent, DEFAULT_MAX_DRIFT_DEG,
