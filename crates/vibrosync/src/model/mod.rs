@@ -18,13 +18,14 @@ mod validate;
 
 pub use crate::provenance::{Resolved, Source};
 pub use machine::{
-    point_map, Body, BodyPoint, Dof, Machine, Mat6, Mode, Motor, Rotor, Support, FRICTION_SPEED,
-    NDOF,
+    point_map, Body, BodyPoint, Dof, Machine, Mat6, Mode, Motor, Rotor, Support, TimeScale,
+    FRICTION_SPEED, NDOF,
 };
 pub use run::{
-    AnalysisOptions, Method, Run, SolverOptions, SwitchEvent, DEFAULT_MAX_DRIFT_DEG,
-    DEFAULT_MAX_SPREAD_DEG, DEFAULT_MAX_STEP, DEFAULT_MAX_STEPS, DEFAULT_RK4_STEP,
-    DEFAULT_RTOL_ARK436, DEFAULT_RTOL_DOP853, DEFAULT_RTOL_DP54, DEFAULT_SAMPLE_RATE,
+    AnalysisOptions, Limits, Method, Run, SolverOptions, SwitchEvent, DEFAULT_MAX_DRIFT_DEG,
+    DEFAULT_MAX_MEMORY_MB, DEFAULT_MAX_SECONDS, DEFAULT_MAX_SPREAD_DEG, DEFAULT_MAX_STEP,
+    DEFAULT_MAX_STEPS, DEFAULT_RK4_STEP, DEFAULT_RTOL_ARK436, DEFAULT_RTOL_DOP853,
+    DEFAULT_RTOL_DP54, DEFAULT_SAMPLE_RATE, MAX_GRAVITY,
 };
 
 use crate::error::Result;
