@@ -119,6 +119,10 @@ pub const BUILTIN: &[(&str, &str)] = &[
         "paper-transmission",
         include_str!("../../../../sweeps/paper-transmission.toml"),
     ),
+    (
+        "exact-damping",
+        include_str!("../../../../sweeps/exact-damping.toml"),
+    ),
 ];
 
 /// Names of the built-in sweeps.
