@@ -473,7 +473,8 @@ pub struct Quantities {
     pub T_D: f64,
     /// T_L = m0 r^2 omega^2 [(1 + eta^2) W_s0 + 2 W_s cos 2alpha] / 2 (eq. 23, corrected), N m.
     pub T_L: f64,
-    /// zeta = |T_C / T_L| (eq. 23).
+    /// zeta = |T_C / T_L| (eq. 23); infinite where T_L = 0 (no support damping: nothing loads
+    /// the synchronization, and the JSON outputs write it as `null`).
     pub zeta: f64,
     /// rho_1 (eq. 20).
     pub rho1: f64,
