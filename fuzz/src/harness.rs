@@ -64,7 +64,10 @@ pub fn scenario(data: &[u8]) {
     match (&first, &second) {
         (Ok(a), Ok(b)) => {
             check_result(&short, a);
-            assert!(identical(a, b), "the same machine twice gave different results");
+            assert!(
+                identical(a, b),
+                "the same machine twice gave different results"
+            );
         }
         (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "different errors"),
         _ => panic!("the same machine ran once and failed once"),
@@ -116,7 +119,9 @@ pub fn sweep(data: &[u8]) {
 /// inside it, the step budget at most [`MAX_STEPS`] and rk4's fixed step no finer than the
 /// budget allows.
 pub fn bound(s: &mut Spec) {
-    let rate = s.sample_rate.unwrap_or(vibrosync::model::DEFAULT_SAMPLE_RATE);
+    let rate = s
+        .sample_rate
+        .unwrap_or(vibrosync::model::DEFAULT_SAMPLE_RATE);
     let cap = MAX_DURATION.min(MAX_SAMPLES / rate);
     if s.duration > cap {
         s.duration = cap;
@@ -149,7 +154,10 @@ pub fn check_theory(a: &theory::Analysis) {
         assert_finite(&format!("theory, configuration {k}"), &states);
         assert!(!c.verdict.is_empty(), "configuration {k} without a verdict");
         if !c.steady_states.is_empty() {
-            assert_finite(&format!("theory, configuration {k}, speed range"), &c.speed_range);
+            assert_finite(
+                &format!("theory, configuration {k}, speed range"),
+                &c.speed_range,
+            );
         }
         if let Some(i) = c.stable_index {
             assert!(i < c.steady_states.len(), "stable index {i} out of range");
@@ -167,19 +175,18 @@ pub fn check_result(model: &Model, r: &simulate::SimulationResult) {
     );
     let t = &r.trajectory;
     assert_eq!(t.len(), model.run().n_samples(), "sample count");
-    let all = t
-        .t
-        .iter()
-        .chain(t.q.iter().flatten())
-        .chain(&t.phi)
-        .chain(&t.omega)
-        .chain(&t.torque)
-        .chain(&t.current)
-        .chain(t.qd.iter().flatten())
-        .chain(t.qdd.iter().flatten())
-        .chain(&t.power_in)
-        .chain(&t.copper_loss)
-        .chain(&r.final_state);
+    let all =
+        t.t.iter()
+            .chain(t.q.iter().flatten())
+            .chain(&t.phi)
+            .chain(&t.omega)
+            .chain(&t.torque)
+            .chain(&t.current)
+            .chain(t.qd.iter().flatten())
+            .chain(t.qdd.iter().flatten())
+            .chain(&t.power_in)
+            .chain(&t.copper_loss)
+            .chain(&r.final_state);
     for v in all {
         assert!(v.is_finite(), "a non-finite sample {v} in a successful run");
     }
@@ -235,7 +242,11 @@ pub fn round_trip(spec: &Spec) {
     let printed = spec.to_toml();
     let back = Spec::from_toml(&printed)
         .unwrap_or_else(|e| panic!("the printed scenario does not parse: {e}\n{printed}"));
-    assert_eq!(back.to_toml(), printed, "the printed scenario changed on reading");
+    assert_eq!(
+        back.to_toml(),
+        printed,
+        "the printed scenario changed on reading"
+    );
 }
 
 fn refused_with_reason(e: &Error) {

@@ -129,11 +129,25 @@ fn machine(d: &Draw) -> Spec {
         scale(v, d.body_mass);
     }
     let k = &mut s.body.stiffness;
-    for v in [&mut k.x, &mut k.y, &mut k.z, &mut k.psi, &mut k.theta, &mut k.rz] {
+    for v in [
+        &mut k.x,
+        &mut k.y,
+        &mut k.z,
+        &mut k.psi,
+        &mut k.theta,
+        &mut k.rz,
+    ] {
         scale(v, d.stiffness);
     }
     if let Some(c) = &mut s.body.damping {
-        for v in [&mut c.x, &mut c.y, &mut c.z, &mut c.psi, &mut c.theta, &mut c.rz] {
+        for v in [
+            &mut c.x,
+            &mut c.y,
+            &mut c.z,
+            &mut c.psi,
+            &mut c.theta,
+            &mut c.rz,
+        ] {
             scale(v, d.damping);
         }
     }
