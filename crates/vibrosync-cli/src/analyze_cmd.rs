@@ -88,8 +88,8 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
     crate::terminal::print_text(&text);
     if let Some(path) = args.json {
         let mut value = match &paper {
-            Some(a) => serde_json::to_value(a)?,
-            None => serde_json::to_value(&general)?,
+            Some(a) => theory::json::analysis(a),
+            None => theory::json::general(&general),
         };
         if let (Some(x), Some(obj)) = (&exact, value.as_object_mut()) {
             obj.insert("exact_stability".into(), serde_json::to_value(x)?);

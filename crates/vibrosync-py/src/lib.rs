@@ -644,12 +644,12 @@ fn analyze(py: Python<'_>, scenario: &Scenario, general: bool) -> PyResult<PyObj
         }
     };
     match paper {
-        Some(a) => to_py(py, &a),
+        Some(a) => to_py(py, &theory::json::analysis(&a)),
         None => {
             let g = py
                 .allow_threads(|| gen::analyze_general(model, &gen::GeneralOptions::default()))
                 .map_err(|e| py_err(py, e))?;
-            to_py(py, &g)
+            to_py(py, &theory::json::general(&g))
         }
     }
 }

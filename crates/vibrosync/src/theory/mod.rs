@@ -12,6 +12,7 @@
 
 pub mod figures;
 pub mod general;
+pub mod json;
 pub mod poly;
 
 use crate::error::{Error, Result};
