@@ -76,7 +76,7 @@ enum Command {
         /// Do not draw pictures.
         #[arg(long)]
         no_plots: bool,
-        /// Extra trajectory.csv columns, comma-separated: velocity, acceleration, power
+        /// Extra trajectory.csv columns, comma-separated: velocity, acceleration, power, forces
         /// (docs/measured.md); the default table is unchanged without them.
         #[arg(long, value_delimiter = ',')]
         columns: Vec<String>,
@@ -371,7 +371,7 @@ fn run() -> Result<i32> {
                 .map(|c| {
                     vibrosync::trajectory_table::ExtraColumns::parse(c.trim()).ok_or_else(|| {
                         anyhow::anyhow!(
-                            "--columns: \"{c}\" is not a column group (velocity, acceleration, power)"
+                            "--columns: \"{c}\" is not a column group (velocity, acceleration, power, forces)"
                         )
                     })
                 })

@@ -149,6 +149,60 @@ pub struct MotorPower {
     pub against_rating: Option<AgainstRating>,
 }
 
+/// The fluctuating support forces at one instant (eqs. M6, M8): what the body exerts on its
+/// supports through their springs and dampers, k u + c u', at the body coordinates `q` and
+/// rates `qd` (measured from the static equilibrium: the static share of eq. M7 is not
+/// included).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SupportForces {
+    /// Per `[[support]]` element, in the model's order: its force along x, y, z, N.
+    pub elements: Vec<[f64; 3]>,
+    /// Per active body DOF with a per-DOF spring or damper: k q_j + c q_j', N (translation) or
+    /// N m (rotation).
+    pub dof_springs: Vec<(Dof, f64)>,
+    /// The sum over all supports, reduced to G: (K q + C q') of the translations, N.
+    pub total_force: [f64; 3],
+    /// Its moment about G: (K q + C q') of the rotations psi, theta, rz, N m.
+    pub total_moment: [f64; 3],
+}
+
+/// [`SupportForces`] at one sample.
+pub fn support_forces(model: &Model, q: &[f64; NDOF], qd: &[f64; NDOF]) -> SupportForces {
+    let body = model.machine().body();
+    let elements = body
+        .supports
+        .iter()
+        .map(|e| {
+            let t = point_map(&e.position);
+            let at = |q: &[f64; NDOF]| -> [f64; 3] {
+                [0, 1, 2].map(|r| (0..NDOF).map(|c| t[r][c] * q[c]).sum())
+            };
+            let (u, ud) = (at(q), at(qd));
+            [0, 1, 2].map(|c| e.stiffness[c] * u[c] + e.damping[c] * ud[c])
+        })
+        .collect();
+    let dof_springs = body
+        .dofs
+        .iter()
+        .filter(|d| body.stiffness[d.index()] != 0.0 || body.damping[d.index()] != 0.0)
+        .map(|d| {
+            let j = d.index();
+            (*d, body.stiffness[j] * q[j] + body.damping[j] * qd[j])
+        })
+        .collect();
+    let (kk, cc) = (body.stiffness_matrix(), body.damping_matrix());
+    let mut g = [0.0; NDOF];
+    for (r, gr) in g.iter_mut().enumerate() {
+        *gr = (0..NDOF).map(|c| kk[r][c] * q[c] + cc[r][c] * qd[c]).sum();
+    }
+    SupportForces {
+        elements,
+        dof_springs,
+        total_force: [g[0], g[1], g[2]],
+        total_moment: [g[3], g[4], g[5]],
+    }
+}
+
 /// Semi-major axis of the path of a vector signal (sqrt(2 lambda_max) of its covariance).
 fn semi_major(v: &[[f64; 3]]) -> f64 {
     motion::from_samples(v).semi_axes_m[0]

@@ -43,22 +43,30 @@ pub enum ExtraColumns {
     /// Per motor the electrical input, the mechanical output T_e omega and the copper losses:
     /// `power_in_<motor>_w`, `power_out_<motor>_w`, `copper_loss_<motor>_w`, W.
     Power,
+    /// The fluctuating support forces k u + c u' that the body exerts on its supports
+    /// ([`crate::measure::support_forces`], docs/measured.md eqs. M6, M8): per `[[support]]`
+    /// element `support_<name>_fx_n`, `_fy_n`, `_fz_n` (N); per per-DOF spring
+    /// `spring_<dof>_n` (N) or `spring_<dof>_nm` (N m, rotations); their total reduced to G,
+    /// `support_total_fx_n`, ... and `support_total_mx_nm`, ... (moments about G's x, y, z).
+    Forces,
 }
 
 impl ExtraColumns {
     /// Every group, in table order.
-    pub const ALL: [ExtraColumns; 3] = [
+    pub const ALL: [ExtraColumns; 4] = [
         ExtraColumns::Velocity,
         ExtraColumns::Acceleration,
         ExtraColumns::Power,
+        ExtraColumns::Forces,
     ];
 
-    /// The group of a name: `velocity`, `acceleration` or `power`.
+    /// The group of a name: `velocity`, `acceleration`, `power` or `forces`.
     pub fn parse(name: &str) -> Option<ExtraColumns> {
         match name {
             "velocity" => Some(ExtraColumns::Velocity),
             "acceleration" => Some(ExtraColumns::Acceleration),
             "power" => Some(ExtraColumns::Power),
+            "forces" => Some(ExtraColumns::Forces),
             _ => None,
         }
     }
@@ -219,6 +227,41 @@ impl TrajectoryTable {
                         t.columns
                             .push(col(format!("copper_loss_{}", m.name), "w", &|s| {
                                 tr.copper_loss[s * nm + k]
+                            }));
+                    }
+                }
+                ExtraColumns::Forces => {
+                    let f: Vec<crate::measure::SupportForces> = (0..n)
+                        .map(|s| crate::measure::support_forces(model, &tr.q[s], &tr.qd[s]))
+                        .collect();
+                    let xyz = ["x", "y", "z"];
+                    for (j, e) in model.machine().body().supports.iter().enumerate() {
+                        for (a, axis) in xyz.iter().enumerate() {
+                            t.columns
+                                .push(col(format!("support_{}_f{axis}", e.name), "n", &|s| {
+                                    f[s].elements[j][a]
+                                }));
+                        }
+                    }
+                    if let Some(first) = f.first() {
+                        for (j, (d, _)) in first.dof_springs.iter().enumerate() {
+                            let unit = if d.is_rotation() { "nm" } else { "n" };
+                            t.columns
+                                .push(col(format!("spring_{}", d.name()), unit, &|s| {
+                                    f[s].dof_springs[j].1
+                                }));
+                        }
+                    }
+                    for (a, axis) in xyz.iter().enumerate() {
+                        t.columns
+                            .push(col(format!("support_total_f{axis}"), "n", &|s| {
+                                f[s].total_force[a]
+                            }));
+                    }
+                    for (a, axis) in xyz.iter().enumerate() {
+                        t.columns
+                            .push(col(format!("support_total_m{axis}"), "nm", &|s| {
+                                f[s].total_moment[a]
                             }));
                     }
                 }
