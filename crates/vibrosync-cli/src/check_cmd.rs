@@ -430,11 +430,11 @@ fn pictures(
     }
     let d = scratch.join("resonance");
     std::fs::create_dir_all(&d)?;
-    crate::plot::simulation::resonance_figure(m0, r0, &d)?;
+    crate::plot::simulation::passages_figure(model.name(), &runs.passages, &d, "resonance")?;
     if d.join("resonance.png").exists() {
         figs.push_str(&img_tag(
             &d.join("resonance.png"),
-            "Start-up with all motors on: the amplitude of each point against the driving speed through the body's resonances (docs/measured.md)",
+            "Start-up with all motors on (left) and run-down with all motors off, coasting from the start-up's final speed (right): the amplitude of each point against the driving speed through the body's resonances (docs/measured.md)",
         )?);
     }
     motor_curves(

@@ -182,6 +182,9 @@ pub struct CheckRuns {
     pub startup: (Model, SimulationResult),
     /// One run per failing motor.
     pub failures: Vec<(Model, SimulationResult)>,
+    /// The curves of the start-up's and the run-down's passages through the resonances
+    /// ([`crate::resonance::start_stop`]), start-up first.
+    pub passages: Vec<(crate::resonance::Passage, crate::resonance::PassageCurves)>,
 }
 
 /// Runs the time-domain part of the design check.
@@ -305,7 +308,7 @@ pub fn simulated_check(model: &Model) -> Result<(SimulatedCheck, CheckRuns)> {
         motion: motion_of(&alt),
         result: alt,
     };
-    let (start_stop, _) = crate::resonance::start_stop(&m0, &r0)?;
+    let (start_stop, passages) = crate::resonance::start_stop(&m0, &r0)?;
     let check = SimulatedCheck {
         start_stop,
         scenario_windows,
@@ -324,6 +327,7 @@ pub fn simulated_check(model: &Model) -> Result<(SimulatedCheck, CheckRuns)> {
             own,
             startup: (m0, r0),
             failures,
+            passages,
         },
     ))
 }

@@ -416,6 +416,21 @@ fn switch_label(model: &Model, e: &vibrosync::model::SwitchEvent) -> String {
 /// band (±10 %) shaded. Nothing is written without a passage.
 pub fn resonance_figure(model: &Model, result: &SimulationResult, out: &Path) -> Result<()> {
     let found = vibrosync::resonance::passages(model, &result.trajectory);
+    passages_figure(model.name(), &found, out, "resonance")
+}
+
+/// One panel per passage through the body's resonances (amplitude envelope of each point
+/// against the driving speed, the modes' bands shaded), in `out/STEM.png`; nothing without a
+/// passage. The check's report draws its start-up and run-down this way.
+pub fn passages_figure(
+    name: &str,
+    found: &[(
+        vibrosync::resonance::Passage,
+        vibrosync::resonance::PassageCurves,
+    )],
+    out: &Path,
+    stem: &str,
+) -> Result<()> {
     if found.is_empty() {
         return Ok(());
     }
@@ -470,8 +485,7 @@ pub fn resonance_figure(model: &Model, result: &SimulationResult, out: &Path) ->
         .collect();
     let fig = Figure {
         title: format!(
-            "{}: passing the body's resonances (amplitude over the last period of the lowest mode)",
-            model.name()
+            "{name}: passing the body's resonances (amplitude over the last period of the lowest mode)"
         ),
         panels,
         columns: 2,
@@ -479,7 +493,7 @@ pub fn resonance_figure(model: &Model, result: &SimulationResult, out: &Path) ->
     };
     std::fs::create_dir_all(out)
         .with_context(|| format!("cannot create output directory {}", out.display()))?;
-    draw_figure(&fig, &out.join("resonance"))
+    draw_figure(&fig, &out.join(stem))
 }
 
 #[cfg(test)]
