@@ -177,10 +177,12 @@ pub struct ConfigurationStability {
     pub averaged_verdict: String,
     /// Whether the two verdicts agree, and if not, which mode is responsible.
     pub comparison: String,
-    /// The trivial multiplier's distance from 1.
+    /// The trivial multiplier's distance from 1 (absent from JSON when no orbit was found).
+    #[serde(skip_serializing_if = "crate::units::undefined")]
     pub trivial_error: f64,
     /// The angle between its eigenvector and f(x0) (both scaled), rad: 0 for the direction
-    /// along the orbit.
+    /// along the orbit (absent from JSON when no orbit was found).
+    #[serde(skip_serializing_if = "crate::units::undefined")]
     pub trivial_angle: f64,
 }
 

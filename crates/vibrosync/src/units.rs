@@ -66,6 +66,12 @@ pub fn serialize_extended<S: serde::Serializer>(v: &f64, s: S) -> Result<S::Ok, 
     }
 }
 
+/// Whether a number is undefined (NaN): for `#[serde(skip_serializing_if = "...")]`, so that an
+/// undefined number is left out of the JSON rather than written as `null`.
+pub fn undefined(v: &f64) -> bool {
+    v.is_nan()
+}
+
 /// [`serialize_extended`] for an optional number (`None` as `null`).
 pub fn serialize_extended_opt<S: serde::Serializer>(
     v: &Option<f64>,
