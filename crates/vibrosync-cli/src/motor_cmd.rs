@@ -11,16 +11,99 @@ use vibrosync::motor::supply::Start;
 use vibrosync::motor::MotorParams;
 use vibrosync::units::fmt_num;
 
-/// Runs the command: the report on stdout, the motors as JSON into `json` (the model's
-/// [`Motor`]s: name, model, params, nameplate report, supply).
+/// Runs the command: the report on stdout, the motors as JSON into `json` ([`motors_json`]).
 pub fn run(scenario: &str, json: Option<&Path>) -> Result<()> {
     let (_spec, model) = crate::scenario_arg::load(scenario)?;
     print!("{}", report(model.machine().motors()));
     if let Some(path) = json {
-        let v = serde_json::to_string_pretty(model.machine().motors())?;
+        let v = serde_json::to_string_pretty(&motors_json(model.machine().motors()))?;
         crate::output::write_atomic(path, v.as_bytes())?;
     }
     Ok(())
+}
+
+/// The motors as `motor --json` writes them (docs/outputs.md), in the text's units: per motor
+/// its name, model, circuit (`rs_ohm`, ..., `frequency_hz`), nameplate report (the given
+/// figures, the rating, the fit and each figure against the model; absent without a
+/// nameplate) and supply (start ramp, absent for a direct start; reversal). Speeds in r/min,
+/// a nameplate figure that was not given is absent.
+pub fn motors_json(motors: &[Motor]) -> serde_json::Value {
+    use serde_json::{json, Value};
+    /// Renames the keys of an object by (from, to, factor); drops `null`s (figures not given).
+    fn rename(v: Value, keys: &[(&str, &str, f64)]) -> Value {
+        let Value::Object(m) = v else { return v };
+        let mut out = serde_json::Map::new();
+        for (k, x) in m {
+            if x.is_null() {
+                continue;
+            }
+            match keys.iter().find(|(from, _, _)| *from == k) {
+                Some((_, to, f)) => {
+                    let x = match x.as_f64() {
+                        Some(n) if *f != 1.0 => json!(n * f),
+                        _ => x,
+                    };
+                    out.insert((*to).to_string(), x);
+                }
+                None => {
+                    out.insert(k, x);
+                }
+            }
+        }
+        Value::Object(out)
+    }
+    let rpm = 60.0 / (2.0 * std::f64::consts::PI);
+    motors
+        .iter()
+        .map(|m| {
+            let mut o = json!({
+                "name": m.name,
+                "model": m.model,
+                "circuit": vibrosync::theory::json::motor(&m.params),
+            });
+            if let Some(n) = &m.nameplate {
+                let mut v = serde_json::to_value(n).unwrap_or(Value::Null);
+                if let Some(g) = v.get_mut("nameplate") {
+                    *g = rename(
+                        g.take(),
+                        &[
+                            ("rated_power", "rated_power_w", 1.0),
+                            ("voltage", "voltage_line_v", 1.0),
+                            ("frequency", "frequency_hz", 1.0),
+                            ("rated_speed", "rated_speed_rpm", rpm),
+                            ("rated_current", "rated_current_a", 1.0),
+                        ],
+                    );
+                }
+                if let Some(r) = v.get_mut("rating") {
+                    *r = rename(
+                        r.take(),
+                        &[
+                            ("power", "power_w", 1.0),
+                            ("torque", "torque_nm", 1.0),
+                            ("current", "current_a", 1.0),
+                            ("speed", "speed_rpm", rpm),
+                            ("voltage", "voltage_line_v", 1.0),
+                            ("frequency", "frequency_hz", 1.0),
+                        ],
+                    );
+                }
+                if let Some(Value::Object(n)) = v.get_mut("nameplate") {
+                    n.retain(|_, x| !x.is_null());
+                }
+                o["nameplate"] = v;
+            }
+            let mut supply = json!({"reversed": m.supply.reversed});
+            if let Some(start) = &m.supply.start {
+                supply["start"] = rename(
+                    serde_json::to_value(start).unwrap_or(Value::Null),
+                    &[("duration", "duration_s", 1.0)],
+                );
+            }
+            o["supply"] = supply;
+            o
+        })
+        .collect()
 }
 
 /// The text report of all motors.

@@ -56,7 +56,11 @@ fn motor_shows_the_fitted_circuit_and_each_figure_against_the_model() {
     assert_eq!(m["name"], "motor1");
     assert_eq!(m["nameplate"]["fitted"], true);
     assert_eq!(m["supply"]["start"]["type"], "v/f");
-    assert_eq!(m["nameplate"]["rating"]["power"], 750.0);
+    assert_eq!(m["nameplate"]["rating"]["power_w"], 750.0);
+    assert!((m["nameplate"]["rating"]["speed_rpm"].as_f64().unwrap() - 1440.0).abs() < 1e-9);
+    assert_eq!(m["circuit"]["kind"], "induction");
+    assert!(m["circuit"]["rs_ohm"].as_f64().unwrap() > 0.0);
+    assert_eq!(m["supply"]["start"]["duration_s"], 4.0);
     let figs = m["nameplate"]["figures"].as_array().unwrap();
     for f in figs.iter().take(5) {
         let e = f["relative_error"].as_f64().unwrap();
