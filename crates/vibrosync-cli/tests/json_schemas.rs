@@ -96,12 +96,10 @@ fn validate_in(
             errs.push(format!("{path}: {v} is not of type {types:?}"));
             return;
         }
-        if v.is_null() {
-            if !desc.contains("null") {
-                errs.push(format!(
-                    "{path}: null allowed by the schema without a documented reason"
-                ));
-            }
+        if v.is_null() && !desc.contains("null") {
+            errs.push(format!(
+                "{path}: null allowed by the schema without a documented reason"
+            ));
         }
     }
     if let Some(e) = obj.get("enum").and_then(Value::as_array) {
