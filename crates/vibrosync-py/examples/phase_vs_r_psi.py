@@ -39,9 +39,12 @@ def main():
         s = base.with_params({"r_psi": float(r)})
         # The averaged theory: the configuration with both motors on, its stable state.
         a = vibrosync.analyze(s)
-        both = next(c for c in a["configurations"] if all(c["motors_on"]))
-        k = both["stable_index"]
-        theory.append(np.nan if k is None else both["steady_states"][k]["two_alpha_deg"])
+        both = next(
+            c for c in a["configurations"] if all(m["motor_on"] for m in c["motors_on"])
+        )
+        # `stable_state` (1-based) is absent when no state is stable (docs/outputs.md).
+        k = both.get("stable_state")
+        theory.append(np.nan if k is None else both["steady_states"][k - 1]["two_alpha_deg"])
         # The simulation: the window of the interval with both motors on.
         w = next(w for w in vibrosync.simulate(s).windows if len(w["motors_on"]) == 2)
         simulated.append(w["phase_deg"][0] if w["synchronized"] else np.nan)
