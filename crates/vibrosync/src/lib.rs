@@ -68,7 +68,7 @@
 //! | | [`measure`] (vibration as it is measured) | units, linalg, motion, model, motor, dynamics, simulate |
 //! | | [`resonance`] (start-up and run-down through the resonances) | units, error, model, dynamics, simulate |
 //! | | [`analysis`] | units, motion, model, dynamics, simulate, measure, resonance |
-//! | | [`trajectory_table`] | units, model, dynamics, simulate |
+//! | | [`trajectory_table`] | units, model, dynamics, simulate, measure |
 //! | applications | [`bench`](mod@bench) | units, error, model, integrator, dynamics, simulate, analysis |
 //! | | [`stability`] (Floquet multipliers of the full model) | units, error, linalg, model, integrator, dynamics, simulate, analysis, theory |
 //! | | [`check`] | units, error, spec, model, simulate, analysis, theory, resonance |

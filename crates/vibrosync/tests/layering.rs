@@ -81,10 +81,11 @@ const ALLOWED: &[(&str, &[&str])] = &[
             "resonance",
         ],
     ),
-    // The sampled run as a table of named columns with units (CSV).
+    // The sampled run as a table of named columns with units (CSV); its support-force
+    // columns are measure's.
     (
         "trajectory_table",
-        &["units", "model", "dynamics", "simulate"],
+        &["units", "model", "dynamics", "simulate", "measure"],
     ),
     // Applications on top.
     (

@@ -278,8 +278,9 @@ fn trajectory_columns_on_request() {
     );
     let all = ExtraColumns::ALL;
     let t = TrajectoryTable::with_extra(&model, &r.trajectory, &all, 10);
-    // G, p5, p6 x 3 axes x (velocity, acceleration) + 2 motors x 3 powers.
-    assert_eq!(t.columns.len(), plain.columns.len() + 18 + 6);
+    // G, p5, p6 x 3 axes x (velocity, acceleration) + 2 motors x 3 powers + forces: the
+    // per-DOF springs of x, y, psi, theta and the total's 3 force and 3 moment components.
+    assert_eq!(t.columns.len(), plain.columns.len() + 18 + 6 + 4 + 6);
     assert_eq!(t.len(), 201);
     assert_eq!(t.column("t_s").unwrap().values[1], 0.01);
     // The velocity column is the rate of the displacement column, the acceleration that of
