@@ -182,10 +182,11 @@ fn check_file(schema_name: &str, file: &Path) {
 
 fn run(args: &[&str]) {
     let out = vibrosync().args(args).arg("--quiet").output().unwrap();
-    // `check` exits 1-3 for its verdicts (docs/check.md); anything else is an error.
+    // `check` exits 3 (warnings) or 4 (a failure) for its verdicts (docs/check.md); anything
+    // else but 0 is an error.
     let code = out.status.code().unwrap_or(-1);
     assert!(
-        (0..=3).contains(&code),
+        [0, 3, 4].contains(&code),
         "vibrosync {args:?}: {code}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
@@ -467,4 +468,108 @@ fn docs_list_exactly_the_fields_the_tool_writes() {
     docs_match("### `check.json`", &c, &c);
     let st = schema("stability");
     docs_match("### `stability --json`", &st, &st);
+    let sw = schema("sweep");
+    docs_match("#### `sweep.json`", &sw, &sw);
+    docs_match(
+        "#### `points.jsonl` (each line)",
+        &sw,
+        &sw["$defs"]["journal_line"],
+    );
+}
+
+/// A small sweep, whole and as a share, writes a header and a journal that match
+/// sweep.schema.json (the share's header has `shard` and `axis_values`).
+#[test]
+fn sweep_headers_and_journal_lines_match_their_schema() {
+    let d = fresh_dir("json_schemas", "sweep");
+    let desc = d.join("small.toml");
+    std::fs::write(
+        &desc,
+        r#"
+name = "small"
+base = "paper-fig9"
+compute = "both"
+overrides = { duration = 4.0, schedule = [{ t = 0.0, motor = "motor1", action = "on" }, { t = 0.0, motor = "motor2", action = "on" }] }
+
+[[axis]]
+path = "r_psi"
+values = [0.6, 1.1]
+"#,
+    )
+    .unwrap();
+    let s = schema("sweep");
+    let line = &s["$defs"]["journal_line"];
+    for (tag, shard) in [("whole", None), ("share", Some("1/2"))] {
+        let out = d.join(tag);
+        let mut args = vec![
+            "sweep",
+            desc.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        if let Some(k) = shard {
+            args.extend(["--shard", k]);
+        }
+        run(&args);
+        check_file("sweep", &out.join("sweep.json"));
+        let header: Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("sweep.json")).unwrap())
+                .unwrap();
+        assert_eq!(header.get("shard").is_some(), shard.is_some(), "{header}");
+        let journal = std::fs::read_to_string(out.join("points.jsonl")).unwrap();
+        let lines: Vec<&str> = journal.lines().collect();
+        assert_eq!(lines.len(), if shard.is_some() { 1 } else { 2 });
+        for (i, l) in lines.iter().enumerate() {
+            let v: Value = serde_json::from_str(l).unwrap();
+            let mut errs = Vec::new();
+            validate(&s, line, &v, &format!("points.jsonl:{}", i + 1), &mut errs);
+            assert!(errs.is_empty(), "{errs:?}");
+        }
+    }
+}
+
+/// The fuzzer's seeds and findings (fuzz/seeds/scenario, fuzz/regressions/scenario;
+/// docs/fuzzing.md): every one that is a valid scenario gets every JSON output checked against
+/// its schema, so a NaN written as `null` or an infinity the schema does not allow fails here
+/// (the findings hold the undamped body whose zeta is infinite and a machine without a steady
+/// state).
+#[test]
+fn the_fuzzers_valid_seeds_and_findings_outputs_match_their_schemas() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let mut files: Vec<std::path::PathBuf> = ["fuzz/seeds/scenario", "fuzz/regressions/scenario"]
+        .iter()
+        .flat_map(|d| std::fs::read_dir(root.join(d)).unwrap())
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    let mut valid = 0;
+    for f in &files {
+        let probe = fresh_dir("json_schemas", "seed-probe");
+        let out = vibrosync()
+            .args([
+                "simulate",
+                f.to_str().unwrap(),
+                "--summary-only",
+                "--quiet",
+                "--out",
+            ])
+            .arg(probe.join("sim"))
+            .output()
+            .unwrap();
+        match out.status.code() {
+            // Refused as a scenario (a fragment of the docs, an invalid seed): nothing written.
+            Some(2) => continue,
+            Some(0) => {}
+            c => panic!("{}: simulate exited {c:?}", f.display()),
+        }
+        valid += 1;
+        let tag = format!("seed-{}", f.file_stem().unwrap().to_string_lossy());
+        all_outputs(f.to_str().unwrap(), &tag);
+    }
+    assert!(
+        valid >= 3,
+        "only {valid} of {} seeds are valid scenarios",
+        files.len()
+    );
 }

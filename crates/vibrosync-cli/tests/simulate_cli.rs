@@ -64,8 +64,8 @@ fn simulate_writes_trajectory_summary_and_pictures() {
     }
     let w = &s["windows"][1];
     for key in [
-        "interval",
-        "window",
+        "interval_s",
+        "window_s",
         "motors_on",
         "speed_rpm",
         "phase_deg",
@@ -76,6 +76,31 @@ fn simulate_writes_trajectory_summary_and_pictures() {
         "current_rms_a",
     ] {
         assert!(w.get(key).is_some(), "window lacks {key}");
+    }
+    // The per-rotor, per-motor and per-pair arrays are labelled, in their order.
+    assert_eq!(w["rotors"], serde_json::json!(["rotor[0]", "rotor[1]"]));
+    assert_eq!(w["motors"], serde_json::json!(["motor1", "motor2"]));
+    assert_eq!(w["pairs"], serde_json::json!(["1-2"]));
+    for (labels, arrays) in [
+        ("rotors", &["speed_rpm", "running", "driven"][..]),
+        ("motors", &["torque_nm", "current_rms_a"][..]),
+        (
+            "pairs",
+            &[
+                "phase_deg",
+                "phase_deg_pm180",
+                "phase_drift_deg",
+                "phase_spread_deg",
+            ][..],
+        ),
+    ] {
+        for a in arrays {
+            assert_eq!(
+                w[labels].as_array().unwrap().len(),
+                w[*a].as_array().unwrap().len(),
+                "{a} against its labels {labels}"
+            );
+        }
     }
     assert!(s["solver"]["rhs_evaluations"].as_u64().unwrap() > 1000);
     // Defaults are marked as such.

@@ -34,6 +34,36 @@ fn stability_reports_both_configurations_and_writes_json() {
         .iter()
         .all(|c| c["verdict"]["class"] == "stable"
             && c["orbit"]["residual"].as_f64().unwrap() < 1e-9));
+    // Labelled and with units: the orbit's state by name, mu as {re, im} with |mu| its modulus,
+    // rate_per_s = ln|mu| / period_s.
+    for c in c {
+        let orbit = &c["orbit"];
+        let names = orbit["state_names"].as_array().unwrap();
+        assert_eq!(names.len(), orbit["state"].as_array().unwrap().len());
+        assert_eq!(names[0], "x_m");
+        assert!(names.iter().any(|n| n == "omega_2_rad_per_s"), "{names:?}");
+        assert_eq!(c["motors"], serde_json::json!(["motor1", "motor2"]));
+        let t = orbit["period_s"].as_f64().unwrap();
+        assert!(
+            (orbit["omega_rad_per_s"].as_f64().unwrap() * t - std::f64::consts::TAU).abs() < 1e-9
+        );
+        for m in c["multipliers"].as_array().unwrap() {
+            let (re, im) = (
+                m["mu"]["re"].as_f64().unwrap(),
+                m["mu"]["im"].as_f64().unwrap(),
+            );
+            let modulus = m["modulus"].as_f64().unwrap();
+            assert!(
+                (re.hypot(im) - modulus).abs() < 1e-12 * modulus.max(1.0),
+                "{m}"
+            );
+            let rate = m["rate_per_s"].as_f64().unwrap();
+            assert!(
+                (rate - modulus.ln() / t).abs() < 1e-9 * rate.abs().max(1.0),
+                "{m}"
+            );
+        }
+    }
     let bad = common::vibrosync()
         .args(["stability", "no-such-scenario"])
         .output()

@@ -15,11 +15,21 @@ use std::collections::BTreeMap;
 #[derive(Debug, Clone, Serialize)]
 pub struct WindowSummary {
     /// The schedule interval [t0, t1], s.
+    #[serde(rename = "interval_s")]
     pub interval: [f64; 2],
     /// The steady window [a, b] at its end, s.
+    #[serde(rename = "window_s")]
     pub window: [f64; 2],
     /// Names of the motors that are on during the interval.
     pub motors_on: Vec<String>,
+    /// The labels of the per-rotor arrays (`speed_rpm`, `running`, `driven`): `rotor[i]`, as
+    /// the scenario's parameter paths ([`rotor_labels`]).
+    pub rotors: Vec<String>,
+    /// The labels of the per-motor arrays (`torque_nm`, `current_rms_a`): the motors' names.
+    pub motors: Vec<String>,
+    /// The labels of the per-pair arrays (`phase_deg`, `phase_deg_pm180`, `phase_drift_deg`,
+    /// `phase_spread_deg`): `1-k` for phi_1 - phi_k, k = 2..N ([`pair_labels`]).
+    pub pairs: Vec<String>,
     /// Mean speed of each rotor over the window, r/min.
     pub speed_rpm: Vec<f64>,
     /// Whether each rotor runs in the window: |mean speed| >= [`running_threshold_rpm`]. A
@@ -75,6 +85,7 @@ pub struct SolverSummary {
     /// Relative tolerance.
     pub rtol: f64,
     /// Largest step, s.
+    #[serde(rename = "max_step_s")]
     pub max_step: f64,
     /// Accepted steps.
     pub steps: u64,
@@ -311,6 +322,18 @@ pub fn running_threshold_rpm(model: &Model) -> f64 {
     (RUNNING_SHARE * fastest).max(RUNNING_MIN_RPM)
 }
 
+/// The labels of per-rotor arrays in the JSON outputs: `rotor[0]`, `rotor[1]`, ... (the
+/// scenario's parameter paths, 0-based).
+pub fn rotor_labels(n: usize) -> Vec<String> {
+    (0..n).map(|i| format!("rotor[{i}]")).collect()
+}
+
+/// The labels of per-pair arrays in the JSON outputs: `1-2`, `1-3`, ... for phi_1 - phi_k,
+/// k = 2..N (1-based, as trajectory.csv's `phase_1_<k>` and analyze's `phases[].pair`).
+pub fn pair_labels(n: usize) -> Vec<String> {
+    (2..=n).map(|k| format!("1-{k}")).collect()
+}
+
 /// Analyses one window [a, b] of interval [t0, t1].
 pub fn analyze_window(
     model: &Model,
@@ -339,10 +362,19 @@ pub fn analyze_window(
         .iter()
         .map(|r| on.get(r.motor).copied().unwrap_or(false))
         .collect();
+    let nrot = model.machine().rotors().len();
     let mut w = WindowSummary {
         interval,
         window,
         motors_on,
+        rotors: rotor_labels(nrot),
+        motors: model
+            .machine()
+            .motors()
+            .iter()
+            .map(|m| m.name.clone())
+            .collect(),
+        pairs: pair_labels(nrot),
         speed_rpm: vec![],
         running: vec![],
         driven,

@@ -62,8 +62,10 @@ impl Default for BenchSettings {
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct BenchWindow {
     /// Schedule interval, s.
+    #[serde(rename = "interval_s")]
     pub interval: [f64; 2],
     /// Steady window, s.
+    #[serde(rename = "window_s")]
     pub window: [f64; 2],
     /// Mean speed per rotor, r/min.
     pub speed_rpm: Vec<f64>,
@@ -101,6 +103,7 @@ pub struct BenchReport {
     /// Relative tolerance.
     pub rtol: f64,
     /// Largest step, s.
+    #[serde(rename = "max_step_s")]
     pub max_step: f64,
     /// Repetitions.
     pub repeat: usize,

@@ -20,6 +20,7 @@ pub struct Experiment {
     /// The schedule used.
     pub schedule: Vec<SwitchEvent>,
     /// Duration, s.
+    #[serde(rename = "duration_s")]
     pub duration: f64,
     /// The steady window of the interval that matters (the last one).
     pub result: WindowSummary,
@@ -68,7 +69,9 @@ pub struct ModeNote {
     pub damping_ratio: f64,
     /// Natural frequency over the rotation frequency at the steady speed.
     pub frequency_ratio: f64,
-    /// Decay time 1 / (xi omega_n) of its free vibration, s.
+    /// Decay time 1 / (xi omega_n) of its free vibration, s (infinite for an undamped mode,
+    /// written `"inf"`).
+    #[serde(serialize_with = "crate::units::serialize_extended")]
     pub decay_time_s: f64,
 }
 

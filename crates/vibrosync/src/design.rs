@@ -29,10 +29,13 @@ pub struct Boundary {
 pub struct StateBrief {
     /// Speed, r/min.
     pub speed_rpm: f64,
-    /// 2alpha = phi_1 - phi_2 in [0, 360), deg (NaN for one rotor).
+    /// 2alpha = phi_1 - phi_2 in [0, 360), deg (NaN for one rotor: absent from JSON).
+    #[serde(skip_serializing_if = "crate::units::undefined")]
     pub two_alpha_deg: f64,
     /// Every phase difference phi_1 - phi_k, k = 2..N, in [0, 360), deg.
     pub phases_deg: Vec<f64>,
+    /// The labels of `phases_deg`: `1-k` ([`crate::analysis::pair_labels`]).
+    pub pairs: Vec<String>,
     /// The paper's motion type (its geometry only).
     pub motion: Option<Motion>,
     /// The body's motion from the computed response ([`crate::motion`]; general theory).
@@ -45,6 +48,7 @@ impl StateBrief {
             speed_rpm: s.quantities.speed_rpm,
             two_alpha_deg: s.quantities.two_alpha_deg,
             phases_deg: vec![s.quantities.two_alpha_deg],
+            pairs: crate::analysis::pair_labels(2),
             motion: Some(s.motion),
             body_motion: None,
         }
@@ -55,6 +59,7 @@ impl StateBrief {
             speed_rpm: s.speed_rpm,
             two_alpha_deg: s.phases_deg.first().copied().unwrap_or(f64::NAN),
             phases_deg: s.phases_deg.clone(),
+            pairs: crate::analysis::pair_labels(s.phases_deg.len() + 1),
             motion: None,
             body_motion: Some(s.body.describe()),
         }
@@ -87,9 +92,11 @@ pub struct TheoryFindings {
     /// in JSON: [`crate::units::serialize_extended`]).
     #[serde(serialize_with = "crate::units::serialize_extended_opt")]
     pub margin: Option<f64>,
-    /// zeta (eq. 23) of that state.
+    /// zeta (eq. 23) of that state (infinite for an undamped body, written `"inf"`).
+    #[serde(serialize_with = "crate::units::serialize_extended_opt")]
     pub zeta: Option<f64>,
-    /// Eigenvalues of C (eq. 25) of that state, [re, im] in 1/s.
+    /// Eigenvalues of C (eq. 25) of that state, in 1/s (JSON: `{re_per_s, im_per_s}`).
+    #[serde(serialize_with = "crate::units::serialize_rates")]
     pub eigenvalues: Vec<[f64; 2]>,
     /// Routh–Hurwitz terms (c1, c2, c3, c1 c2 - c3) of (26)/(29).
     pub routh_hurwitz: Vec<(String, f64)>,
@@ -129,6 +136,8 @@ pub struct ExactAnswer {
     pub question: String,
     /// Motor switches of the configuration.
     pub motors_on: Vec<bool>,
+    /// The labels of `motors_on`: every motor's name, in the scenario's order.
+    pub motors: Vec<String>,
     /// "stable", "unstable", "marginal" or "no orbit".
     pub class: String,
     /// The verdict in words (or why there is no orbit).
@@ -203,6 +212,7 @@ fn exact_answer(question: String, model: &Model, run_s: f64) -> crate::error::Re
     Ok(ExactAnswer {
         question,
         motors_on: c.motors_on,
+        motors: c.motors,
         class,
         text,
         comparison: c.comparison,

@@ -70,9 +70,9 @@
 //! | | [`analysis`] | units, motion, model, dynamics, simulate, measure, resonance |
 //! | | [`trajectory_table`] | units, model, dynamics, simulate, measure |
 //! | applications | [`bench`](mod@bench) | units, error, model, integrator, dynamics, simulate, analysis |
-//! | | [`stability`] (Floquet multipliers of the full model) | units, error, linalg, model, integrator, dynamics, simulate, analysis, theory |
+//! | | [`stability`] (Floquet multipliers of the full model) | units, error, linalg, spec, model, integrator, dynamics, simulate, analysis, theory |
 //! | | [`check`] | units, error, spec, model, simulate, analysis, theory, resonance |
-//! | | [`sweep`] | units, error, spec, model, scenarios, dynamics, simulate, measure, analysis, theory |
+//! | | [`sweep`] (its exact columns: stability) | units, error, spec, model, scenarios, dynamics, simulate, measure, analysis, theory, stability |
 //! | | [`design`] (with its pass / warn / fail verdicts) | units, error, model, analysis, resonance, theory, stability, check, sweep |
 //!
 //! (Unit tests inside a module may use any module.)

@@ -41,6 +41,7 @@ pub struct PointVibration {
     /// `G` or the point's name.
     pub name: String,
     /// Position in the body frame, m.
+    #[serde(rename = "position_m")]
     pub position: [f64; 3],
     /// Displacement amplitude: the semi-major axis of the path (eq. M1), m.
     pub displacement_m: f64,

@@ -87,6 +87,7 @@ pub struct Passage {
     /// Start-up or run-down.
     pub kind: PassageKind,
     /// The schedule interval, s.
+    #[serde(rename = "interval_s")]
     pub interval: [f64; 2],
     /// The rotors (1-based) whose mean |speed| is the driving speed.
     pub driving_rotors: Vec<usize>,

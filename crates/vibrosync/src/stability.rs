@@ -60,6 +60,7 @@ pub struct StabilityOptions {
     /// Settling time before the orbit search when a configuration's interval in the schedule
     /// is shorter, s (the start is the end of a simulation that holds the configuration this
     /// long).
+    #[serde(rename = "settle_s")]
     pub settle: f64,
 }
 
@@ -93,23 +94,29 @@ pub enum ModeKind {
 /// One Floquet multiplier.
 #[derive(Debug, Clone, Serialize)]
 pub struct Multiplier {
-    /// mu = (re, im).
+    /// mu = (re, im) (JSON: `{re, im}`).
+    #[serde(serialize_with = "crate::units::serialize_complex")]
     pub mu: [f64; 2],
     /// |mu|.
     pub modulus: f64,
     /// Real part of log(mu) / T: growth (> 0) or decay (< 0) rate, 1/s.
+    #[serde(rename = "rate_per_s")]
     pub rate: f64,
     /// Imaginary part of log(mu) / T, rad/s, in (-omega / 2, omega / 2] (defined modulo the
     /// rotation frequency).
+    #[serde(rename = "frequency_rad_per_s")]
     pub frequency: f64,
     /// The mode it belongs to.
     pub kind: ModeKind,
     /// The mode in words: which rotor, DOFs or motor carry it.
     pub mode: String,
-    /// Share of the eigenvector's scaled weight in the body, rotors and motors.
+    /// Share of the eigenvector's scaled weight in the body, rotors and motors (JSON:
+    /// `{body, rotors, motors}`).
+    #[serde(serialize_with = "serialize_weights")]
     pub weights: [f64; 3],
     /// For a rotor mode: the averaged theory's eigenvalue (re, im) it corresponds to (the
-    /// nearest one, each used once), 1/s.
+    /// nearest one, each used once), 1/s (JSON: `{re_per_s, im_per_s}`).
+    #[serde(serialize_with = "crate::units::serialize_rate_opt")]
     pub averaged: Option<[f64; 2]>,
 }
 
@@ -117,15 +124,21 @@ pub struct Multiplier {
 #[derive(Debug, Clone, Serialize)]
 pub struct Orbit {
     /// Period, s.
+    #[serde(rename = "period_s")]
     pub period: f64,
     /// Mean speed 2 pi / T, rad/s.
+    #[serde(rename = "omega_rad_per_s")]
     pub omega: f64,
     /// The same, r/min.
     pub speed_rpm: f64,
     /// phi_1 - phi_k (k = 2..N) on the section, deg in [0, 360).
     pub phases_deg: Vec<f64>,
+    /// The labels of `phases_deg`: `1-k` ([`crate::analysis::pair_labels`]).
+    pub pairs: Vec<String>,
     /// The start x0 on the section (physical states, no energy accumulators).
     pub state: Vec<f64>,
+    /// The labels of `state`, each with its unit ([`state_names`]).
+    pub state_names: Vec<String>,
     /// Scaled residual of the converged orbit.
     pub residual: f64,
     /// Newton iterations taken.
@@ -144,10 +157,16 @@ pub struct Verdict {
     /// The largest modulus other than the trivial multiplier.
     pub dominant_modulus: f64,
     /// Its growth rate, 1/s.
+    #[serde(rename = "dominant_rate_per_s")]
     pub dominant_rate: f64,
     /// Its mode.
     pub dominant_mode: String,
-    /// Time to double (unstable) or to halve (stable) at the dominant rate, s.
+    /// Time to double (unstable) or to halve (stable) at the dominant rate, s (infinite for a
+    /// rate of 0, written `"inf"`).
+    #[serde(
+        rename = "doubling_or_halving_time_s",
+        serialize_with = "crate::units::serialize_extended"
+    )]
     pub doubling_or_halving_time: f64,
     /// The verdict in words.
     pub text: String,
@@ -158,9 +177,12 @@ pub struct Verdict {
 pub struct ConfigurationStability {
     /// Motor switches of the configuration.
     pub motors_on: Vec<bool>,
+    /// The labels of `motors_on`: every motor's name, in the scenario's order.
+    pub motors: Vec<String>,
     /// Names of the motors that are on.
     pub motors_on_names: Vec<String>,
     /// The schedule's first interval with this configuration, s.
+    #[serde(rename = "interval_s")]
     pub interval: [f64; 2],
     /// The orbit, when one was found.
     pub orbit: Option<Orbit>,
@@ -171,7 +193,8 @@ pub struct ConfigurationStability {
     /// Why there is no orbit, when none was found.
     pub no_orbit: Option<String>,
     /// The averaged theory's eigenvalues of its stable state nearest the orbit's speed (re, im),
-    /// 1/s, when it has one.
+    /// 1/s, when it has one (JSON: `{re_per_s, im_per_s}` each).
+    #[serde(serialize_with = "crate::units::serialize_rates")]
     pub averaged_eigenvalues: Vec<[f64; 2]>,
     /// Where Newton's method started: the end of a settling run of the schedule, a given
     /// state (a neighbouring orbit), or a run started in the averaged theory's stable state.
@@ -188,8 +211,58 @@ pub struct ConfigurationStability {
     pub trivial_error: f64,
     /// The angle between its eigenvector and f(x0) (both scaled), rad: 0 for the direction
     /// along the orbit (absent from JSON when no orbit was found).
-    #[serde(skip_serializing_if = "crate::units::undefined")]
+    #[serde(
+        rename = "trivial_angle_rad",
+        skip_serializing_if = "crate::units::undefined"
+    )]
     pub trivial_angle: f64,
+}
+
+/// `[body, rotors, motors]` as `{"body": .., "rotors": .., "motors": ..}`.
+fn serialize_weights<S: serde::Serializer>(
+    w: &[f64; 3],
+    s: S,
+) -> std::result::Result<S::Ok, S::Error> {
+    use serde::ser::SerializeMap;
+    let mut m = s.serialize_map(Some(3))?;
+    m.serialize_entry("body", &w[0])?;
+    m.serialize_entry("rotors", &w[1])?;
+    m.serialize_entry("motors", &w[2])?;
+    m.end()
+}
+
+/// The labels of a physical state (no energy accumulators), each with its unit: `x_m`,
+/// `psi_rad`, `x_dot_m_per_s`, `psi_dot_rad_per_s`, `phi_1_rad`, `omega_1_rad_per_s` (rotors
+/// 1-based, as trajectory.csv), `<motor>.<state>_<unit>` for a motor's electrical states.
+pub fn state_names(model: &Model, l: &Layout) -> Vec<String> {
+    let dofs = &model.machine().body().dofs;
+    let mut names = Vec::with_capacity(l.len);
+    for d in dofs {
+        let u = if d.is_rotation() { "rad" } else { "m" };
+        names.push(format!("{}_{u}", d.name()));
+    }
+    for d in dofs {
+        let u = if d.is_rotation() { "rad" } else { "m" };
+        names.push(format!("{}_dot_{u}_per_s", d.name()));
+    }
+    for i in 0..l.nr {
+        names.push(format!("phi_{}_rad", i + 1));
+    }
+    for i in 0..l.nr {
+        names.push(format!("omega_{}_rad_per_s", i + 1));
+    }
+    for m in model.machine().motors() {
+        for info in m.params.states(m.model) {
+            names.push(format!(
+                "{}.{}_{}",
+                m.name,
+                info.name,
+                info.unit.to_lowercase().replace(' ', "_")
+            ));
+        }
+    }
+    names.truncate(l.len);
+    names
 }
 
 /// The exact stability of every motor configuration the schedule visits.
@@ -414,6 +487,7 @@ fn stability_with_start(
     let mach = model.machine();
     let mut out = ConfigurationStability {
         motors_on: on.to_vec(),
+        motors: mach.motors().iter().map(|m| m.name.clone()).collect(),
         motors_on_names: mach
             .motors()
             .iter()
@@ -729,6 +803,8 @@ fn stability_with_start(
         omega,
         speed_rpm: crate::units::rpm(omega),
         phases_deg,
+        pairs: crate::analysis::pair_labels(l.nr),
+        state_names: state_names(model, l),
         state: x0,
         residual: norm,
         iterations,

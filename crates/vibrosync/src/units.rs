@@ -83,6 +83,64 @@ pub fn serialize_extended_opt<S: serde::Serializer>(
     }
 }
 
+/// A complex number `[re, im]` as the JSON object `{"re": .., "im": ..}` (a Floquet
+/// multiplier: no unit). Use with `#[serde(serialize_with = "...")]`.
+pub fn serialize_complex<S: serde::Serializer>(v: &[f64; 2], s: S) -> Result<S::Ok, S::Error> {
+    complex_object(v, "re", "im", s)
+}
+
+/// A complex rate `[re, im]` in 1/s as `{"re_per_s": .., "im_per_s": ..}` (an eigenvalue or
+/// exponent).
+pub fn serialize_rate<S: serde::Serializer>(v: &[f64; 2], s: S) -> Result<S::Ok, S::Error> {
+    complex_object(v, "re_per_s", "im_per_s", s)
+}
+
+/// [`serialize_rate`] for an optional value (`None` as `null`).
+pub fn serialize_rate_opt<S: serde::Serializer>(
+    v: &Option<[f64; 2]>,
+    s: S,
+) -> Result<S::Ok, S::Error> {
+    match v {
+        Some(v) => serialize_rate(v, s),
+        None => s.serialize_none(),
+    }
+}
+
+/// [`serialize_rate`] for a list.
+pub fn serialize_rates<S: serde::Serializer>(v: &[[f64; 2]], s: S) -> Result<S::Ok, S::Error> {
+    use serde::ser::SerializeSeq;
+    struct Rate<'a>(&'a [f64; 2]);
+    impl serde::Serialize for Rate<'_> {
+        fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+            serialize_rate(self.0, s)
+        }
+    }
+    let mut seq = s.serialize_seq(Some(v.len()))?;
+    for x in v {
+        seq.serialize_element(&Rate(x))?;
+    }
+    seq.end()
+}
+
+fn complex_object<S: serde::Serializer>(
+    v: &[f64; 2],
+    re: &'static str,
+    im: &'static str,
+    s: S,
+) -> Result<S::Ok, S::Error> {
+    use serde::ser::SerializeMap;
+    struct N(f64);
+    impl serde::Serialize for N {
+        fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+            serialize_extended(&self.0, s)
+        }
+    }
+    let mut m = s.serialize_map(Some(2))?;
+    m.serialize_entry(re, &N(v[0]))?;
+    m.serialize_entry(im, &N(v[1]))?;
+    m.end()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -97,6 +155,28 @@ mod tests {
         assert_eq!(for_display_360(359.9999, 2), 0.0);
         assert_eq!(for_display_360(359.99, 2), 359.99);
         assert_eq!(for_display_360(-0.001, 1), 0.0);
+    }
+
+    #[test]
+    fn complex_numbers_are_labelled_objects() {
+        #[derive(serde::Serialize)]
+        struct T {
+            #[serde(serialize_with = "serialize_complex")]
+            mu: [f64; 2],
+            #[serde(serialize_with = "serialize_rates")]
+            l: Vec<[f64; 2]>,
+            #[serde(serialize_with = "serialize_rate_opt")]
+            o: Option<[f64; 2]>,
+        }
+        let t = T {
+            mu: [0.5, -0.25],
+            l: vec![[-1.0, 2.0], [f64::NEG_INFINITY, 0.0]],
+            o: None,
+        };
+        assert_eq!(
+            serde_json::to_string(&t).unwrap(),
+            r#"{"mu":{"re":0.5,"im":-0.25},"l":[{"re_per_s":-1.0,"im_per_s":2.0},{"re_per_s":"-inf","im_per_s":0.0}],"o":null}"#
+        );
     }
 
     #[test]

@@ -106,6 +106,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
             "units",
             "error",
             "linalg",
+            "spec",
             "model",
             "integrator",
             "dynamics",
@@ -140,6 +141,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
             "measure",
             "analysis",
             "theory",
+            "stability",
         ],
     ),
     (

@@ -95,7 +95,7 @@ class SimResult:
         """Energy balance of the run, J."""
     @property
     def solver(self) -> Dict[str, Any]:
-        """method, rtol, max_step (s), steps, rejected_steps, rhs_evaluations, wall_seconds."""
+        """method, rtol, max_step_s (s), steps, rejected_steps, rhs_evaluations, wall_seconds."""
     def to_pandas(self) -> pd.DataFrame:
         """The trajectory with trajectory.csv's columns, on the same arrays (no copy)."""
 
@@ -124,8 +124,8 @@ def check(scenario: Scenario, along: Sequence[str] = ()) -> Dict[str, Any]:
     """The design check's findings, as ``vibrosync check`` embeds them in report.html."""
 def stability(scenario: Scenario) -> Dict[str, Any]:
     """The exact stability (docs/stability.md), as ``vibrosync stability --json`` writes it:
-    per motor configuration the full model's periodic orbit (period s, speed_rpm, phases_deg),
-    its Floquet multipliers (modulus, rate 1/s, frequency rad/s, mode), the verdict and the
+    per motor configuration the full model's periodic orbit (period_s, speed_rpm, phases_deg),
+    its Floquet multipliers (mu as {re, im}, modulus, rate_per_s, frequency_rad_per_s, mode), the verdict and the
     comparison with the averaged theory."""
 
 class _SweepStore:

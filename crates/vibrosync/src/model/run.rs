@@ -32,6 +32,7 @@ pub const DEFAULT_MAX_SPREAD_DEG: f64 = 90.0;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct SwitchEvent {
     /// Time, s.
+    #[serde(rename = "t_s")]
     pub t: f64,
     /// Motor index.
     pub motor: usize,

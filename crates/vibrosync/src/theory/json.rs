@@ -265,7 +265,13 @@ fn configuration(c: &Configuration) -> Value {
         "speed_range": speed_range(&c.speed_range),
         "running_speed_rpm": x(crate::units::rpm(c.running_speed)),
         "sync_ratio": x(c.sync_ratio),
-        "min_sync_ratio": x(c.min_sync_ratio),
+        // Not computed where no speed range was searched (it stays at its start, infinity):
+        // absent, not "inf" (docs/outputs.md).
+        "min_sync_ratio": if c.speed_range.iter().all(|v| v.is_finite()) {
+            x(c.min_sync_ratio)
+        } else {
+            Value::Null
+        },
         "stable_state": c.stable_index.map(|i| i + 1),
         "steady_states": states,
         "verdict": c.verdict,
