@@ -9,7 +9,12 @@ use vibrosync::model::Motor;
 use vibrosync::motor::nameplate::NameplateReport;
 use vibrosync::motor::supply::Start;
 use vibrosync::motor::MotorParams;
-use vibrosync::units::fmt_num;
+use vibrosync::units::fmt_sig;
+
+/// Motor parameters as printed: six significant digits (`--json` keeps every digit).
+fn fmt_num(v: f64) -> String {
+    fmt_sig(v, 6)
+}
 
 /// Runs the command: the report on stdout, the motors as JSON into `json` ([`motors_json`]).
 pub fn run(scenario: &str, json: Option<&Path>) -> Result<()> {

@@ -37,7 +37,7 @@ fn motor_shows_the_fitted_circuit_and_each_figure_against_the_model() {
         "{text}"
     );
     assert!(
-        text.contains("rating: 750 W, 4.973591972 N m, 1.73 A, 1440 r/min (400 V line, 50 Hz)"),
+        text.contains("rating: 750 W, 4.97359 N m, 1.73 A, 1440 r/min (400 V line, 50 Hz)"),
         "{text}"
     );
     for line in ["rated_speed_rpm r/min", "power_factor", "efficiency"] {

@@ -51,6 +51,27 @@ pub fn fmt_num(v: f64) -> String {
     }
 }
 
+/// A number with `digits` significant digits for reading (trailing zeros dropped; scientific
+/// notation below 1e-4 and from 1e6): `fmt_sig(6.482251087, 6)` is `6.48225`.
+pub fn fmt_sig(v: f64, digits: usize) -> String {
+    if !v.is_finite() || v == 0.0 {
+        return fmt_num(v);
+    }
+    let digits = digits.max(1);
+    let e = v.abs().log10().floor() as i32;
+    if (-4..6).contains(&e) {
+        let dec = (digits as i32 - 1 - e).max(0) as usize;
+        let s = format!("{v:.dec$}");
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    } else {
+        format!("{:.*e}", digits - 1, v)
+    }
+}
+
 /// JSON form of a number that may be infinite (docs/outputs.md): finite values as numbers,
 /// `+inf` and `-inf` as the strings `"inf"` and `"-inf"` (JSON has no infinity, and `null` would
 /// read as "missing"), NaN as `null`. Use with `#[serde(serialize_with = "...")]`.
@@ -155,6 +176,18 @@ mod tests {
         assert_eq!(for_display_360(359.9999, 2), 0.0);
         assert_eq!(for_display_360(359.99, 2), 359.99);
         assert_eq!(for_display_360(-0.001, 1), 0.0);
+    }
+
+    #[test]
+    fn significant_digits() {
+        assert_eq!(fmt_sig(6.482251087, 6), "6.48225");
+        assert_eq!(fmt_sig(4.973591972, 4), "4.974");
+        assert_eq!(fmt_sig(239.9998881, 6), "240");
+        assert_eq!(fmt_sig(1440.0, 6), "1440");
+        assert_eq!(fmt_sig(0.600367081, 6), "0.600367");
+        assert_eq!(fmt_sig(-2.5e-7, 3), "-2.50e-7");
+        assert_eq!(fmt_sig(3.2e8, 2), "3.2e8");
+        assert_eq!(fmt_sig(0.0, 6), "0");
     }
 
     #[test]
