@@ -152,6 +152,31 @@ impl Layout {
     }
 }
 
+/// [`Dynamics::switched_on_since`] advanced through the schedule as time goes on
+/// ([`Dynamics::since_tracker`]).
+#[derive(Debug, Clone)]
+pub struct SinceTracker {
+    next: usize,
+    on: Vec<bool>,
+    since: Vec<f64>,
+}
+
+impl SinceTracker {
+    /// The time each motor was last switched from off to on at or before `t` (events at `t`
+    /// applied), as [`Dynamics::switched_on_since`]; `t` must not decrease between calls.
+    pub fn at(&mut self, dynamics: &Dynamics, t: f64) -> &[f64] {
+        let schedule = dynamics.model.run().schedule();
+        while let Some(e) = schedule.get(self.next).filter(|e| e.t <= t) {
+            if e.on && !self.on[e.motor] {
+                self.since[e.motor] = e.t;
+            }
+            self.on[e.motor] = e.on;
+            self.next += 1;
+        }
+        &self.since
+    }
+}
+
 /// Scratch space for one right-hand-side evaluation, owned by the caller (no allocation in the
 /// hot loop).
 #[derive(Debug, Clone)]
@@ -362,6 +387,18 @@ impl<'m> Dynamics<'m> {
             on[e.motor] = e.on;
         }
         since
+    }
+
+    /// A [`SinceTracker`] at the start of the schedule: [`Self::switched_on_since`] for
+    /// non-decreasing times in one pass over the schedule (no scan per sample or interval,
+    /// which would cost events x samples).
+    pub fn since_tracker(&self) -> SinceTracker {
+        let n = self.motors.len();
+        SinceTracker {
+            next: 0,
+            on: vec![false; n],
+            since: vec![f64::NEG_INFINITY; n],
+        }
     }
 
     /// The ends of the start ramps within (0, duration): where the supply's slope jumps, so

@@ -262,6 +262,7 @@ pub fn run_schedule(
     // interval, which would cost events x intervals).
     let schedule = model.run().schedule();
     let mut next_event = 0usize;
+    let mut since = dynamics.since_tracker();
     for w in boundaries.windows(2) {
         let (ta, tb) = (w[0], w[1]);
         // Apply the events at ta.
@@ -276,7 +277,8 @@ pub fn run_schedule(
         }
         let on_now = sys.on.clone();
         if dynamics.ramped() {
-            sys.since = dynamics.switched_on_since(ta);
+            sys.since.clear();
+            sys.since.extend_from_slice(since.at(dynamics, ta));
         }
         // A sample exactly at ta belongs to this interval (after the events).
         while next_sample < n_samples && (next_sample as f64) * dt <= ta + 1e-12 {
@@ -390,9 +392,12 @@ pub fn simulate_dynamics_observed(
     let mut ws2 = dynamics.workspace();
     let mut ws3 = dynamics.workspace();
     let mut dy = vec![0.0; dynamics.layout.len];
+    // Samples come in time order: the switch-on times advance with them (one pass over the
+    // schedule for the whole run).
+    let mut since = dynamics.since_tracker();
     let (y, switching_loss) = run_schedule(dynamics, integrator.as_mut(), &mut |t, state, on| {
         if dynamics.ramped() {
-            dynamics.set_supply(t, &dynamics.switched_on_since(t), &mut ws2);
+            dynamics.set_supply(t, since.at(dynamics, t), &mut ws2);
         }
         dynamics.motor_outputs(on, state, &mut ws2);
         // The accelerations: one more evaluation of the right-hand side at the sample, in its

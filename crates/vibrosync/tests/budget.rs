@@ -322,3 +322,41 @@ fn the_design_check_of_64_rotors_is_refused_by_its_budget() {
     let two = fig9().validate().unwrap();
     vibrosync::check::check_budget(&two).expect("the paper's rig fits");
 }
+
+/// With soft starts on every motor the supply of each sample depends on when its motor was
+/// last switched on. That time is advanced through the schedule once for the whole run
+/// (`Dynamics::since_tracker`), not searched for per sample or interval (events x samples):
+/// it equals the search at every event time, between events and after the last, and the
+/// ramped run of 10,000 events goes through.
+#[test]
+fn the_switch_on_times_of_ramped_supplies_advance_in_one_pass_over_10000_events() {
+    // Seven rotors: with an odd count each motor is switched off and on again in turn.
+    let mut spec = many(7, 10_000, 0.5);
+    for m in &mut spec.motors {
+        m.start = Some(vibrosync::spec::StartSpec {
+            kind: "soft".into(),
+            duration: 0.02,
+            initial_frequency: None,
+            boost: None,
+            initial_voltage: Some(0.5),
+        });
+    }
+    let model = spec.validate().unwrap();
+    let dynamics = Dynamics::new(&model);
+    assert!(dynamics.ramped());
+    let mut tracker = dynamics.since_tracker();
+    let mut times: Vec<f64> = model.run().event_times();
+    times.extend((0..=1000).map(|k| k as f64 * 5e-4));
+    times.sort_by(f64::total_cmp);
+    let mut switched_on_later = 0;
+    for (i, &t) in times.iter().enumerate() {
+        let searched = dynamics.switched_on_since(t);
+        assert_eq!(tracker.at(&dynamics, t), &searched[..], "t = {t}");
+        if i > 0 && searched.iter().any(|&s| s > times[0]) {
+            switched_on_later += 1;
+        }
+    }
+    assert!(switched_on_later > 1000, "{switched_on_later}");
+    let r = simulate(&model).unwrap();
+    assert!(r.stats.steps as usize >= model.run().event_times().len());
+}
