@@ -429,7 +429,7 @@ fn pictures(
         )?);
     }
     let d = scratch.join("resonance");
-    std::fs::create_dir_all(&d)?;
+    crate::output::create_dir_all(&d)?;
     crate::plot::simulation::passages_figure(model.name(), &runs.passages, &d, "resonance")?;
     if d.join("resonance.png").exists() {
         figs.push_str(&img_tag(
@@ -579,7 +579,7 @@ pub fn run(args: &CheckArgs) -> Result<i32> {
     // when drawing fails).
     let dir = RunDir::begin(args.out, "check")?;
     let scratch = dir.path().join(".check-pictures");
-    std::fs::create_dir_all(&scratch)
+    crate::output::create_dir_all(&scratch)
         .with_context(|| format!("cannot create output directory {}", args.out.display()))?;
     let figs = pictures(&model, &findings, &runs, &scratch);
     let _ = std::fs::remove_dir_all(&scratch);

@@ -372,14 +372,30 @@ fn main() {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
-    match run() {
-        Ok(0) => {}
-        Ok(code) => std::process::exit(code),
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            std::process::exit(2);
-        }
-    }
+    // SIGINT and SIGTERM: clean up, say what is left, exit 130 / 143 (docs/outputs.md).
+    output::on_signal();
+    // A panic after an interruption (a write into a folder the cleanup removed) waits for the
+    // process to end instead of ending it with another status.
+    let report = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        vibrosync::interrupt::critical(|| ());
+        report(info);
+    }));
+    let r = run();
+    // The end is a critical section: after an interruption the signal's thread ends the
+    // process (its status, not this one's); an error caused by its cleanup is never printed.
+    vibrosync::interrupt::critical(|| {
+        let code = match r {
+            Ok(code) => code,
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                2
+            }
+        };
+        // Ended here, inside the section: a signal from now on changes nothing.
+        let _ = std::io::Write::flush(&mut std::io::stdout());
+        std::process::exit(code)
+    });
 }
 
 /// Runs the command; `Ok` carries the exit status (`check`'s verdicts; 0 for every other

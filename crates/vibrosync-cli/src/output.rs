@@ -11,10 +11,17 @@
 //! `manifest.json` and nothing its manifest does not list (so that `--out ~` never deletes a
 //! user's files). Temporaries left by a killed run (of a process that no longer runs) are
 //! removed by the next run into the same place.
+//!
+//! Every step that creates, renames or removes a path is a critical section of
+//! [`vibrosync::interrupt`], and a run folder's temporary is registered there while it exists:
+//! on SIGINT or SIGTERM the signal's thread ([`on_signal`]) removes it (after the swap in
+//! progress, if any, has finished), prints what the interruption left ([`interruption_line`])
+//! and ends the process.
 
 use anyhow::{Context, Result};
 use std::io::Read;
 use std::path::{Path, PathBuf};
+use vibrosync::interrupt::{self, critical, Left, Pending};
 
 /// Name of the manifest of a run folder, the last file written into it.
 pub const MANIFEST: &str = "manifest.json";
@@ -141,7 +148,19 @@ fn split(path: &Path) -> Result<(PathBuf, String)> {
 /// look at it pick the right format), then renames it into place; on error the temporary file
 /// is removed and `path` is left as it was. Temporaries of earlier runs of `path` whose process
 /// no longer runs are removed first. Every error names `path`, the user's file.
+///
+/// The whole of it is one critical section of [`vibrosync::interrupt`]: an interruption
+/// waits for the file (so that it leaves no temporary file), and once interrupted nothing more
+/// is written.
 pub fn with_temp_file(path: &Path, draw: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    critical(|| {
+        with_temp_file_now(path, draw)?;
+        interrupt::written(path);
+        Ok(())
+    })
+}
+
+fn with_temp_file_now(path: &Path, draw: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
     anyhow::ensure!(
         !path.is_dir(),
         "cannot write {}: it is a directory (give a file name)",
@@ -168,6 +187,13 @@ pub fn with_temp_file(path: &Path, draw: impl FnOnce(&Path) -> Result<()>) -> Re
         return Err(e).with_context(|| format!("cannot write {}", shown(path)));
     }
     Ok(())
+}
+
+/// `std::fs::create_dir_all` as a critical section of [`vibrosync::interrupt`], for folders
+/// inside a run's temporary folder: once interrupted (the temporary removed) it is never
+/// created again.
+pub fn create_dir_all(path: &Path) -> std::io::Result<()> {
+    critical(|| std::fs::create_dir_all(path))
 }
 
 /// 64-bit FNV-1a of a file's bytes, with its size.
@@ -318,14 +344,21 @@ pub struct RunDir {
     name: String,
     command: String,
     done: bool,
+    /// The temporary folder's registration with [`vibrosync::interrupt`].
+    token: Option<interrupt::Token>,
 }
 
 impl RunDir {
     /// Starts a run of `command` into `target`: refuses a target that is a file, or a folder
     /// that is neither empty nor a vibrosync run folder (nothing is written then); puts back a
     /// previous run that a crash during a swap left aside; removes the temporaries of runs
-    /// whose process no longer runs; creates the empty temporary folder.
+    /// whose process no longer runs; creates the empty temporary folder and registers it with
+    /// [`vibrosync::interrupt`] (one critical section).
     pub fn begin(target: &Path, command: &str) -> Result<RunDir> {
+        critical(|| RunDir::begin_now(target, command))
+    }
+
+    fn begin_now(target: &Path, command: &str) -> Result<RunDir> {
         let (parent, name) = split(target)?;
         anyhow::ensure!(
             !target.exists() || target.is_dir(),
@@ -360,6 +393,7 @@ impl RunDir {
                 );
             }
         }
+        let previous = target.is_dir() && !list_files(target).unwrap_or_default().is_empty();
         let tmp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
         if tmp.exists() {
             std::fs::remove_dir_all(&tmp).with_context(|| {
@@ -373,6 +407,11 @@ impl RunDir {
                 shown(&tmp)
             )
         })?;
+        let token = interrupt::register(Pending::RunFolder {
+            target: target.to_path_buf(),
+            temp: tmp.clone(),
+            previous,
+        });
         Ok(RunDir {
             target: target.to_path_buf(),
             tmp,
@@ -380,6 +419,7 @@ impl RunDir {
             name,
             command: command.to_string(),
             done: false,
+            token: Some(token),
         })
     }
 
@@ -391,7 +431,20 @@ impl RunDir {
     /// Writes the manifest (every file written, with its size and hash) and puts the folder in
     /// place: an atomic exchange with the previous run's folder where the system has one (Linux),
     /// else two renames (previous run aside, new run in); then the previous run is removed.
+    /// One critical section of [`vibrosync::interrupt`]: a signal during the swap waits for it,
+    /// so that the folder is never left without a complete run.
     pub fn commit(mut self) -> Result<()> {
+        critical(|| {
+            self.commit_now()?;
+            if let Some(t) = self.token.take() {
+                interrupt::unregister(t);
+            }
+            interrupt::written(&self.target);
+            Ok(())
+        })
+    }
+
+    fn commit_now(&mut self) -> Result<()> {
         let names = list_files(&self.tmp).with_context(|| {
             format!(
                 "cannot write {}: cannot list its files",
@@ -452,11 +505,101 @@ impl RunDir {
 
 impl Drop for RunDir {
     fn drop(&mut self) {
-        if !self.done {
-            let _ = std::fs::remove_dir_all(&self.tmp);
-        }
+        critical(|| {
+            if !self.done {
+                let _ = std::fs::remove_dir_all(&self.tmp);
+            }
+            if let Some(t) = self.token.take() {
+                interrupt::unregister(t);
+            }
+        });
     }
 }
+
+/// The one line an interruption by `signal` (`SIGINT`, `SIGTERM`) prints: what it left, from
+/// [`vibrosync::interrupt::interrupt`].
+pub fn interruption_line(signal: &str, left: &[Left]) -> String {
+    let mut parts = Vec::new();
+    let mut nothing = true;
+    let written = left
+        .iter()
+        .filter(|l| matches!(l, Left::Written { .. }))
+        .count();
+    // Named up to this many outputs written; beyond, counted.
+    const NAMED: usize = 2;
+    let mut named = 0;
+    for l in left {
+        match l {
+            Left::RunFolder { target, previous } => {
+                parts.push(if *previous {
+                    format!("{} keeps the previous run", shown(target))
+                } else if target.is_dir() {
+                    format!("{} is left as it was (no previous run)", shown(target))
+                } else {
+                    format!("{} was not created", shown(target))
+                });
+            }
+            Left::Sweep { dir, finished } => {
+                nothing = false;
+                parts.push(format!(
+                    "sweep stopped; {} keeps its {finished} finished point(s) in {} (the same command resumes it)",
+                    shown(dir),
+                    vibrosync::sweep::JOURNAL
+                ));
+            }
+            Left::Written { target } => {
+                nothing = false;
+                named += 1;
+                if named <= NAMED || written == NAMED + 1 {
+                    parts.push(format!("{} written, complete", shown(target)));
+                } else if named == NAMED + 1 {
+                    parts.push(format!("{} more written, complete", written - NAMED));
+                }
+            }
+        }
+    }
+    // The registered outputs come first: "nothing written" heads the line when no part
+    // of it is an output written.
+    if nothing {
+        parts.insert(0, "nothing written".into());
+    }
+    format!("interrupted ({signal}): {}", parts.join("; "))
+}
+
+/// Catches SIGINT and SIGTERM on a thread of their own: on the first, removes the temporaries
+/// of this process and releases its sweep locks ([`vibrosync::interrupt::interrupt`], after
+/// the critical section in progress), prints [`interruption_line`] on stderr and exits with
+/// 128 + the signal's number (130, 143). Call it first in `main`, before any file is written;
+/// where the handler cannot be installed the signals keep their default action.
+#[cfg(unix)]
+pub fn on_signal() {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]) else {
+        return;
+    };
+    let spawned = std::thread::Builder::new()
+        .name("signals".into())
+        .spawn(move || {
+            if let Some(sig) = signals.forever().next() {
+                let name = if sig == SIGINT { "SIGINT" } else { "SIGTERM" };
+                let left = interrupt::interrupt();
+                use std::io::{IsTerminal, Write};
+                let mut err = std::io::stderr().lock();
+                if err.is_terminal() {
+                    // Past a progress bar on the same line.
+                    let _ = write!(err, "\r\x1b[2K");
+                }
+                let _ = writeln!(err, "{}", interruption_line(name, &left));
+                let _ = err.flush();
+                std::process::exit(128 + sig);
+            }
+        });
+    let _ = spawned;
+}
+
+/// Where there are no Unix signals, Ctrl-C keeps its default action (the next run cleans up).
+#[cfg(not(unix))]
+pub fn on_signal() {}
 
 #[cfg(test)]
 mod tests {

@@ -2,14 +2,16 @@
 //! schedule) by SIGKILL, SIGINT or SIGTERM, many times, and the output folder checked after every
 //! kill (docs/outputs.md): for `simulate`, the previous complete run or the new complete run,
 //! nothing else; for `sweep`, a resumable folder whose resumed run gives the same table, byte for
-//! byte, as an uninterrupted run.
+//! byte, as an uninterrupted run. SIGINT and SIGTERM are caught: the process removes its own
+//! temporaries, releases a sweep's lock, says so in one line and exits 130 / 143.
 #![cfg(unix)]
 
 mod common;
 
 use std::collections::BTreeMap;
+use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Stdio};
+use std::process::{Child, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 /// SplitMix64: a small seeded generator, so that the schedule of kills is the same every run.
@@ -63,25 +65,93 @@ fn files(dir: &Path) -> Vec<String> {
     out
 }
 
+/// How a signalled run ended.
+struct Killed {
+    /// It still ran when the signal was sent.
+    running: bool,
+    /// Its process id (the PID of its temporaries' names).
+    pid: u32,
+    status: ExitStatus,
+    stderr: String,
+}
+
 /// Starts the binary with `args`, waits `delay`, sends `sig` (if it still runs) and reaps it.
-/// Returns whether it was still running when signalled.
-fn kill_after(args: &[&std::ffi::OsStr], delay: Duration, sig: libc::c_int) -> bool {
-    let mut child: Child = common::vibrosync()
+fn kill_after(args: &[&std::ffi::OsStr], delay: Duration, sig: libc::c_int) -> Killed {
+    let child: Child = common::vibrosync()
         .args(args)
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stderr(Stdio::piped())
         .spawn()
         .unwrap();
+    signal_and_reap(child, delay, sig)
+}
+
+/// Waits `delay`, sends `sig` to `child` (if it still runs) and reaps it.
+fn signal_and_reap(mut child: Child, delay: Duration, sig: libc::c_int) -> Killed {
     std::thread::sleep(delay);
+    let pid = child.id();
     let running = child.try_wait().unwrap().is_none();
     if running {
         // SAFETY: signalling our own child, which has not been reaped yet.
         unsafe {
-            libc::kill(child.id() as libc::pid_t, sig);
+            libc::kill(pid as libc::pid_t, sig);
         }
     }
-    child.wait().unwrap();
-    running
+    let out = child.wait_with_output().unwrap();
+    Killed {
+        running,
+        pid,
+        status: out.status,
+        stderr: String::from_utf8_lossy(&out.stderr).to_string(),
+    }
+}
+
+/// What is wrong with the end of a run signalled by a caught signal `sig` (SIGINT, SIGTERM):
+/// it exits 128 + the signal's number with the one line `interrupted (NAME): ...`, or it had
+/// finished (status 0), or the signal came before its handler was installed (killed by it).
+/// Returns whether the signal was caught.
+fn caught(k: &Killed, sig: libc::c_int, sig_name: &str) -> Result<bool, String> {
+    if k.status.code() == Some(128 + sig) {
+        let line = format!("interrupted ({sig_name}): ");
+        if k.stderr.lines().filter(|l| l.starts_with(&line)).count() != 1 {
+            return Err(format!(
+                "exit {} without one line `{line}...` on stderr: {:?}",
+                128 + sig,
+                k.stderr
+            ));
+        }
+        if k.stderr.contains("error:") {
+            return Err(format!(
+                "an error printed beside the interruption: {:?}",
+                k.stderr
+            ));
+        }
+        return Ok(true);
+    }
+    if k.status.success() || k.status.signal() == Some(sig) {
+        return Ok(false);
+    }
+    Err(format!("ended with {:?}: {:?}", k.status, k.stderr))
+}
+
+/// The hidden temporaries of process `pid` beside (or inside) `dir`: `.NAME.tmp-PID...` and
+/// `.NAME.old-PID`.
+fn temporaries_of(dir: &Path, pid: u32) -> Vec<String> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    entries
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .filter(|n| {
+            n.starts_with('.')
+                && [".tmp-", ".old-"].iter().any(|m| {
+                    n.split_once(m).is_some_and(|(_, rest)| {
+                        rest.split('.').next() == Some(pid.to_string().as_str())
+                    })
+                })
+        })
+        .collect()
 }
 
 /// A complete simulate folder: its manifest lists exactly its files, with their sizes and
@@ -175,6 +245,7 @@ fn a_killed_simulate_leaves_the_previous_or_the_new_complete_run() {
     let target = dir.join("run");
     let mut rng = Rng(20_260_917);
     let (mut kills, mut checked, mut bad, mut finished) = (0, 0, Vec::new(), 0);
+    let mut caught_kills = 0;
     let mut previous: Option<(String, String)> = None;
     let kills_wanted = 40;
     let mut i = 0;
@@ -190,12 +261,25 @@ fn a_killed_simulate_leaves_the_previous_or_the_new_complete_run() {
             std::ffi::OsStr::new("--out"),
             target.as_os_str(),
         ];
-        if kill_after(&args, delay, sig) {
+        let k = kill_after(&args, delay, sig);
+        if k.running {
             kills += 1;
         } else {
             finished += 1;
         }
         checked += 1;
+        if k.running && sig != libc::SIGKILL {
+            // Caught: exit 130 / 143 with its line, and nothing of this process left beside
+            // the folder (after SIGKILL the next run cleans up, checked below).
+            match caught(&k, sig, sig_name) {
+                Ok(c) => caught_kills += usize::from(c),
+                Err(e) => bad.push(format!("{sig_name} after {delay:?}: {e}")),
+            }
+            let left = temporaries_of(&dir, k.pid);
+            if !left.is_empty() {
+                bad.push(format!("{sig_name} after {delay:?}: left {left:?}"));
+            }
+        }
         let new = v.file_stem().unwrap().to_string_lossy().to_string();
         let state = if target.exists() {
             complete_run(&target, &rows)
@@ -237,7 +321,7 @@ fn a_killed_simulate_leaves_the_previous_or_the_new_complete_run() {
         .filter(|n| n.starts_with(".run."))
         .collect();
     println!(
-        "simulate: {kills} kills, {finished} runs finished before their signal, {checked} folders checked, {} inconsistencies, {} temporaries left after the next run",
+        "simulate: {kills} kills ({caught_kills} SIGINT / SIGTERM caught), {finished} runs finished before their signal, {checked} folders checked, {} inconsistencies, {} temporaries left after the next run",
         bad.len(),
         left.len()
     );
@@ -246,6 +330,10 @@ fn a_killed_simulate_leaves_the_previous_or_the_new_complete_run() {
     assert!(
         kills >= 10,
         "only {kills} runs were killed before their end"
+    );
+    assert!(
+        caught_kills >= 5,
+        "only {caught_kills} SIGINT / SIGTERM were caught by a running process"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -302,6 +390,7 @@ fn a_killed_sweep_resumes_to_the_table_of_an_uninterrupted_one() {
 
     let mut rng = Rng(7);
     let (mut kills, mut checked, mut bad, mut resumed) = (0, 0, Vec::new(), 0);
+    let mut caught_kills = 0;
     for round in 0..4 {
         let out = dir.join(format!("killed-{round}"));
         // Kill it up to 6 times, each at a random moment of what a whole run takes, then let it end.
@@ -316,10 +405,31 @@ fn a_killed_sweep_resumes_to_the_table_of_an_uninterrupted_one() {
                 std::ffi::OsStr::new("--out"),
                 out.as_os_str(),
             ];
-            if kill_after(&args, delay, sig) {
+            let k = kill_after(&args, delay, sig);
+            if k.running {
                 kills += 1;
             }
             checked += 1;
+            if k.running && sig != libc::SIGKILL {
+                match caught(&k, sig, sig_name) {
+                    // Released cleanly: the next sweep starts at once and takes nothing over.
+                    Ok(true) => {
+                        caught_kills += 1;
+                        if std::fs::read_to_string(out.join("sweep.lock")).unwrap_or_default() != ""
+                        {
+                            bad.push(format!(
+                                "{sig_name} after {delay:?}: sweep.lock not released"
+                            ));
+                        }
+                    }
+                    Ok(false) => {}
+                    Err(e) => bad.push(format!("{sig_name} after {delay:?}: {e}")),
+                }
+                let left = temporaries_of(&out, k.pid);
+                if !left.is_empty() {
+                    bad.push(format!("{sig_name} after {delay:?}: left {left:?}"));
+                }
+            }
             // A table, where there is one, is the whole sweep's: never a partial one.
             if let Ok(t) = std::fs::read_to_string(out.join("points.csv")) {
                 if t != table {
@@ -353,9 +463,118 @@ fn a_killed_sweep_resumes_to_the_table_of_an_uninterrupted_one() {
         }
     }
     println!(
-        "sweep: {kills} kills, {checked} folders checked, {resumed} resumed to their end, {} inconsistencies",
+        "sweep: {kills} kills ({caught_kills} SIGINT / SIGTERM caught), {checked} folders checked, {resumed} resumed to their end, {} inconsistencies",
         bad.len()
     );
     assert!(bad.is_empty(), "{bad:#?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A sweep of 120 points of 20 s each: long enough (about a second on two cores) to be stopped
+/// in the middle.
+const SLOW_SWEEP: &str = r#"
+name = "slow"
+base = "BASE"
+compute = "both"
+
+[overrides]
+duration = 20.0
+
+[[axis]]
+path = "rotor[0].mass"
+from = 7.0
+to = 8.2
+count = 120
+"#;
+
+/// Complete lines of a journal.
+fn journal_lines(dir: &Path) -> usize {
+    std::fs::read_to_string(dir.join("points.jsonl"))
+        .map(|t| t.matches('\n').count())
+        .unwrap_or(0)
+}
+
+#[test]
+fn a_sweep_stopped_by_sigint_releases_its_lock_and_resumes_to_the_same_table() {
+    let dir = common::fresh_dir("kill_cli", "sweep-sigint");
+    let desc = dir.join("slow.toml");
+    std::fs::write(
+        &desc,
+        SLOW_SWEEP.replace(
+            "BASE",
+            &common::data("good/small.toml").display().to_string(),
+        ),
+    )
+    .unwrap();
+    let whole = dir.join("whole");
+    let st = sweep_to_end(&desc, &whole);
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let table = std::fs::read_to_string(whole.join("points.csv")).unwrap();
+    for (sig, sig_name) in [(libc::SIGINT, "SIGINT"), (libc::SIGTERM, "SIGTERM")] {
+        let out = dir.join(format!("stopped-{sig_name}"));
+        let child = common::vibrosync()
+            .arg("sweep")
+            .arg(&desc)
+            .args(["--threads", "2", "--out"])
+            .arg(&out)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Signalled once a few points are in the journal, far from its end.
+        let t = Instant::now();
+        while journal_lines(&out) < 3 && t.elapsed() < Duration::from_secs(60) {
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        let k = signal_and_reap(child, Duration::ZERO, sig);
+        assert!(k.running, "{sig_name}: the sweep ended before its signal");
+        assert_eq!(
+            k.status.code(),
+            Some(128 + sig),
+            "{sig_name}: {:?}",
+            k.stderr
+        );
+        let finished = journal_lines(&out);
+        assert!(
+            (3..120).contains(&finished),
+            "{sig_name}: {finished} points in the journal"
+        );
+        let line = format!(
+            "interrupted ({sig_name}): sweep stopped; {} keeps its {finished} finished point(s) in points.jsonl (the same command resumes it)",
+            out.display()
+        );
+        assert_eq!(k.stderr.trim_end(), line);
+        assert_eq!(
+            std::fs::read_to_string(out.join("sweep.lock")).unwrap(),
+            "",
+            "{sig_name}: the lock is released"
+        );
+        assert!(
+            !out.join("points.csv").exists(),
+            "no table of a partial sweep"
+        );
+        assert!(temporaries_of(&out, k.pid).is_empty());
+        // A second sweep starts at once, takes no lock over and computes only what is missing.
+        let st = sweep_to_end(&desc, &out);
+        let err = String::from_utf8_lossy(&st.stderr);
+        assert!(st.status.success(), "{err}");
+        assert!(!err.contains("took over"), "{err}");
+        let said = String::from_utf8_lossy(&st.stdout);
+        assert!(
+            said.contains(&format!(
+                "({} computed, {finished} already done)",
+                120 - finished
+            )),
+            "{said}"
+        );
+        assert_eq!(
+            std::fs::read_to_string(out.join("points.csv")).unwrap(),
+            table
+        );
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

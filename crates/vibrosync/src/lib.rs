@@ -53,7 +53,7 @@
 //!
 //! | layer | module | may use |
 //! |---|---|---|
-//! | bottom | [`units`], [`error`], `fastmath` (internal: sin and cos of the rotor angles), [`linalg`] (small dense matrices) | nothing |
+//! | bottom | [`units`], [`error`], `fastmath` (internal: sin and cos of the rotor angles), [`linalg`] (small dense matrices), [`interrupt`] (what an interrupted process leaves on disk) | nothing |
 //! | | [`motion`] (motion types from the response) | linalg |
 //! | | [`provenance`] | units |
 //! | | [`field_check`] | error, provenance |
@@ -72,7 +72,7 @@
 //! | applications | [`bench`](mod@bench) | units, error, model, integrator, dynamics, simulate, analysis |
 //! | | [`stability`] (Floquet multipliers of the full model) | units, error, linalg, model, integrator, dynamics, simulate, analysis, theory |
 //! | | [`check`] | units, error, spec, model, simulate, analysis, theory, resonance |
-//! | | [`sweep`] | units, error, spec, model, scenarios, dynamics, simulate, measure, analysis, theory |
+//! | | [`sweep`] | units, error, interrupt, spec, model, scenarios, dynamics, simulate, measure, analysis, theory |
 //! | | [`design`] (with its pass / warn / fail verdicts) | units, error, model, analysis, resonance, theory, stability, check, sweep |
 //!
 //! (Unit tests inside a module may use any module.)
@@ -90,6 +90,7 @@ pub mod error;
 pub(crate) mod fastmath;
 pub mod field_check;
 pub mod integrator;
+pub mod interrupt;
 pub mod linalg;
 pub mod measure;
 pub mod model;

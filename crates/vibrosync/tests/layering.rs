@@ -12,6 +12,8 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("error", &[]),
     ("fastmath", &[]),
     ("linalg", &[]),
+    // What an interrupted process leaves on disk (a process-wide registry).
+    ("interrupt", &[]),
     // Motion types from the response (shared by the simulator's analysis and the theory).
     ("motion", &["linalg"]),
     // Where each resolved parameter came from (plain data).
@@ -132,6 +134,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
         &[
             "units",
             "error",
+            "interrupt",
             "spec",
             "model",
             "scenarios",

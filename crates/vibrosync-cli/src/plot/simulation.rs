@@ -312,7 +312,7 @@ pub fn simulation_panel(model: &Model, result: &SimulationResult, out: &Path) ->
         columns: 2,
         panel_size: (640, 300),
     };
-    std::fs::create_dir_all(out)
+    crate::output::create_dir_all(out)
         .with_context(|| format!("cannot create output directory {}", out.display()))?;
     draw_figure(&fig, &out.join("simulation"))
 }
@@ -511,7 +511,7 @@ pub fn passages_figure(
         columns: 2,
         panel_size: (640, 340),
     };
-    std::fs::create_dir_all(out)
+    crate::output::create_dir_all(out)
         .with_context(|| format!("cannot create output directory {}", out.display()))?;
     draw_figure(&fig, &out.join(stem))
 }

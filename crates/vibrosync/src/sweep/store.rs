@@ -12,7 +12,10 @@
 //! - `sweep.lock`: held (an advisory file lock, released by the system when its process ends,
 //!   however it ends) by the process that runs the sweep, with its pid; a second sweep into the
 //!   directory is refused naming that pid. Released cleanly, the file is left empty; a pid in
-//!   it without a holder is a run that was killed, and the next run takes the lock over.
+//!   it without a holder is a run that was killed, and the next run takes the lock over. The
+//!   lock is registered with [`crate::interrupt`], so that a front end that catches SIGINT or
+//!   SIGTERM releases it cleanly; the journal's lines and the atomic writes are critical
+//!   sections there, never cut by such an interruption.
 
 use super::point::PointRecord;
 use super::{Plan, Shard, SweepError};
@@ -40,12 +43,20 @@ pub struct DirLock {
     file: Option<File>,
     /// The pid found in the lock without a holder (a killed run), taken over.
     taken_over: Option<u32>,
+    /// The lock's registration with [`crate::interrupt`] (which releases it on a signal).
+    token: Option<crate::interrupt::Token>,
 }
 
 impl DirLock {
     /// Takes the lock of `dir` (an existing directory): refused with [`SweepError::Locked`]
     /// while another process holds it.
     pub fn take(dir: &Path) -> Result<DirLock, SweepError> {
+        // Taken and registered in one step: an interruption releases a lock this process
+        // holds, and finds none half taken.
+        crate::interrupt::critical(|| DirLock::take_now(dir))
+    }
+
+    fn take_now(dir: &Path) -> Result<DirLock, SweepError> {
         use std::io::{Read, Seek};
         let lp = dir.join(LOCK);
         let mut file = OpenOptions::new()
@@ -65,6 +76,7 @@ impl DirLock {
                     return Ok(DirLock {
                         file: None,
                         taken_over: None,
+                        token: None,
                     });
                 }
                 return Err(SweepError::Locked {
@@ -82,9 +94,15 @@ impl DirLock {
         file.write_all(format!("{}\n", std::process::id()).as_bytes())
             .and_then(|()| file.flush())
             .map_err(|e| io(&lp, e))?;
+        let token = crate::interrupt::register(crate::interrupt::Pending::Sweep {
+            dir: dir.to_path_buf(),
+            lock: lp,
+            journal: JOURNAL.to_string(),
+        });
         Ok(DirLock {
             file: Some(file),
             taken_over,
+            token: Some(token),
         })
     }
 
@@ -96,10 +114,15 @@ impl DirLock {
 
 impl Drop for DirLock {
     fn drop(&mut self) {
-        if let Some(f) = &self.file {
-            // Emptied: released cleanly (closing the file releases the lock).
-            let _ = f.set_len(0);
-        }
+        crate::interrupt::critical(|| {
+            if let Some(f) = &self.file {
+                // Emptied: released cleanly (closing the file releases the lock).
+                let _ = f.set_len(0);
+            }
+            if let Some(t) = self.token.take() {
+                crate::interrupt::unregister(t);
+            }
+        });
     }
 }
 
@@ -276,9 +299,11 @@ impl Store {
         let text = journal_line(r);
         let jp = self.dir.join(JOURNAL);
         let mut f = self.journal.lock().unwrap_or_else(|p| p.into_inner());
-        f.write_all(text.as_bytes()).map_err(|e| io(&jp, e))?;
-        f.flush().map_err(|e| io(&jp, e))?;
-        Ok(())
+        // Whole lines only: an interruption waits for the line being written.
+        crate::interrupt::critical(|| {
+            f.write_all(text.as_bytes()).map_err(|e| io(&jp, e))?;
+            f.flush().map_err(|e| io(&jp, e))
+        })
     }
 
     /// Writes the final table atomically.
@@ -341,6 +366,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
         .map(|n| n.to_string_lossy().to_string())
         .unwrap_or_default();
     let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    std::fs::write(&tmp, bytes).map_err(|e| io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| io(path, e))
+    // Written and renamed in one step: an interruption finds no temporary to remove.
+    crate::interrupt::critical(|| {
+        std::fs::write(&tmp, bytes).map_err(|e| io(&tmp, e))?;
+        std::fs::rename(&tmp, path).map_err(|e| io(path, e))
+    })
 }
