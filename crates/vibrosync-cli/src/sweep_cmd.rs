@@ -9,7 +9,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use vibrosync::sweep::{self, Cell, Observer, Plan, PointRecord, RunOptions, Shard, Table};
+use vibrosync::sweep::{
+    self, Cell, Observer, Plan, PointRecord, RunOptions, Shard, SweepEstimate, Table,
+};
 
 /// Options of the command.
 pub struct SweepArgs<'a> {
@@ -27,23 +29,70 @@ pub struct SweepArgs<'a> {
 }
 
 /// Progress on stderr: points done, rate, time left. Hidden when stderr is not a terminal and
-/// with `--quiet`.
-struct Progress(ProgressBar);
+/// with `--quiet`. Also the start line on stdout: the points and the estimated computing time.
+struct Progress {
+    bar: ProgressBar,
+    /// The sweep's name, for the start line.
+    name: String,
+    /// The estimate of the simulations' work, once made.
+    estimate: std::sync::Mutex<Option<SweepEstimate>>,
+}
+
+/// A computing time in words: seconds, minutes or hours.
+fn duration_words(s: f64) -> String {
+    if s < 1.0 {
+        format!("{s:.2e} s")
+    } else if s < 60.0 {
+        format!("{s:.1} s")
+    } else if s < 3600.0 {
+        format!("{:.1} min", s / 60.0)
+    } else {
+        format!("{:.1} h", s / 3600.0)
+    }
+}
+
+/// The start line: the points, those already done, and the estimated computing time of those
+/// to compute (one thread) with the points it was estimated at.
+fn start_line(name: &str, total: usize, done: usize, e: Option<&SweepEstimate>) -> String {
+    let todo = total - done;
+    let work = match e {
+        Some(e) if e.estimated > 0 => format!(
+            ", estimated {} of computing on one thread ({})",
+            duration_words(e.seconds_for(todo)),
+            if e.estimated == e.points {
+                "the simulation of every point estimated".to_string()
+            } else {
+                format!(
+                    "mean of {} of its {} points: {}",
+                    e.estimated, e.points, e.sample
+                )
+            }
+        ),
+        _ => String::new(),
+    };
+    format!("sweep {name}: {total} points ({done} already done, {todo} to compute){work}")
+}
 
 impl Observer for Progress {
+    fn estimated(&self, e: &SweepEstimate) {
+        *self.estimate.lock().unwrap_or_else(|p| p.into_inner()) = Some(e.clone());
+    }
     fn started(&self, total: usize, already_done: usize) {
-        self.0.set_length(total as u64);
-        self.0.set_position(already_done as u64);
-        self.0.reset_eta();
+        let e = self.estimate.lock().unwrap_or_else(|p| p.into_inner());
+        let line = start_line(&self.name, total, already_done, e.as_ref());
+        self.bar.suspend(|| say!("{line}"));
+        self.bar.set_length(total as u64);
+        self.bar.set_position(already_done as u64);
+        self.bar.reset_eta();
     }
     fn point_finished(&self, _record: &PointRecord) {
-        self.0.inc(1);
+        self.bar.inc(1);
     }
     fn lock_taken_over(&self, lock: &Path, pid: u32) {
         if crate::terminal::quiet() {
             return;
         }
-        self.0.suspend(|| {
+        self.bar.suspend(|| {
             eprintln!(
                 "note: took over {} from pid {pid}, which no longer runs (a sweep that was killed; its finished points are kept)",
                 lock.display()
@@ -93,7 +142,11 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             s.n
         )),
     };
-    let progress = Progress(progress_bar());
+    let progress = Progress {
+        bar: progress_bar(),
+        name: plan.name.clone(),
+        estimate: std::sync::Mutex::new(None),
+    };
     let start = Instant::now();
     let report = sweep::run(
         &plan,
@@ -105,7 +158,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         &progress,
     )
     .with_context(|| format!("sweep {}", plan.name))?;
-    progress.0.finish_and_clear();
+    progress.bar.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
     let t = &report.table;
     let failed = t.column("status").map_or(0, |s| {

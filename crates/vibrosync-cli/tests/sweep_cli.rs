@@ -205,3 +205,125 @@ values = [5.0, 270.0]
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A sweep description on the small test machine (tests/data/good) with `body` appended.
+fn small_sweep(dir: &std::path::Path, name: &str, body: &str) -> PathBuf {
+    let desc = dir.join(format!("{name}.toml"));
+    std::fs::write(
+        &desc,
+        format!(
+            "name = \"{name}\"\nbase = \"{}\"\ncompute = \"both\"\n{body}",
+            common::data("good/small.toml").display()
+        ),
+    )
+    .unwrap();
+    desc
+}
+
+#[test]
+fn a_sweep_whose_corner_exceeds_the_budget_is_refused_before_any_point() {
+    let dir = temp_dir("budget");
+    // Point 1 (max_step 2e-8 over 0.5 s): 2.5e7 steps, about 636 s, over the time budget.
+    let desc = small_sweep(
+        &dir,
+        "budget",
+        "[[axis]]\npath = \"solver.max_step\"\nvalues = [1e-3, 2e-8]\n",
+    );
+    let out = dir.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    let st = run(&[desc.to_str().unwrap()], &out);
+    assert_eq!(st.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&st.stderr);
+    assert!(
+        err.starts_with(
+            "error: sweep budget: point 1 (solver.max_step = 2e-8): run refused before it starts: estimated 2.500e7 steps over 0.5 s, set by solver.max_step = 2e-8 s"
+        ),
+        "{err}"
+    );
+    assert!(
+        err.contains("over the time budget limits.max_seconds = 300 s")
+            && err.contains("--allow-long"),
+        "{err}"
+    );
+    assert!(String::from_utf8_lossy(&st.stdout).is_empty());
+    // Nothing in the folder: no header, no journal, no lock.
+    assert_eq!(std::fs::read_dir(&out).unwrap().count(), 0);
+
+    // The step budget holds even with --allow-long: 1e8 steps, more than solver.max_steps.
+    let desc = small_sweep(
+        &dir,
+        "steps",
+        "[[axis]]\npath = \"solver.max_step\"\nvalues = [1e-3, 5e-9]\n",
+    );
+    let st = run(&[desc.to_str().unwrap(), "--allow-long"], &out);
+    assert_eq!(st.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&st.stderr);
+    assert!(
+        err.contains("point 1 (solver.max_step = 5e-9)")
+            && err.contains("more than the step budget solver.max_steps = 50000000"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_dir(&out).unwrap().count(), 0);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn allow_long_or_the_scenarios_limits_lift_a_sweeps_budget() {
+    let dir = temp_dir("budget-lift");
+    // A memory budget of 0.1 MB: the run of 2 s (801 samples, 0.2 MB) exceeds it, that of
+    // 0.3 s (0.03 MB) does not.
+    let axes = "[[axis]]\npath = \"duration\"\nvalues = [0.3, 2.0]\n";
+    let desc = small_sweep(
+        &dir,
+        "lift",
+        &format!("[overrides]\n\"limits.max_memory_mb\" = 0.1\n{axes}"),
+    );
+    let out = dir.join("out");
+    let st = run(&[desc.to_str().unwrap(), "--no-plots"], &out);
+    assert_eq!(st.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&st.stderr);
+    assert!(
+        err.contains("point 1 (duration = 2): run refused before it starts")
+            && err.contains("over the memory budget limits.max_memory_mb = 0.1 MB"),
+        "{err}"
+    );
+    assert!(!out.exists(), "nothing written");
+    // --allow-long lifts it: the sweep runs, and its start line gives the estimate.
+    let st = run(
+        &[desc.to_str().unwrap(), "--no-plots", "--allow-long"],
+        &out,
+    );
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let said = String::from_utf8_lossy(&st.stdout);
+    let first = said.lines().next().unwrap_or_default();
+    assert!(
+        first.starts_with("sweep lift: 2 points (0 already done, 2 to compute), estimated ")
+            && first
+                .ends_with(" of computing on one thread (the simulation of every point estimated)"),
+        "{said}"
+    );
+    let table = std::fs::read_to_string(out.join("points.csv")).unwrap();
+    assert_eq!(table.lines().count(), 3, "{table}");
+    assert!(table.lines().skip(1).all(|l| l.ends_with(",ok")), "{table}");
+    // So does `limits.allow_long = true` in the scenario.
+    let desc = small_sweep(
+        &dir,
+        "lift-limits",
+        &format!(
+            "[overrides]\n\"limits.max_memory_mb\" = 0.1\n\"limits.allow_long\" = true\n{axes}"
+        ),
+    );
+    let out2 = dir.join("out2");
+    let st = run(&[desc.to_str().unwrap(), "--no-plots", "-q"], &out2);
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    assert!(out2.join("points.csv").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

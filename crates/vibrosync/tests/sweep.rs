@@ -238,7 +238,7 @@ path = "rotor[1].mass"
 values = [7.6, -1.0, 5.0]
 [[axis]]
 path = "solver.max_steps"
-values = [1000000, 20]
+values = [1000000, 200]
 "#;
 
 #[test]
@@ -248,7 +248,9 @@ fn a_failing_point_is_recorded_and_the_sweep_goes_on() {
     let t = &rep.table;
     assert_eq!(t.rows.len(), 6);
     let status = t.texts("status").expect("status column");
-    // (7.6, 1e6) fine; (7.6, 20) runs out of steps; (-1, *) is no machine; (5.0, 1e6) fine.
+    // (7.6, 1e6) fine; (7.6, 200) runs out of steps (the estimate, a lower bound, is 151
+    // steps: within the budget, so the sweep is not refused); (-1, *) is no machine;
+    // (5.0, 1e6) fine.
     assert_eq!(status[0], "ok");
     assert!(
         status[1].starts_with("simulation:") && status[1].contains("step"),
@@ -549,10 +551,12 @@ fn an_interrupted_sweep_of_the_previous_version_resumes_with_its_cells_as_writte
             .find(|l| index_of(l) == i)
             .expect("point in journal")
     };
-    // An invalid machine, a synchronized point, a simulation out of steps, and a line cut short.
-    let kept = [4, 0, 3];
+    // An invalid machine, a synchronized point, the simulations out of steps (solver.max_steps
+    // = 20: a point to compute with it would refuse the sweep on its budget), and a line cut
+    // short.
+    let kept = [4, 0, 3, 1];
     let mut part: String = kept.iter().map(|&i| format!("{}\n", line(i))).collect();
-    let cut = line(1);
+    let cut = line(2);
     part.push_str(&cut[..cut.len() / 2]);
     let d = scratch("old-part");
     std::fs::create_dir_all(&d).expect("dir");
@@ -568,7 +572,7 @@ fn an_interrupted_sweep_of_the_previous_version_resumes_with_its_cells_as_writte
         &Silent,
     )
     .expect("resumes");
-    assert_eq!((rep.computed, rep.skipped), (5, 3));
+    assert_eq!((rep.computed, rep.skipped), (4, 4));
     // The old lines stay as they were; the cut line is dropped and its point computed again.
     let new_journal = std::fs::read_to_string(d.join("points.jsonl")).expect("journal");
     let new_lines: Vec<&str> = new_journal.lines().collect();
@@ -577,10 +581,9 @@ fn an_interrupted_sweep_of_the_previous_version_resumes_with_its_cells_as_writte
         assert_eq!(new_lines[k], line(i));
     }
     // The resumed rows are the old rows byte for byte, the others those of a fresh run.
-    let fresh = sweep::run(&p, &RunOptions::default(), &Silent)
-        .expect("runs")
-        .table
-        .to_csv();
+    // (Point by point: a whole run of this sweep is refused on the step budget of its points
+    // with solver.max_steps = 20.)
+    let fresh = sweep::Table::from_records((0..p.len()).map(|i| sweep::evaluate(&p, i))).to_csv();
     let old_csv = old_format("points.csv");
     let (old_rows, fresh_rows): (Vec<&str>, Vec<&str>) =
         (old_csv.lines().collect(), fresh.lines().collect());
@@ -1135,4 +1138,85 @@ values = [5.0, 270.0]
     let r = sweep::evaluate(&without, 0);
     assert!(r.cells.iter().all(|(c, _)| !c.contains("exact")));
     assert_ne!(without.fingerprint, p.fingerprint);
+}
+
+#[test]
+fn a_large_grid_is_estimated_at_its_corners_axis_ends_and_an_even_sample() {
+    // 40 x 30 = 1200 points (beyond sweep::ESTIMATE_ALL_UP_TO), r_psi listed high to low.
+    let p = plan(&short_with_axes(
+        "[[axis]]\npath = \"r_psi\"\nfrom = 1.2\nto = 0.4\ncount = 40\n\
+         [[axis]]\npath = \"eta\"\nfrom = 0.5\nto = 1.0\ncount = 30\n",
+    ));
+    assert!(p.len() > sweep::ESTIMATE_ALL_UP_TO);
+    let (sample, how) = sweep::estimate_sample(&p, None);
+    assert!(how.contains("corners"), "{how}");
+    // The four corners, and each axis's ends with the other at its middle value (the 21st
+    // lowest of r_psi's 40 values, listed high to low, is its 20th: index 19).
+    for i in [
+        0,
+        29,
+        39 * 30,
+        39 * 30 + 29,
+        19 * 30,
+        19 * 30 + 29,
+        15,
+        39 * 30 + 15,
+    ] {
+        assert!(sample.contains(&i), "point {i} not in {sample:?}");
+    }
+    assert!(sample.len() <= 4 + 4 + 64, "{}", sample.len());
+    assert!(sample.windows(2).all(|w| w[0] < w[1]), "sorted, no repeats");
+    // A share's sample lies in the share, next to the points of the whole grid's.
+    let share = sweep::Shard { k: 3, n: 7 };
+    let (in_share, _) = sweep::estimate_sample(&p, Some(share));
+    assert!(!in_share.is_empty() && in_share.iter().all(|&i| share.contains(i)));
+    for i in [0, 39 * 30 + 29] {
+        assert!(
+            in_share.iter().any(|&j| j.abs_diff(i) < share.n),
+            "no point of the share next to {i}: {in_share:?}"
+        );
+    }
+    // A small grid is estimated at every point; the estimate sums them.
+    let small = plan(&short_with_axes(
+        "[[axis]]\npath = \"duration\"\nvalues = [0.5, 1.0, 2.0]\n",
+    ));
+    assert_eq!(sweep::estimate_sample(&small, None).0, vec![0, 1, 2]);
+    let e = sweep::estimate(&small, None).expect("within the budget");
+    assert_eq!((e.points, e.estimated), (3, 3));
+    assert!(e.seconds > 0.0 && (e.seconds - 3.0 * e.mean_seconds).abs() < 1e-12 * e.seconds);
+    // All the points: the sum; fewer: the mean per point.
+    assert!(e.seconds_for(3) == e.seconds && e.seconds_for(1) == e.mean_seconds);
+}
+
+#[test]
+fn a_sweep_whose_point_exceeds_the_budget_is_refused_before_anything_is_written() {
+    let p = plan(&short_with_axes(
+        "[[axis]]\npath = \"rotor[0].mass\"\nvalues = [7.6, 8.0]\n\
+         [[axis]]\npath = \"solver.max_step\"\nvalues = [1e-3, 1e-8]\n",
+    ));
+    let dir = scratch("budget");
+    let e = sweep::run(
+        &p,
+        &RunOptions {
+            threads: Some(1),
+            dir: Some(&dir),
+            shard: None,
+        },
+        &Silent,
+    )
+    .expect_err("refused");
+    let text = e.to_string();
+    assert!(matches!(e, SweepError::Budget { index: 1, .. }), "{text}");
+    assert!(
+        text.starts_with(
+            "point 1 (rotor[0].mass = 7.6, solver.max_step = 1e-8): run refused before it starts: estimated 1.500e8 steps"
+        ),
+        "{text}"
+    );
+    assert!(text.contains("solver.max_steps = 50000000"), "{text}");
+    assert!(!dir.exists(), "nothing written");
+    // A theory-only sweep simulates nothing: nothing to refuse.
+    let mut theory = p.clone();
+    theory.compute = sweep::Compute::Theory;
+    assert_eq!(sweep::estimate(&theory, None).unwrap().estimated, 0);
 }

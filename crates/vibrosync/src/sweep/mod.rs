@@ -97,6 +97,17 @@ pub enum SweepError {
     /// A thread pool could not be built.
     #[error("threads: {0}")]
     Threads(String),
+    /// A point's simulation would exceed the work budget (docs/limits.md): the sweep is refused
+    /// before its first point, with `simulate`'s message for that point.
+    #[error("point {index} ({values}): {message}")]
+    Budget {
+        /// The point's number.
+        index: usize,
+        /// Its axis values, `path = value, ...`.
+        values: String,
+        /// The refusal, as `simulate` words it.
+        message: String,
+    },
     /// Another process runs a sweep in the directory (it holds the directory's lock file).
     #[error("{dir} is in use by another sweep (pid {pid}, lock {lock}): wait for it to end, or use another output directory")]
     Locked {
@@ -445,6 +456,9 @@ pub trait Observer: Sync {
     /// The directory's lock `lock` was left by process `pid`, which ended without releasing it
     /// (killed): this run has taken it over.
     fn lock_taken_over(&self, _lock: &Path, _pid: u32) {}
+    /// The work of the simulations was estimated and fits the budget ([`estimate`]); called
+    /// before [`Observer::started`].
+    fn estimated(&self, _estimate: &SweepEstimate) {}
 }
 
 /// An observer that does nothing.
@@ -493,6 +507,16 @@ pub fn run(
             )));
         }
     }
+    // Refused on the work budget before anything is written: the points not yet in the
+    // directory's journal (read only; the lock is taken after).
+    let finished: std::collections::BTreeSet<usize> = match opts.dir {
+        Some(d) => store::read_journal(&d.join(JOURNAL), |_| true)
+            .map(|(done, _, _)| done.into_keys().collect())
+            .unwrap_or_default(),
+        None => Default::default(),
+    };
+    let estimate = estimate_points(plan, opts.shard, &|i| !finished.contains(&i))?;
+    observer.estimated(&estimate);
     let (store, mut done) = match opts.dir {
         Some(d) => {
             let (s, done) = store::Store::open_header(d, &store::Header::of(plan, opts.shard))?;
@@ -560,6 +584,256 @@ pub fn run(
         table,
         computed,
         skipped,
+    })
+}
+
+/// Points whose work [`estimate`] estimates one by one: a grid (or share) of at most this many
+/// points is estimated at every point, a larger one at a sample.
+pub const ESTIMATE_ALL_UP_TO: usize = 1024;
+/// Points of the evenly spaced part of the sample of a large grid.
+const EVEN_SAMPLE: usize = 64;
+/// At most this many corners of a large grid are estimated (all 2^k of k varied axes up to
+/// k = 7; beyond, the two corners of every axis at its lowest and at its highest).
+const MAX_CORNERS: usize = 128;
+
+/// The estimated work of a sweep's simulations ([`estimate`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepEstimate {
+    /// Points of the sweep (or of its share).
+    pub points: usize,
+    /// Points whose work was estimated: all of them, or the sample of a large grid.
+    pub estimated: usize,
+    /// How the estimated points were chosen, in words.
+    pub sample: String,
+    /// Estimated computing time of one point's simulation, s: the mean over the estimated
+    /// points (0 when the sweep simulates nothing or no estimated point is a valid machine).
+    pub mean_seconds: f64,
+    /// Estimated computing time of all the points' simulations, s (one thread): `points x
+    /// mean_seconds`, or the sum over every point where every point was estimated.
+    pub seconds: f64,
+}
+
+impl SweepEstimate {
+    /// Estimated computing time of `n` of the points, s (one thread).
+    pub fn seconds_for(&self, n: usize) -> f64 {
+        if n == self.points {
+            self.seconds
+        } else {
+            self.mean_seconds * n as f64
+        }
+    }
+}
+
+/// The points of `plan` (of its share) whose work [`estimate`] estimates, sorted, and how they
+/// were chosen: every point of a grid of at most [`ESTIMATE_ALL_UP_TO`] points; else the
+/// grid's corners (each axis at its lowest and its highest value), the ends of every axis with
+/// the other axes at their middle value, and 64 evenly spaced points. For a share, a point of
+/// another share is replaced by the nearest point of the share in numbering order (the last
+/// axis's neighbouring value).
+pub fn estimate_sample(plan: &Plan, shard: Option<Shard>) -> (Vec<usize>, String) {
+    let n = plan.len();
+    let in_share = |i: usize| shard.is_none_or(|s| s.contains(i));
+    let share_len = (0..n).filter(|&i| in_share(i)).count();
+    if share_len <= ESTIMATE_ALL_UP_TO {
+        return (
+            (0..n).filter(|&i| in_share(i)).collect(),
+            "every point".into(),
+        );
+    }
+    // Axis indices of each axis's lowest, middle and highest value.
+    let ends: Vec<(usize, usize, usize)> = plan
+        .axes
+        .iter()
+        .map(|a| {
+            let mut order: Vec<usize> = (0..a.values.len()).collect();
+            order.sort_by(|&x, &y| a.values[x].total_cmp(&a.values[y]));
+            (order[0], order[order.len() / 2], order[order.len() - 1])
+        })
+        .collect();
+    let index = |idx: &[usize]| {
+        idx.iter()
+            .zip(&plan.axes)
+            .fold(0usize, |acc, (&k, a)| acc * a.values.len() + k)
+    };
+    let mut picks = std::collections::BTreeSet::new();
+    let varied: Vec<usize> = (0..ends.len())
+        .filter(|&k| ends[k].0 != ends[k].2)
+        .collect();
+    let lows: Vec<usize> = ends.iter().map(|e| e.0).collect();
+    let highs: Vec<usize> = ends.iter().map(|e| e.2).collect();
+    let corners = if varied.len() < usize::BITS as usize && (1usize << varied.len()) <= MAX_CORNERS
+    {
+        for mask in 0..(1usize << varied.len()) {
+            let mut idx = lows.clone();
+            for (b, &k) in varied.iter().enumerate() {
+                if mask >> b & 1 == 1 {
+                    idx[k] = highs[k];
+                }
+            }
+            picks.insert(index(&idx));
+        }
+        "the grid's corners"
+    } else {
+        for &k in &varied {
+            for base in [&lows, &highs] {
+                let mut idx = base.clone();
+                idx[k] = if base[k] == lows[k] {
+                    highs[k]
+                } else {
+                    lows[k]
+                };
+                picks.insert(index(&idx));
+            }
+        }
+        picks.insert(index(&lows));
+        picks.insert(index(&highs));
+        "the grid's lowest and highest corners and the corners next to them"
+    };
+    let middle: Vec<usize> = ends.iter().map(|e| e.1).collect();
+    for &k in &varied {
+        for end in [ends[k].0, ends[k].2] {
+            let mut idx = middle.clone();
+            idx[k] = end;
+            picks.insert(index(&idx));
+        }
+    }
+    for j in 0..EVEN_SAMPLE {
+        picks.insert(j * n / EVEN_SAMPLE);
+    }
+    // Into the share.
+    let sample: std::collections::BTreeSet<usize> = picks
+        .into_iter()
+        .filter_map(|i| match shard {
+            None => Some(i),
+            Some(s) => {
+                let r = s.k - 1;
+                let at = i % s.n;
+                // The share's point at or just below i, and the one just above.
+                let below = if at >= r {
+                    Some(i - (at - r))
+                } else {
+                    (i + r).checked_sub(at + s.n)
+                };
+                let above = below.map_or(r, |b| b + s.n);
+                [below, Some(above)]
+                    .into_iter()
+                    .flatten()
+                    .filter(|&j| j < n)
+                    .min_by_key(|&j| j.abs_diff(i))
+            }
+        })
+        .collect();
+    (
+        sample.into_iter().collect(),
+        format!(
+            "{corners}, both ends of every axis with the others at their middle value, and {EVEN_SAMPLE} evenly spaced points"
+        ),
+    )
+}
+
+/// An axis value for a message: as Rust writes it, in exponent form where that is shorter
+/// (`2e-8`, not `0.00000002`).
+fn shown(v: f64) -> String {
+    let plain = format!("{v}");
+    let exp = format!("{v:e}");
+    if exp.len() < plain.len() {
+        exp
+    } else {
+        plain
+    }
+}
+
+/// Estimates the work of the sweep's simulations before its first point, with the estimate of
+/// `simulate` ([`crate::simulate::estimate_work`] of the equations a point integrates), at
+/// the points of [`estimate_sample`], and refuses the sweep ([`SweepError::Budget`], naming
+/// the first such point by its axis values) where a point's run exceeds its budget
+/// ([`crate::simulate::check_budget`]: `solver.max_steps` always, the time and memory budgets
+/// unless `--allow-long` or the scenario's `[limits]` lift them). A point that is not a valid
+/// machine is left out: it fails as a point. A sweep that simulates nothing has nothing to
+/// estimate.
+pub fn estimate(plan: &Plan, shard: Option<Shard>) -> Result<SweepEstimate, SweepError> {
+    estimate_points(plan, shard, &|_| true)
+}
+
+/// [`estimate`] of the points that `todo` accepts (those not yet in a resumed sweep's
+/// journal): the sample of the sweep or share, less the points done; all of them where the
+/// points to compute are at most [`ESTIMATE_ALL_UP_TO`].
+fn estimate_points(
+    plan: &Plan,
+    shard: Option<Shard>,
+    todo: &(dyn Fn(usize) -> bool + Sync),
+) -> Result<SweepEstimate, SweepError> {
+    let in_run = |i: usize| shard.is_none_or(|s| s.contains(i)) && todo(i);
+    let points = (0..plan.len()).filter(|&i| in_run(i)).count();
+    if !plan.compute.simulation() {
+        return Ok(SweepEstimate {
+            points,
+            estimated: 0,
+            sample: "nothing simulated".into(),
+            mean_seconds: 0.0,
+            seconds: 0.0,
+        });
+    }
+    let (sample, how) = if points <= ESTIMATE_ALL_UP_TO {
+        (
+            (0..plan.len()).filter(|&i| in_run(i)).collect(),
+            "every point".to_string(),
+        )
+    } else {
+        let (s, how) = estimate_sample(plan, shard);
+        (s.into_iter().filter(|&i| todo(i)).collect::<Vec<_>>(), how)
+    };
+    let results: Vec<(usize, Option<Result<f64, String>>)> = sample
+        .par_iter()
+        .map(|&i| {
+            let r = plan.model(&plan.values(i)).ok().map(|model| {
+                let dynamics = crate::dynamics::Dynamics::with_energy(&model, false);
+                crate::simulate::check_budget(&dynamics)
+                    .map(|w| w.seconds)
+                    .map_err(|e| e.to_string())
+            });
+            (i, r)
+        })
+        .collect();
+    let mut seconds = Vec::new();
+    for (i, r) in results {
+        match r {
+            Some(Ok(s)) => seconds.push(s),
+            Some(Err(message)) => {
+                let values = plan
+                    .axes
+                    .iter()
+                    .zip(plan.values(i))
+                    .map(|(a, v)| format!("{} = {}", a.path, shown(v)))
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                return Err(SweepError::Budget {
+                    index: i,
+                    values,
+                    message,
+                });
+            }
+            None => {}
+        }
+    }
+    let sum: f64 = seconds.iter().sum();
+    let mean_seconds = if seconds.is_empty() {
+        0.0
+    } else {
+        sum / seconds.len() as f64
+    };
+    let every = sample.len() == points;
+    Ok(SweepEstimate {
+        points,
+        estimated: sample.len(),
+        sample: how,
+        mean_seconds,
+        // Every point estimated: the sum (invalid points cost nothing).
+        seconds: if every {
+            sum
+        } else {
+            mean_seconds * points as f64
+        },
     })
 }
 
