@@ -1,7 +1,8 @@
 //! The cost of one theory point: the general averaged theory (docs/theory.md §14) for one motor
 //! configuration of the paper's two-rotor rig (`paper-fig9`, both motors on) and of the
 //! four-rotor, six-DOF `four-exciter` (all motors on) — each through `general_configuration`
-//! (the machine prepared on every call) and on a `GeneralMachine` prepared once — and for the
+//! (the machine prepared on every call), on a `GeneralMachine` prepared once, and on that
+//! machine without the point paths (`details: false`, a sweep's point) — and for the
 //! ratio the paper-specific
 //! theory's configuration on the same two-rotor rig (its 4000-point speed scan).
 //!
@@ -52,6 +53,15 @@ fn general(c: &mut Criterion) {
         let machine = GeneralMachine::new(&m);
         g.bench_function(format!("{case}_prepared"), |b| {
             b.iter(|| machine.configuration(black_box(&on), &opts))
+        });
+        // What a sweep's theory columns pay per point: the prepared machine without the point
+        // paths (`details: false`; the same states, speeds, phases and eigenvalues).
+        let lean = GeneralOptions {
+            details: false,
+            ..GeneralOptions::default()
+        };
+        g.bench_function(format!("{case}_sweep_point"), |b| {
+            b.iter(|| machine.configuration(black_box(&on), &lean))
         });
     }
     g.finish();

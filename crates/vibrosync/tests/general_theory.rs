@@ -390,3 +390,51 @@ fn the_default_speed_search_finds_every_state_of_a_dense_one() {
     println!("{compared} steady states found alike by both searches");
     assert!(compared > 60, "only {compared} steady states compared");
 }
+
+/// A sweep's theory point leaves the point paths out (`details: false`) and nothing else: on
+/// every built-in machine, with every motor on and with each motor off, the same states with
+/// bit-identical speeds, phases, eigenvalues, pair quantities and body motion, and empty
+/// `response` and `points` (which the full answer fills).
+#[test]
+fn a_sweep_point_without_details_finds_the_same_states_bit_for_bit() {
+    let mut states = 0;
+    for name in vibrosync::scenarios::names() {
+        let m = vibrosync::scenarios::builtin(name)
+            .unwrap()
+            .validate()
+            .unwrap();
+        let machine = vibrosync::theory::general::GeneralMachine::new(&m);
+        let nm = m.machine().motors().len();
+        let mut configs = vec![vec![true; nm]];
+        configs.extend((0..nm).map(|k| (0..nm).map(|j| j != k).collect()));
+        let lean = GeneralOptions {
+            details: false,
+            ..GeneralOptions::default()
+        };
+        for on in &configs {
+            let full = machine.configuration(on, &GeneralOptions::default());
+            let part = machine.configuration(on, &lean);
+            assert_eq!(
+                full.steady_states.len(),
+                part.steady_states.len(),
+                "{name} {on:?}"
+            );
+            assert_eq!(full.stable_index, part.stable_index, "{name} {on:?}");
+            for (a, b) in full.steady_states.iter().zip(&part.steady_states) {
+                assert_eq!(a.omega.to_bits(), b.omega.to_bits(), "{name} {on:?}");
+                assert_eq!(a.phases_deg, b.phases_deg, "{name} {on:?}");
+                assert_eq!(a.eigenvalues, b.eigenvalues, "{name} {on:?}");
+                assert_eq!(a.stable, b.stable);
+                assert_eq!(
+                    a.pair.as_ref().map(|p| (p.T_C, p.T_D, p.zeta)),
+                    b.pair.as_ref().map(|p| (p.T_C, p.T_D, p.zeta))
+                );
+                assert_eq!(a.body.describe(), b.body.describe(), "{name} {on:?}");
+                assert!(!a.points.is_empty() && !a.response.is_empty());
+                assert!(b.points.is_empty() && b.response.is_empty());
+                states += 1;
+            }
+        }
+    }
+    assert!(states > 10, "only {states} states compared");
+}

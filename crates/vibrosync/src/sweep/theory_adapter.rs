@@ -156,10 +156,14 @@ pub fn evaluate(model: &Model, on: &[bool]) -> Result<TheoryPoint, String> {
 /// reported as unstable; without any, the point is "no synchronized motion" with an unknown
 /// margin.
 fn evaluate_general(model: &Model, on: &[bool]) -> Result<TheoryPoint, String> {
+    // The columns need no point paths (`details: false`: the same states, speeds and phases).
     let cfg = theory::general::general_configuration(
         model,
         on,
-        &theory::general::GeneralOptions::default(),
+        &theory::general::GeneralOptions {
+            details: false,
+            ..Default::default()
+        },
     );
     let stable = cfg.stable().is_some();
     let state = cfg.stable().or(cfg.steady_states.first());

@@ -105,6 +105,12 @@ pub struct GeneralOptions {
     /// N >= 3: start values per phase difference on a grid over [0, 360) deg (pseudo-random
     /// phases, deterministically seeded, when the grid would exceed `max_starts`).
     pub phase_grid: usize,
+    /// Every state's steady motion: the body's response per DOF and the path of every named
+    /// point and rotor centre ([`GeneralSteadyState::response`], `points`). `false` leaves
+    /// those two empty (`body`, G's path and the rocking, stays): what a sweep's theory columns
+    /// need (speed, phases, stability, the pair's torques) at a lower cost per point. The
+    /// states found, their speeds, phases, eigenvalues and `body` are the same either way.
+    pub details: bool,
 }
 
 impl Default for GeneralOptions {
@@ -116,6 +122,7 @@ impl Default for GeneralOptions {
             max_starts: 4096,
             omega_starts: 4,
             phase_grid: 8,
+            details: true,
         }
     }
 }
@@ -1445,17 +1452,20 @@ fn steady_state(
         }
     }
     let mach = model.machine();
-    let response = mach
-        .body()
-        .dofs
-        .iter()
-        .enumerate()
-        .map(|(j, d)| DofAmplitude {
-            dof: d.name(),
-            amplitude: q[j],
-            magnitude: q[j].abs(),
-        })
-        .collect();
+    let response = if opts.details {
+        mach.body()
+            .dofs
+            .iter()
+            .enumerate()
+            .map(|(j, d)| DofAmplitude {
+                dof: d.name(),
+                amplitude: q[j],
+                magnitude: q[j].abs(),
+            })
+            .collect()
+    } else {
+        vec![]
+    };
     let motion = |name: String, pos: [f64; 3]| {
         let t = point_map(&pos);
         let mut u = [Cx::ZERO; 3];
@@ -1466,17 +1476,20 @@ fn steady_state(
         }
         ellipse(name, pos, u)
     };
-    let mut points: Vec<PointMotion> = mach
-        .points()
-        .iter()
-        .map(|pt| motion(pt.name.clone(), pt.position))
-        .collect();
-    points.extend(
-        mach.rotors()
-            .iter()
-            .enumerate()
-            .map(|(i, r)| motion(format!("rotor[{i}]"), r.position)),
-    );
+    let mut points: Vec<PointMotion> = Vec::new();
+    if opts.details {
+        points.extend(
+            mach.points()
+                .iter()
+                .map(|pt| motion(pt.name.clone(), pt.position)),
+        );
+        points.extend(
+            mach.rotors()
+                .iter()
+                .enumerate()
+                .map(|(i, r)| motion(format!("rotor[{i}]"), r.position)),
+        );
+    }
     let phases: Vec<f64> = (1..n)
         .map(|k| crate::units::wrap_360((alpha[0] - alpha[k]).to_degrees()))
         .collect();
