@@ -191,11 +191,18 @@ fn wrap_text(text: &str, size: f64, max_width: f64, max_lines: usize) -> Vec<Str
     lines
 }
 
-/// Picks the corner of the plot least covered by the points (normalised coordinates).
-fn legend_corner(points: &[(f64, f64)], n_entries: usize) -> SeriesLabelPosition {
+/// Picks the place of the legend least covered by the points (normalised coordinates): a
+/// corner, else the middle of the top or bottom edge; a place over a marker's label (`labels`:
+/// text the legend would hide) only when every place is.
+fn legend_corner(
+    points: &[(f64, f64)],
+    labels: &[(f64, f64)],
+    n_entries: usize,
+) -> SeriesLabelPosition {
     let h = (0.12 * n_entries as f64 + 0.08).min(0.6);
     let w = 0.4;
-    let corners = [
+    let mid = (0.5 - w / 2.0, 0.5 + w / 2.0);
+    let places = [
         (
             SeriesLabelPosition::UpperRight,
             (1.0 - w, 1.0),
@@ -204,13 +211,17 @@ fn legend_corner(points: &[(f64, f64)], n_entries: usize) -> SeriesLabelPosition
         (SeriesLabelPosition::UpperLeft, (0.0, w), (1.0 - h, 1.0)),
         (SeriesLabelPosition::LowerRight, (1.0 - w, 1.0), (0.0, h)),
         (SeriesLabelPosition::LowerLeft, (0.0, w), (0.0, h)),
+        (SeriesLabelPosition::UpperMiddle, mid, (1.0 - h, 1.0)),
+        (SeriesLabelPosition::LowerMiddle, mid, (0.0, h)),
     ];
-    let mut best = (usize::MAX, SeriesLabelPosition::UpperRight);
-    for (pos, (x0, x1), (y0, y1)) in corners {
-        let count = points
-            .iter()
+    let inside = |v: &[(f64, f64)], (x0, x1): (f64, f64), (y0, y1): (f64, f64)| {
+        v.iter()
             .filter(|p| p.0 >= x0 && p.0 <= x1 && p.1 >= y0 && p.1 <= y1)
-            .count();
+            .count()
+    };
+    let mut best = ((usize::MAX, usize::MAX), SeriesLabelPosition::UpperRight);
+    for (pos, xs, ys) in places {
+        let count = (inside(labels, xs, ys), inside(points, xs, ys));
         if count < best.0 {
             best = (count, pos);
         }
@@ -316,6 +327,8 @@ fn draw_panel<DB: DrawingBackend>(
 
     // Normalised positions of what is drawn, for the placement of the legend.
     let mut occupied: Vec<(f64, f64)> = Vec::new();
+    // The marker labels' boxes: text the legend must not cover.
+    let mut labels: Vec<(f64, f64)> = Vec::new();
     let norm = |q: &(f64, f64)| ((q.0 - xr.0) / (xr.1 - xr.0), (q.1 - yr.0) / (yr.1 - yr.0));
 
     // Right ends (data x) of the marker labels in each row, to stagger overlapping ones.
@@ -365,11 +378,12 @@ fn draw_panel<DB: DrawingBackend>(
                             + Text::new(label.clone(), (px.i(4), px.i(4) + dy), style),
                     ))
                     .map_err(draw_error)?;
-                for i in 0..6 {
-                    occupied.push(norm(&(
-                        lo + (xr.1 - xr.0) * 0.02 * i as f64,
-                        yr.1 - (yr.1 - yr.0) * 0.05,
-                    )));
+                // The label's box as it is drawn (its row included), so that the legend
+                // keeps clear of it.
+                let per_py = (yr.1 - yr.0) / ph.max(1) as f64;
+                let y_mid = yr.1 - (dy + th / 2 + px.i(4)) as f64 * per_py;
+                for i in 0..=8 {
+                    labels.push(norm(&(lo + (end - lo) * i as f64 / 8.0, y_mid)));
                 }
             }
         } else {
@@ -475,7 +489,7 @@ fn draw_panel<DB: DrawingBackend>(
         draw_legend(
             &mut chart,
             &labelled,
-            legend_corner(&occupied, labelled.len()),
+            legend_corner(&occupied, &labels, labelled.len()),
             WHITE.mix(0.88),
             RGBColor(170, 170, 170),
             px,

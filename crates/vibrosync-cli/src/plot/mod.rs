@@ -286,6 +286,8 @@ fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
         SeriesLabelPosition::UpperLeft => (left, top),
         SeriesLabelPosition::LowerLeft => (left, bottom),
         SeriesLabelPosition::LowerRight => (right, bottom),
+        SeriesLabelPosition::UpperMiddle => ((aw as i32 - w) / 2, top),
+        SeriesLabelPosition::LowerMiddle => ((aw as i32 - w) / 2, bottom),
         _ => (right, top),
     };
     chart
