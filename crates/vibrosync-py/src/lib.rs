@@ -1011,7 +1011,8 @@ fn _evaluate_batch(py: Python<'_>, plan: &SweepPlan, indices: Vec<usize>) -> PyR
 }
 
 /// The sweep directory driven from Python (the Dask driver): the points already done, the
-/// journal that each finished point is appended to, and the final table.
+/// journal that each finished point is appended to, and the final table. Opening it checks the
+/// sweep's work budget first ([`sweep::estimate`]), as a local sweep does.
 #[pyclass(module = "vibrosync._core")]
 struct _SweepStore {
     points: usize,
@@ -1025,6 +1026,11 @@ impl _SweepStore {
     #[new]
     #[pyo3(signature = (plan, out = None))]
     fn new(py: Python<'_>, plan: &SweepPlan, out: Option<PathBuf>) -> PyResult<_SweepStore> {
+        // The work budget before anything is written or sent to the cluster, as a local sweep
+        // checks it (docs/limits.md): a point beyond it refuses the whole sweep, by name.
+        let plan_ref = &plan.plan;
+        py.allow_threads(|| sweep::estimate(plan_ref, None))
+            .map_err(|e| sweep_err(py, e))?;
         let (store, done) = match &out {
             Some(d) => {
                 let (s, done) = store::Store::open(d, &plan.plan).map_err(|e| sweep_err(py, e))?;

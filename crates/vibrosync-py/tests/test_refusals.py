@@ -60,6 +60,37 @@ values = [1e-2, 1e-7]
     assert not (tmp_path / "s").exists()
 
 
+def test_a_dask_sweep_over_the_budget_is_refused_before_anything_is_sent(tmp_path):
+    # The Dask driver checks the budget when it opens the sweep's store, before the plan is
+    # scattered or any task mapped: a client that records what it is asked to do sees nothing.
+    class Recorder:
+        def __init__(self):
+            self.calls = []
+
+        def __getattr__(self, name):
+            self.calls.append(name)
+            raise AssertionError(f"the client was used: {name}")
+
+    desc = """
+name = "too-long"
+base = "paper-fig9"
+compute = "simulation"
+
+[[axis]]
+path = "solver.max_step"
+values = [1e-2, 1e-7]
+"""
+    pytest.importorskip("distributed")
+    client = Recorder()
+    with pytest.raises(vibrosync.SweepError) as ei:
+        vibrosync.sweep(desc, tmp_path / "d", client=client)
+    assert str(ei.value).startswith(
+        "point 1 (solver.max_step = 1e-7): run refused before it starts: estimated 4.000e8 steps"
+    ), str(ei.value)
+    assert client.calls == []
+    assert not (tmp_path / "d").exists()
+
+
 @pytest.mark.parametrize(
     "params, path, value, rule",
     [
