@@ -49,25 +49,6 @@ fn verdict(e: &Experiment) -> String {
     } else {
         format!("phi_1 - phi_k (k = 2..{})", phases.len() + 1)
     };
-    // Rotors that do not run: "not driven" when their motor is off, else "not running".
-    let stopped: Vec<String> = w
-        .running
-        .iter()
-        .enumerate()
-        .filter(|(_, r)| !**r)
-        .map(|(i, _)| {
-            let driven = w.driven.get(i).copied().unwrap_or(true);
-            format!(
-                "rotor {} {}",
-                i + 1,
-                if driven {
-                    "not running although its motor is on"
-                } else {
-                    "not driven (its motor is off) and at rest"
-                }
-            )
-        })
-        .collect();
     match w.synchronized {
         Some(true) => format!(
             "synchronized at {:.2} r/min, {label} = {} deg ({})",
@@ -75,15 +56,7 @@ fn verdict(e: &Experiment) -> String {
             phases.join(" / "),
             motion_words(e)
         ),
-        Some(false) if !stopped.is_empty() => format!(
-            "{} (speeds {} r/min)",
-            stopped.join(", "),
-            w.speed_rpm
-                .iter()
-                .map(|v| format!("{v:.1}"))
-                .collect::<Vec<_>>()
-                .join(" / ")
-        ),
+        Some(false) if w.stopped_words().is_some() => w.stopped_words().unwrap_or_default(),
         Some(false) => format!(
             "NOT synchronized (speeds {} r/min, phase drift {:.1} deg over the window)",
             w.speed_rpm

@@ -44,30 +44,8 @@ pub fn run_model(model: &Model, rtol: Option<f64>) -> Result<(SimulationResult, 
 /// Why a window is not synchronized: the rotors that do not run (a rotor at rest is never
 /// synchronized), else a drifting or slipping phase.
 pub fn not_synchronized(w: &vibrosync::analysis::WindowSummary) -> String {
-    let stopped = |driven: bool| -> Vec<String> {
-        w.running
-            .iter()
-            .enumerate()
-            .filter(|(i, &r)| !r && w.driven.get(*i).copied().unwrap_or(true) == driven)
-            .map(|(i, _)| format!("rotor {} at {:.2} r/min", i + 1, w.speed_rpm[i]))
-            .collect()
-    };
-    let (stuck, idle) = (stopped(true), stopped(false));
-    let mut parts = vec![];
-    if !idle.is_empty() {
-        parts.push(format!("not driven, its motor off ({})", idle.join(", ")));
-    }
-    if !stuck.is_empty() {
-        parts.push(format!(
-            "NOT running although driven ({})",
-            stuck.join(", ")
-        ));
-    }
-    if parts.is_empty() {
-        "NOT synchronized (phase drifts or slips)".to_string()
-    } else {
-        parts.join("; ")
-    }
+    w.stopped_words()
+        .unwrap_or_else(|| "NOT synchronized (phase drifts or slips)".to_string())
 }
 
 /// Short human-readable summary; the parameters not from the scenario as one count line, or

@@ -155,7 +155,7 @@ fn a_rotor_not_carried_after_its_motor_fails_is_not_driven_and_warns() {
         "{text}"
     );
     assert!(
-        text.contains("rotor 2 not driven (its motor is off) and at rest"),
+        text.contains("not driven, its motor off (rotor 2 at "),
         "{text}"
     );
     let failure = &json["simulated"]["motor_failure"][1]["result"];

@@ -77,6 +77,46 @@ pub struct WindowSummary {
     pub measured: Option<crate::measure::Measured>,
 }
 
+impl WindowSummary {
+    /// The rotors that do not run in the window (`running` false), each with whether its
+    /// motor is on (`driven`): (0-based rotor index, driven), in rotor order.
+    pub fn stopped_rotors(&self) -> Vec<(usize, bool)> {
+        self.running
+            .iter()
+            .enumerate()
+            .filter(|(_, &r)| !r)
+            .map(|(i, _)| (i, self.driven.get(i).copied().unwrap_or(true)))
+            .collect()
+    }
+
+    /// The rotors that do not run, in words, the one wording of every front end: `not driven,
+    /// its motor off (rotor 2 at 0.29 r/min)` for an idle rotor, `NOT running although driven
+    /// (rotor 1 at 0.00 r/min)` for one whose motor cannot turn it, both joined by `; `; `None`
+    /// when every rotor runs.
+    pub fn stopped_words(&self) -> Option<String> {
+        let stopped = self.stopped_rotors();
+        let list = |driven: bool| -> Vec<String> {
+            stopped
+                .iter()
+                .filter(|(_, d)| *d == driven)
+                .map(|&(i, _)| format!("rotor {} at {:.2} r/min", i + 1, self.speed_rpm[i]))
+                .collect()
+        };
+        let (stuck, idle) = (list(true), list(false));
+        let mut parts = vec![];
+        if !idle.is_empty() {
+            parts.push(format!("not driven, its motor off ({})", idle.join(", ")));
+        }
+        if !stuck.is_empty() {
+            parts.push(format!(
+                "NOT running although driven ({})",
+                stuck.join(", ")
+            ));
+        }
+        (!parts.is_empty()).then(|| parts.join("; "))
+    }
+}
+
 /// Integrator settings and statistics of a run.
 #[derive(Debug, Clone, Serialize)]
 pub struct SolverSummary {

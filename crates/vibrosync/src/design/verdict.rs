@@ -445,19 +445,6 @@ fn grouped(items: &[(String, String, Option<Figure>)]) -> String {
 }
 
 /// Rotors that do not run in `w`: (index, whether its motor is on).
-fn stopped(model: &Model, w: &WindowSummary) -> Vec<(usize, bool)> {
-    let m = model.machine();
-    w.running
-        .iter()
-        .enumerate()
-        .filter(|(_, &r)| !r)
-        .map(|(i, _)| {
-            let motor = &m.motors()[m.rotors()[i].motor].name;
-            (i, w.motors_on.contains(motor))
-        })
-        .collect()
-}
-
 fn speeds(w: &WindowSummary) -> String {
     w.speed_rpm
         .iter()
@@ -486,7 +473,7 @@ fn will_it_synchronize(model: &Model, e: &Experiment, alt: &Experiment) -> Verdi
     let q = "Will it synchronize?";
     let w = &e.result;
     let nr = model.machine().rotors().len();
-    let st = stopped(model, w);
+    let st = w.stopped_rotors();
     if w.speed_rpm.is_empty() {
         return verdict(
             q,
@@ -702,7 +689,7 @@ fn motor_fails(model: &Model, e: &Experiment) -> Verdict {
             None,
         );
     }
-    let st = stopped(model, w);
+    let st = w.stopped_rotors();
     let idle: Vec<String> = st
         .iter()
         .filter(|(_, on)| !on)
