@@ -175,17 +175,13 @@ pub fn vary(args: &VaryArgs) -> Result<()> {
         .collect();
     let tolerance = 1e-4 * (to - from);
     let opts = StabilityOptions::default();
-    let mut bounds = vec![0.0];
-    bounds.extend(model.run().event_times());
-    bounds.push(model.run().duration());
-    let mut visits: Vec<(Vec<bool>, [f64; 2])> = vec![];
-    for iv in bounds.windows(2) {
-        let on = model.run().motors_on_at(iv[0]);
-        match visits.iter_mut().find(|(o, _)| *o == on) {
-            Some(v) => v.1 = [iv[0], iv[1]],
-            None => visits.push((on, [iv[0], iv[1]])),
-        }
-    }
+    // Each configuration at its latest interval (where the machine has run longest).
+    let visits: Vec<(Vec<bool>, [f64; 2])> = model
+        .run()
+        .configurations()
+        .into_iter()
+        .filter_map(|(on, ivs)| ivs.last().map(|&iv| (on, iv)))
+        .collect();
     let mut all = vec![];
     for (on, iv) in &visits {
         all.push(stability::continuation(

@@ -381,18 +381,36 @@ pub fn analyze_window(
     interval: [f64; 2],
     window: [f64; 2],
 ) -> WindowSummary {
+    window_with(
+        model,
+        traj,
+        interval,
+        window,
+        &model.run().motors_on_at(interval[0]),
+    )
+}
+
+/// [`analyze_window`] with the motors `on` in the interval given.
+fn window_with(
+    model: &Model,
+    traj: &Trajectory,
+    interval: [f64; 2],
+    window: [f64; 2],
+    on: &[bool],
+) -> WindowSummary {
     let eps = 1e-9;
-    let idx: Vec<usize> = (0..traj.len())
-        .filter(|&s| traj.t[s] >= window[0] - eps && traj.t[s] <= window[1] + eps)
-        .collect();
+    // The samples are in time order: the window's are one range, found by bisection (a scan
+    // of every sample per window would cost samples x intervals).
+    let first = traj.t.partition_point(|&t| t < window[0] - eps);
+    let end = first + traj.t[first..].partition_point(|&t| t <= window[1] + eps);
+    let idx: Vec<usize> = (first..end).collect();
     let nr = traj.nr;
     let nm = traj.nm;
-    let on = model.run().motors_on_at(interval[0]);
     let motors_on = model
         .machine()
         .motors()
         .iter()
-        .zip(&on)
+        .zip(on)
         .filter(|(_, &o)| o)
         .map(|(m, _)| m.name.clone())
         .collect();
@@ -514,19 +532,19 @@ pub fn analyze_window(
         w.current_rms_a
             .push(idx.iter().map(|&s| traj.current(s, k)).sum::<f64>() / n);
     }
-    w.measured = crate::measure::measure_window(model, traj, &idx, &on);
+    w.measured = crate::measure::measure_window(model, traj, &idx, on);
     w
 }
 
 /// Analyses every schedule interval of a run.
 pub fn analyze_windows(model: &Model, traj: &Trajectory) -> Vec<WindowSummary> {
-    let mut b = vec![0.0];
-    b.extend(model.run().event_times());
-    b.push(model.run().duration());
-    b.windows(2)
-        .map(|iv| {
+    model
+        .run()
+        .intervals()
+        .into_iter()
+        .map(|(iv, on)| {
             let window = steady_window(iv[0], iv[1], model.run().analysis().window);
-            analyze_window(model, traj, [iv[0], iv[1]], window)
+            window_with(model, traj, iv, window, &on)
         })
         .collect()
 }

@@ -402,25 +402,26 @@ pub fn passages(model: &Model, traj: &Trajectory) -> Vec<(Passage, PassageCurves
         return vec![];
     };
     let (lo, hi) = ((1.0 - BAND) * 60.0 * f_low, (1.0 + BAND) * 60.0 * f_low);
-    let mut b = vec![0.0];
-    b.extend(model.run().event_times());
-    b.push(model.run().duration());
     let rotors = model.machine().rotors();
     let dt = model.run().sample_interval();
+    let schedule = model.run().schedule();
+    // The schedule is sorted by time: the events at each interval's start are found by one
+    // pass (a scan per interval would cost events x intervals).
+    let mut next = 0;
     let mut out = Vec::new();
-    for iv in b.windows(2) {
-        let (t0, t1) = (iv[0], iv[1]);
+    for ([t0, t1], on) in model.run().intervals() {
         let s0 = ((t0 / dt).round() as usize).min(traj.len().saturating_sub(1));
         if traj.is_empty() {
             break;
         }
         let speed = |i: usize| rpm(traj.omega(s0, i).abs());
-        let on = model.run().motors_on_at(t0);
-        let switched_on: Vec<usize> = model
-            .run()
-            .schedule()
+        while schedule.get(next).is_some_and(|e| e.t < t0) {
+            next += 1;
+        }
+        let switched_on: Vec<usize> = schedule[next..]
             .iter()
-            .filter(|e| e.t == t0 && e.on)
+            .take_while(|e| e.t == t0)
+            .filter(|e| e.on)
             .map(|e| e.motor)
             .collect();
         let starting: Vec<usize> = (0..rotors.len())

@@ -305,18 +305,8 @@ impl PeriodMap for Flow<'_, '_> {
 
 /// The exact stability of every configuration of the model's schedule.
 pub fn analyze_stability(model: &Model, opts: &StabilityOptions) -> Result<StabilityAnalysis> {
-    let mut bounds = vec![0.0];
-    bounds.extend(model.run().event_times());
-    bounds.push(model.run().duration());
     // Each distinct configuration with every interval the schedule holds it.
-    let mut visits: Vec<(Vec<bool>, Vec<[f64; 2]>)> = vec![];
-    for iv in bounds.windows(2) {
-        let on = model.run().motors_on_at(iv[0]);
-        match visits.iter_mut().find(|(o, _)| *o == on) {
-            Some((_, ivs)) => ivs.push([iv[0], iv[1]]),
-            None => visits.push((on, vec![[iv[0], iv[1]]])),
-        }
-    }
+    let visits = model.run().configurations();
     let mut configurations: Vec<ConfigurationStability> = vec![];
     for (on, ivs) in visits {
         // The latest interval first (the machine has run longest there); an earlier one when

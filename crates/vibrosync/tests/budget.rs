@@ -360,3 +360,39 @@ fn the_switch_on_times_of_ramped_supplies_advance_in_one_pass_over_10000_events(
     let r = simulate(&model).unwrap();
     assert!(r.stats.steps as usize >= model.run().event_times().len());
 }
+
+/// The schedule's intervals and configurations come from one pass over the schedule
+/// (`Run::intervals`, `Run::configurations`), not a scan of it per interval: over 10,000
+/// events they equal `motors_on_at` at every interval's start, and the configurations hold
+/// every interval once, in order of first appearance, each with its own switches.
+#[test]
+fn intervals_and_configurations_of_10000_events_match_the_scan_per_interval() {
+    let model = many(7, 10_000, 0.5).validate().unwrap();
+    let run = model.run();
+    let intervals = run.intervals();
+    let mut bounds = vec![0.0];
+    bounds.extend(run.event_times());
+    bounds.push(run.duration());
+    assert_eq!(intervals.len(), bounds.len() - 1);
+    for ((iv, on), b) in intervals.iter().zip(bounds.windows(2)) {
+        assert_eq!(iv, &[b[0], b[1]]);
+        assert_eq!(on, &run.motors_on_at(b[0]), "at {}", b[0]);
+    }
+    let configs = run.configurations();
+    let held: usize = configs.iter().map(|(_, ivs)| ivs.len()).sum();
+    assert_eq!(held, intervals.len());
+    assert!(configs.len() > 7, "{} configurations", configs.len());
+    let mut firsts = vec![];
+    for (on, ivs) in &configs {
+        for iv in ivs {
+            assert_eq!(on, &run.motors_on_at(iv[0]));
+        }
+        firsts.push(ivs[0][0]);
+    }
+    assert!(
+        firsts.windows(2).all(|w| w[0] < w[1]),
+        "not in order of first appearance"
+    );
+    let distinct: std::collections::HashSet<&Vec<bool>> = configs.iter().map(|c| &c.0).collect();
+    assert_eq!(distinct.len(), configs.len());
+}

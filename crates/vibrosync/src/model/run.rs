@@ -135,6 +135,52 @@ impl Run {
         ts.dedup();
         ts
     }
+    /// The schedule's intervals [t0, t1] from 0 to the duration (bounded by
+    /// [`Self::event_times`]), each with the motors on during it (events at t0 applied, as
+    /// [`Self::motors_on_at`]), in one pass over the schedule (no search per interval, which
+    /// would cost events x intervals).
+    pub fn intervals(&self) -> Vec<([f64; 2], Vec<bool>)> {
+        let mut bounds = vec![0.0];
+        bounds.extend(self.event_times());
+        bounds.push(self.duration);
+        // Applied in time order, events of one time in the schedule's order.
+        let mut order: Vec<usize> = (0..self.schedule.len()).collect();
+        order.sort_by(|&a, &b| self.schedule[a].t.total_cmp(&self.schedule[b].t));
+        let mut on = vec![false; self.n_motors];
+        let mut next = 0;
+        bounds
+            .windows(2)
+            .map(|iv| {
+                while let Some(e) = order.get(next).map(|&k| &self.schedule[k]) {
+                    if e.t > iv[0] {
+                        break;
+                    }
+                    on[e.motor] = e.on;
+                    next += 1;
+                }
+                ([iv[0], iv[1]], on.clone())
+            })
+            .collect()
+    }
+
+    /// Each distinct motor configuration of the schedule with every interval that holds it,
+    /// in order of first appearance ([`Self::intervals`]; a hash of the configurations, so that
+    /// many configurations cost no search among them).
+    pub fn configurations(&self) -> Vec<(Vec<bool>, Vec<[f64; 2]>)> {
+        let mut index: std::collections::HashMap<Vec<bool>, usize> = Default::default();
+        let mut out: Vec<(Vec<bool>, Vec<[f64; 2]>)> = vec![];
+        for (iv, on) in self.intervals() {
+            match index.get(&on) {
+                Some(&k) => out[k].1.push(iv),
+                None => {
+                    index.insert(on.clone(), out.len());
+                    out.push((on, vec![iv]));
+                }
+            }
+        }
+        out
+    }
+
     /// Which motors are on during the interval that starts at `t` (events at `t` applied).
     pub fn motors_on_at(&self, t: f64) -> Vec<bool> {
         let mut on = vec![false; self.n_motors];

@@ -1759,20 +1759,16 @@ pub fn analyze_general(model: &Model, opts: &GeneralOptions) -> Result<GeneralAn
         ));
     }
     let machine = GeneralMachine::new(model);
-    let mut bounds = vec![0.0];
-    bounds.extend(model.run().event_times());
-    bounds.push(model.run().duration());
-    let mut configurations: Vec<GeneralConfiguration> = vec![];
-    for iv in bounds.windows(2) {
-        let on = model.run().motors_on_at(iv[0]);
-        if let Some(c) = configurations.iter_mut().find(|c| c.motors_on == on) {
-            c.intervals.push([iv[0], iv[1]]);
-            continue;
-        }
-        let mut c = machine.configuration(&on, opts);
-        c.intervals.push([iv[0], iv[1]]);
-        configurations.push(c);
-    }
+    let configurations: Vec<GeneralConfiguration> = model
+        .run()
+        .configurations()
+        .into_iter()
+        .map(|(on, ivs)| {
+            let mut c = machine.configuration(&on, opts);
+            c.intervals.extend(ivs);
+            c
+        })
+        .collect();
     Ok(GeneralAnalysis {
         scenario: model.name().to_string(),
         rotors: n,

@@ -1013,12 +1013,8 @@ pub fn analyze(model: &Model, opts: &Options) -> Result<Analysis> {
         model.machine().rotors()[0].motor,
         model.machine().rotors()[1].motor,
     ];
-    let mut bounds = vec![0.0];
-    bounds.extend(model.run().event_times());
-    bounds.push(model.run().duration());
     let mut configurations: Vec<Configuration> = vec![];
-    for iv in bounds.windows(2) {
-        let all = model.run().motors_on_at(iv[0]);
+    for (iv, all) in model.run().intervals() {
         let on = [all[motor_of[0]], all[motor_of[1]]];
         if let Some(c) = configurations.iter_mut().find(|c| c.motors_on == on) {
             c.intervals.push([iv[0], iv[1]]);
