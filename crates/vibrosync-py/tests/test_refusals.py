@@ -41,8 +41,8 @@ def test_a_run_over_the_time_budget_is_refused_unless_allowed():
     assert r.windows[1]["synchronized"]
 
 
-def test_a_sweep_over_the_budget_is_refused_before_its_first_point(tmp_path):
-    desc = """
+# A sweep whose second point (steps of at most 1e-7 s over 40 s) exceeds the step budget.
+TOO_LONG = """
 name = "too-long"
 base = "paper-fig9"
 compute = "simulation"
@@ -51,6 +51,10 @@ compute = "simulation"
 path = "solver.max_step"
 values = [1e-2, 1e-7]
 """
+
+
+def test_a_sweep_over_the_budget_is_refused_before_its_first_point(tmp_path):
+    desc = TOO_LONG
     with pytest.raises(vibrosync.SweepError) as ei:
         vibrosync.sweep(desc, tmp_path / "s")
     msg = str(ei.value)
@@ -71,15 +75,7 @@ def test_a_dask_sweep_over_the_budget_is_refused_before_anything_is_sent(tmp_pat
             self.calls.append(name)
             raise AssertionError(f"the client was used: {name}")
 
-    desc = """
-name = "too-long"
-base = "paper-fig9"
-compute = "simulation"
-
-[[axis]]
-path = "solver.max_step"
-values = [1e-2, 1e-7]
-"""
+    desc = TOO_LONG
     pytest.importorskip("distributed")
     client = Recorder()
     with pytest.raises(vibrosync.SweepError) as ei:
