@@ -375,6 +375,26 @@ pub fn simulate_dynamics_observed(
     dynamics: &Dynamics<'_>,
     observe: &mut dyn FnMut(f64),
 ) -> Result<SimulationResult> {
+    record_run(dynamics, true, observe)
+}
+
+/// [`simulate_dynamics`] without the body's accelerations in the trajectory: it saves the
+/// evaluation of the right-hand side at every sample that they cost (about one per sample
+/// beside the integration's), for callers that do not need the measured vibration
+/// ([`crate::measure`]: the windows' `measured` is then `None`). Everything else is the same,
+/// bit for bit.
+pub fn simulate_dynamics_without_accelerations(
+    dynamics: &Dynamics<'_>,
+) -> Result<SimulationResult> {
+    record_run(dynamics, false, &mut |_| {})
+}
+
+/// The run of [`simulate_dynamics_observed`], with the accelerations recorded or not.
+fn record_run(
+    dynamics: &Dynamics<'_>,
+    accelerations: bool,
+    observe: &mut dyn FnMut(f64),
+) -> Result<SimulationResult> {
     let model = dynamics.model;
     let mut integrator = integrator_for(model.run().solver());
     let y_start = dynamics.initial_state();
@@ -400,13 +420,15 @@ pub fn simulate_dynamics_observed(
             dynamics.set_supply(t, since.at(dynamics, t), &mut ws2);
         }
         dynamics.motor_outputs(on, state, &mut ws2);
-        // The accelerations: one more evaluation of the right-hand side at the sample, in its
-        // own workspace (the integration never sees it).
-        dynamics.rhs(on, state, &mut dy, &mut ws3);
         traj.t.push(t);
         traj.q.push(dynamics.body_coordinates(state));
         traj.qd.push(dynamics.body_rates(state, 1));
-        traj.qdd.push(dynamics.body_rates(&dy, 1));
+        if accelerations {
+            // One more evaluation of the right-hand side at the sample, in its own workspace
+            // (the integration never sees it).
+            dynamics.rhs(on, state, &mut dy, &mut ws3);
+            traj.qdd.push(dynamics.body_rates(&dy, 1));
+        }
         for i in 0..nr {
             traj.phi.push(state[dynamics.layout.phi(i)]);
             traj.omega.push(state[dynamics.layout.omega(i)]);

@@ -325,7 +325,14 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
         // The physical state only: the sweep reports no energy balance, and the accumulators
         // would cost a quarter of every evaluation.
         let dynamics = crate::dynamics::Dynamics::with_energy(model, false);
-        match crate::simulate::simulate_dynamics(&dynamics) {
+        // The accelerations only where the measured columns need them (one evaluation of the
+        // right-hand side per sample saved otherwise; every other column the same).
+        let run = if plan.measured {
+            crate::simulate::simulate_dynamics(&dynamics)
+        } else {
+            crate::simulate::simulate_dynamics_without_accelerations(&dynamics)
+        };
+        match run {
             Ok(r) => {
                 let ws = analyze_windows(model, &r.trajectory);
                 match first_non_finite(&ws) {
