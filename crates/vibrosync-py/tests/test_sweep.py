@@ -148,11 +148,22 @@ def test_ctrl_c_stops_a_local_sweep_and_the_same_call_continues(reference, tmp_p
 
     desc, table = reference
     d = tmp_path / "c"
-    timer = threading.Timer(0.25, lambda: os.kill(os.getpid(), signal.SIGINT))
+    journal = d / "points.jsonl"
+
+    def ctrl_c_after_the_first_point():
+        # Ctrl-C once the first point is in the journal, however fast the points are (about
+        # 25 ms each on one thread, 20 points): the sweep is then surely running.
+        deadline = time.perf_counter() + 30.0
+        while time.perf_counter() < deadline:
+            if journal.exists() and read(journal).count(b"\n") >= 1:
+                break
+            time.sleep(0.002)
+        os.kill(os.getpid(), signal.SIGINT)
+
+    timer = threading.Thread(target=ctrl_c_after_the_first_point)
     t0 = time.perf_counter()
     timer.start()
     with pytest.raises(KeyboardInterrupt):
-        # One thread: about 60 ms a point, 20 points.
         vibrosync.sweep(desc, d, threads=1)
     took = time.perf_counter() - t0
     timer.join()
