@@ -49,15 +49,15 @@ fn verdict(e: &Experiment) -> String {
     } else {
         format!("phi_1 - phi_k (k = 2..{})", phases.len() + 1)
     };
-    match w.synchronized {
-        Some(true) => format!(
+    match (w.synchronized, w.stopped_words()) {
+        (Some(true), _) => format!(
             "synchronized at {:.2} r/min, {label} = {} deg ({})",
             w.speed_rpm[0],
             phases.join(" / "),
             motion_words(e)
         ),
-        Some(false) if w.stopped_words().is_some() => w.stopped_words().unwrap_or_default(),
-        Some(false) => format!(
+        (Some(false), Some(stopped)) => stopped,
+        (Some(false), None) => format!(
             "NOT synchronized (speeds {} r/min, phase drift {:.1} deg over the window)",
             w.speed_rpm
                 .iter()
@@ -66,8 +66,8 @@ fn verdict(e: &Experiment) -> String {
                 .join(" / "),
             w.phase_drift_deg.first().copied().unwrap_or(0.0)
         ),
-        None if w.speed_rpm.is_empty() => "no samples in the window".into(),
-        None => format!("one rotor, at {:.2} r/min", w.speed_rpm[0]),
+        (None, _) if w.speed_rpm.is_empty() => "no samples in the window".into(),
+        (None, _) => format!("one rotor, at {:.2} r/min", w.speed_rpm[0]),
     }
 }
 

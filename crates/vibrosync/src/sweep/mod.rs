@@ -731,18 +731,6 @@ pub fn estimate_sample(plan: &Plan, shard: Option<Shard>) -> (Vec<usize>, String
     )
 }
 
-/// An axis value for a message: as Rust writes it, in exponent form where that is shorter
-/// (`2e-8`, not `0.00000002`).
-fn shown(v: f64) -> String {
-    let plain = format!("{v}");
-    let exp = format!("{v:e}");
-    if exp.len() < plain.len() {
-        exp
-    } else {
-        plain
-    }
-}
-
 /// Estimates the work of the sweep's simulations before its first point, with the estimate of
 /// `simulate` ([`crate::simulate::estimate_work`] of the equations a point integrates), at
 /// the points of [`estimate_sample`], and refuses the sweep ([`SweepError::Budget`], naming
@@ -804,7 +792,7 @@ fn estimate_points(
                     .axes
                     .iter()
                     .zip(plan.values(i))
-                    .map(|(a, v)| format!("{} = {}", a.path, shown(v)))
+                    .map(|(a, v)| format!("{} = {}", a.path, crate::units::fmt_num(v)))
                     .collect::<Vec<_>>()
                     .join(", ");
                 return Err(SweepError::Budget {
