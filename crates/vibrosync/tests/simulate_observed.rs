@@ -2,18 +2,24 @@
 //! once per sample in time order, and the results bit for bit those of `simulate`.
 
 use vibrosync::simulate::{simulate, simulate_observed};
+use vibrosync::Model;
+
+/// The first `seconds` of a built-in scenario (its schedule cut there).
+fn first_seconds(name: &str, seconds: f64) -> Model {
+    vibrosync::scenarios::builtin(name)
+        .and_then(|s| s.validate())
+        .and_then(|m| {
+            m.variant(&format!("the first {seconds} s"), |s| {
+                s.duration = seconds;
+                s.schedule.retain(|e| e.t <= seconds);
+            })
+        })
+        .expect("model")
+}
 
 #[test]
 fn the_observer_sees_every_sample_and_changes_nothing() {
-    let model = vibrosync::scenarios::builtin("paper-fig9")
-        .and_then(|s| s.validate())
-        .and_then(|m| {
-            m.variant("the first 4 s", |s| {
-                s.duration = 4.0;
-                s.schedule.retain(|e| e.t <= 4.0);
-            })
-        })
-        .expect("model");
+    let model = first_seconds("paper-fig9", 4.0);
     let plain = simulate(&model).expect("runs");
     let mut times = Vec::new();
     let observed = simulate_observed(&model, &mut |t| times.push(t)).expect("runs");
@@ -53,15 +59,7 @@ fn a_run_without_accelerations_is_the_same_run_without_measured() {
     use vibrosync::analysis::analyze_windows;
     use vibrosync::dynamics::Dynamics;
     use vibrosync::simulate::{simulate_dynamics, simulate_dynamics_without_accelerations};
-    let model = vibrosync::scenarios::builtin("paper-fig10")
-        .and_then(|s| s.validate())
-        .and_then(|m| {
-            m.variant("the first 6 s", |s| {
-                s.duration = 6.0;
-                s.schedule.retain(|e| e.t <= 6.0);
-            })
-        })
-        .expect("model");
+    let model = first_seconds("paper-fig10", 6.0);
     let dynamics = Dynamics::with_energy(&model, false);
     let full = simulate_dynamics(&dynamics).expect("runs");
     let lean = simulate_dynamics_without_accelerations(&dynamics).expect("runs");
