@@ -36,6 +36,8 @@ struct Progress {
     name: String,
     /// The estimate of the simulations' work, once made.
     estimate: std::sync::Mutex<Option<SweepEstimate>>,
+    /// The simulations' solver in words (none where nothing is integrated).
+    solver: Option<String>,
 }
 
 /// A computing time in words: seconds, minutes or hours.
@@ -81,6 +83,9 @@ impl Observer for Progress {
         let e = self.estimate.lock().unwrap_or_else(|p| p.into_inner());
         let line = start_line(&self.name, total, already_done, e.as_ref());
         self.bar.suspend(|| say!("{line}"));
+        if let Some(s) = &self.solver {
+            self.bar.suspend(|| say!("simulations: {s}"));
+        }
         self.bar.set_length(total as u64);
         self.bar.set_position(already_done as u64);
         self.bar.reset_eta();
@@ -146,6 +151,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         bar: progress_bar(),
         name: plan.name.clone(),
         estimate: std::sync::Mutex::new(None),
+        solver: sweep::integrates(&plan).then(|| plan.solver.clone()),
     };
     let start = Instant::now();
     let report = sweep::run(

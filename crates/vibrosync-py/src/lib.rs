@@ -734,6 +734,10 @@ struct PlanState {
     /// The exact stability's columns (absent in the state of an older plan: false).
     #[serde(default)]
     exact: bool,
+    /// The simulations' solver in words (absent in the state of an older plan: empty; the
+    /// solver itself is in `base`).
+    #[serde(default)]
+    solver: String,
 }
 
 #[pymethods]
@@ -779,6 +783,12 @@ impl SweepPlan {
     #[getter]
     fn fingerprint(&self) -> String {
         self.plan.fingerprint.clone()
+    }
+
+    /// The simulations' solver, in words (docs/sweeps.md, "The simulations' solver").
+    #[getter]
+    fn solver(&self) -> String {
+        self.plan.solver.clone()
     }
 
     /// `theory`, `simulation` or `both`.
@@ -862,6 +872,7 @@ impl SweepPlan {
             fingerprint: String::new(),
             measured: s.measured,
             exact: s.exact,
+            solver: s.solver,
         };
         plan.fingerprint = plan.compute_fingerprint();
         if plan.fingerprint != s.fingerprint {
@@ -892,6 +903,7 @@ impl SweepPlan {
             fingerprint: p.fingerprint.clone(),
             measured: p.measured,
             exact: p.exact,
+            solver: p.solver.clone(),
         };
         serde_json::to_string(&s).map_err(|e| PyRuntimeError::new_err(e.to_string()))
     }

@@ -238,15 +238,18 @@ pub fn run_schedule(
     integrator: &mut dyn Integrator,
     sample: &mut Sampler<'_>,
 ) -> Result<(Vec<f64>, f64)> {
-    run_schedule_held(dynamics, integrator, None, sample)
+    run_schedule_held(dynamics, integrator, None, &[], sample)
 }
 
 /// [`run_schedule`] with the memory budget checked against `held` samples kept by the caller
 /// (`None`: every sample of the run).
+/// `only`: the time spans whose samples are wanted (empty: every sample); the others are
+/// neither interpolated nor handed to `sample`.
 fn run_schedule_held(
     dynamics: &Dynamics<'_>,
     integrator: &mut dyn Integrator,
     held: Option<usize>,
+    only: &[[f64; 2]],
     sample: &mut Sampler<'_>,
 ) -> Result<(Vec<f64>, f64)> {
     let model = dynamics.model;
@@ -268,6 +271,17 @@ fn run_schedule_held(
     }
     boundaries.push(model.run().duration());
     let mut ybuf = vec![0.0; y.len()];
+    // Whether sample time `ts` is wanted; the spans come in time order, as the samples do.
+    let mut span = 0usize;
+    let mut wanted = |ts: f64| {
+        if only.is_empty() {
+            return true;
+        }
+        while only.get(span).is_some_and(|w| ts > w[1] + SPAN_SLACK) {
+            span += 1;
+        }
+        only.get(span).is_some_and(|w| ts >= w[0] - SPAN_SLACK)
+    };
 
     // The schedule is sorted by time: one pass over it for the whole run (no search per
     // interval, which would cost events x intervals).
@@ -294,7 +308,7 @@ fn run_schedule_held(
         // A sample exactly at ta belongs to this interval (after the events).
         while next_sample < n_samples && (next_sample as f64) * dt <= ta + 1e-12 {
             let ts = next_sample as f64 * dt;
-            if (ts - ta).abs() <= 1e-12 {
+            if (ts - ta).abs() <= 1e-12 && wanted(ta) {
                 sample(ta, &y, &on_now);
             }
             next_sample += 1;
@@ -305,8 +319,10 @@ fn run_schedule_held(
                 if ts > d.t_end() + 1e-9 * dt || (ts >= tb - 1e-12 && tb < model.run().duration()) {
                     break;
                 }
-                d.eval(ts.clamp(d.t_start(), d.t_end()), &mut ybuf);
-                sample(ts, &ybuf, &on_now);
+                if wanted(ts) {
+                    d.eval(ts.clamp(d.t_start(), d.t_end()), &mut ybuf);
+                    sample(ts, &ybuf, &on_now);
+                }
                 next_sample += 1;
             }
         });
@@ -323,6 +339,10 @@ fn run_schedule_held(
     }
     Ok((y, switching_loss))
 }
+
+/// Slack of the ends of the spans of [`run_schedule_held`]'s `only`, s (that of the steady
+/// windows, [`crate::analysis::analyze_window`]).
+const SPAN_SLACK: f64 = 1e-9;
 
 /// All states sampled on the model's output grid (the benchmark's output: no derived
 /// quantities, no files).
@@ -399,6 +419,34 @@ pub fn simulate_dynamics_without_accelerations(
     dynamics: &Dynamics<'_>,
 ) -> Result<SimulationResult> {
     record_run(dynamics, false, &mut |_| {})
+}
+
+/// The samples of the steady windows only (the last [`crate::model::AnalysisOptions`] window of
+/// every schedule interval), for callers that need nothing but the windows' analysis
+/// ([`crate::analysis::analyze_windows`] on it gives what it gives on the whole trajectory, bit
+/// for bit: the sweeps). The other samples are neither interpolated nor kept, and the memory
+/// budget is checked against the windows' samples. `accelerations` as in
+/// [`simulate_dynamics_without_accelerations`].
+pub fn simulate_windows(dynamics: &Dynamics<'_>, accelerations: bool) -> Result<SimulationResult> {
+    let model = dynamics.model;
+    let nr = model.machine().rotors().len();
+    let nm = model.machine().motors().len();
+    let windows = crate::stream::steady_windows(model);
+    let held = crate::stream::SummaryStream::held_samples(model);
+    let mut traj = Trajectory::empty(nr, nm);
+    traj.t.reserve(held);
+    traj.q.reserve(held);
+    let (y, energy, stats, method) =
+        record_samples(dynamics, accelerations, Some(held), &windows, &mut |s| {
+            traj.push(s)
+        })?;
+    Ok(SimulationResult {
+        trajectory: traj,
+        energy,
+        stats,
+        method,
+        final_state: y,
+    })
 }
 
 /// The largest number of samples a run keeps in memory ([`simulate`] and the other functions
@@ -546,7 +594,7 @@ pub fn simulate_streamed(
 ) -> Result<StreamedRun> {
     let dynamics = Dynamics::new(model);
     let mut samples = 0usize;
-    let (y, energy, stats, method) = record_samples(&dynamics, true, Some(held), &mut |s| {
+    let (y, energy, stats, method) = record_samples(&dynamics, true, Some(held), &[], &mut |s| {
         samples += 1;
         sink(s)
     })?;
@@ -573,10 +621,11 @@ fn record_run(
     let n_samples = model.run().n_samples();
     traj.t.reserve(n_samples);
     traj.q.reserve(n_samples);
-    let (y, energy, stats, method) = record_samples(dynamics, accelerations, None, &mut |s| {
-        traj.push(s);
-        observe(s.t);
-    })?;
+    let (y, energy, stats, method) =
+        record_samples(dynamics, accelerations, None, &[], &mut |s| {
+            traj.push(s);
+            observe(s.t);
+        })?;
     Ok(SimulationResult {
         trajectory: traj,
         energy,
@@ -593,6 +642,7 @@ fn record_samples(
     dynamics: &Dynamics<'_>,
     accelerations: bool,
     held: Option<usize>,
+    only: &[[f64; 2]],
     sink: &mut dyn FnMut(&Sample<'_>),
 ) -> Result<(Vec<f64>, EnergyBalance, Stats, &'static str)> {
     let model = dynamics.model;
@@ -609,8 +659,12 @@ fn record_samples(
     // Samples come in time order: the switch-on times advance with them (one pass over the
     // schedule for the whole run).
     let mut since = dynamics.since_tracker();
-    let (y, switching_loss) =
-        run_schedule_held(dynamics, integrator.as_mut(), held, &mut |t, state, on| {
+    let (y, switching_loss) = run_schedule_held(
+        dynamics,
+        integrator.as_mut(),
+        held,
+        only,
+        &mut |t, state, on| {
             if dynamics.ramped() {
                 dynamics.set_supply(t, since.at(dynamics, t), &mut ws2);
             }
@@ -645,7 +699,8 @@ fn record_samples(
                 power_in: &power_in,
                 copper_loss: &copper_loss,
             });
-        })?;
+        },
+    )?;
     // Without the accumulators in the state (Dynamics::with_energy(_, false)) the integrated
     // terms are not known: NaN, never a silent zero.
     let e = dynamics.layout.energy;

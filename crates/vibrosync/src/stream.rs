@@ -98,7 +98,7 @@ impl<'m> SummaryStream<'m> {
 }
 
 /// The steady window of every schedule interval of `model`, in time order.
-fn steady_windows(model: &Model) -> Vec<[f64; 2]> {
+pub(crate) fn steady_windows(model: &Model) -> Vec<[f64; 2]> {
     model
         .run()
         .intervals()

@@ -243,7 +243,12 @@ values = [1000000, 200]
 
 #[test]
 fn a_failing_point_is_recorded_and_the_sweep_goes_on() {
-    let p = plan(&short_with_axes(FAILING));
+    // The scenario's own solver (dop853), which a solver field in the overrides keeps: its
+    // estimate is below the budget of 200 steps and its run above it.
+    let text = short_with_axes(FAILING)
+        .replace("duration = 1.5", "duration = 1.5\n\"solver.rtol\" = 1e-10");
+    let p = plan(&text);
+    assert!(p.solver.starts_with("the scenario's"), "{}", p.solver);
     let rep = sweep::run(&p, &RunOptions::default(), &Silent).expect("sweep runs");
     let t = &rep.table;
     assert_eq!(t.rows.len(), 6);
@@ -1219,4 +1224,108 @@ fn a_sweep_whose_point_exceeds_the_budget_is_refused_before_anything_is_written(
     let mut theory = p.clone();
     theory.compute = sweep::Compute::Theory;
     assert_eq!(sweep::estimate(&theory, None).unwrap().estimated, 0);
+}
+
+const ANSWER_GRID: &str = r#"
+base = "paper-fig9"
+compute = "simulation"
+[overrides]
+duration = 10.0
+"rotor[1].initial_angle" = 0.3
+schedule = [
+    { t = 0.0, motor = "motor1", action = "on" },
+    { t = 0.0, motor = "motor2", action = "on" },
+]
+[[axis]]
+path = "r_psi"
+values = [0.6, 1.6]
+[[axis]]
+path = "eta"
+values = [0.8, 1.0]
+"#;
+
+#[test]
+fn the_answer_setting_is_used_unless_a_solver_field_is_set_and_is_said() {
+    let p = plan(ANSWER_GRID);
+    let m = p.model(&p.values(0)).expect("a machine");
+    let s = m.run().solver();
+    assert_eq!(s.method, vibrosync::model::Method::Dp54);
+    assert_eq!(s.rtol, sweep::ANSWER_RTOL);
+    assert_eq!(s.max_step, sweep::ANSWER_MAX_STEP);
+    assert!(p.solver.contains("answer setting"), "{}", p.solver);
+    // The scenario's own solver on request, and where the overrides set a solver field.
+    let own = plan(&format!("solver = \"scenario\"\n{ANSWER_GRID}"));
+    let s = *own.model(&own.values(0)).expect("a machine").run().solver();
+    assert_eq!(
+        (s.method, s.rtol),
+        (vibrosync::model::Method::Dop853, 1e-10)
+    );
+    assert!(
+        own.solver.contains("solver = \"scenario\""),
+        "{}",
+        own.solver
+    );
+    let set = plan(&ANSWER_GRID.replace(
+        "duration = 10.0",
+        "duration = 10.0\n\"solver.max_step\" = 0.005",
+    ));
+    let s = *set.model(&set.values(0)).expect("a machine").run().solver();
+    assert_eq!(
+        (s.method, s.max_step),
+        (vibrosync::model::Method::Dop853, 0.005)
+    );
+    assert!(set.solver.contains("set it"), "{}", set.solver);
+    // Another mode is refused with the field, the value and the rule; the fingerprints differ.
+    let e = plan_err(&format!("solver = \"fast\"\n{ANSWER_GRID}"));
+    assert!(
+        e.contains("solver") && e.contains("\"fast\"") && e.contains("\"answer\""),
+        "{e}"
+    );
+    assert_ne!(p.fingerprint, own.fingerprint);
+}
+
+#[test]
+fn the_answer_setting_gives_the_scenario_settings_answers_within_1e_3() {
+    // Region I (r_psi = 1.6) and II (0.6), equal and unequal rotors: every window's speeds
+    // and phase difference against dop853 at rtol 1e-10 (docs/sweeps.md).
+    let fast = sweep::run(&plan(ANSWER_GRID), &RunOptions::default(), &Silent).expect("runs");
+    let own = plan(&format!("solver = \"scenario\"\n{ANSWER_GRID}"));
+    let tight = sweep::run(&own, &RunOptions::default(), &Silent).expect("runs");
+    let (f, t) = (&fast.table, &tight.table);
+    assert_eq!(f.texts("status"), t.texts("status"));
+    assert_eq!(f.texts("w1_synchronized"), t.texts("w1_synchronized"));
+    for c in ["w1_speed_rpm_1", "w1_speed_rpm_2", "w1_2alpha_deg"] {
+        let (a, b) = (f.numbers(c).expect("column"), t.numbers(c).expect("column"));
+        for (x, y) in a.iter().zip(&b) {
+            let d = if c.ends_with("deg") {
+                ((x - y + 180.0).rem_euclid(360.0) - 180.0).abs()
+            } else {
+                (x - y).abs()
+            };
+            assert!(d < 1e-3, "{c}: {x} against {y}");
+        }
+    }
+}
+
+#[test]
+fn the_windows_samples_alone_give_the_whole_trajectorys_windows_bit_for_bit() {
+    // paper-fig9's three intervals, and a general machine.
+    for name in ["paper-fig9", "linear-screen"] {
+        let model = vibrosync::scenarios::builtin(name)
+            .expect("built-in")
+            .validate()
+            .expect("valid");
+        let d = vibrosync::dynamics::Dynamics::with_energy(&model, false);
+        let whole = vibrosync::simulate::simulate_dynamics(&d).expect("runs");
+        let part = vibrosync::simulate::simulate_windows(&d, true).expect("runs");
+        assert!(
+            part.trajectory.t.len() < whole.trajectory.t.len() / 2,
+            "{name}"
+        );
+        let a = vibrosync::analysis::analyze_windows(&model, &whole.trajectory);
+        let b = vibrosync::analysis::analyze_windows(&model, &part.trajectory);
+        assert_eq!(format!("{a:?}"), format!("{b:?}"), "{name}");
+        assert_eq!(whole.stats.rhs_evaluations, part.stats.rhs_evaluations);
+        assert_eq!(whole.final_state, part.final_state);
+    }
 }

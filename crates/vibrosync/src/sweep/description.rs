@@ -44,6 +44,11 @@ pub struct SweepSpec {
     /// `false`).
     #[serde(default)]
     pub exact: Option<bool>,
+    /// The simulations' solver: `answer` (default: the sweep's answer setting,
+    /// [`super::ANSWER_RTOL`], unless the base scenario or the overrides set a solver field) or
+    /// `scenario` (the scenario's own `[solver]`, as `vibrosync simulate` integrates it).
+    #[serde(default)]
+    pub solver: Option<String>,
 }
 
 /// One axis: a parameter path and its values (a range or a list).
@@ -78,6 +83,17 @@ pub struct CompareSpec {
     /// [`DEFAULT_TOLERANCE_DEG`] = 1).
     #[serde(default)]
     pub tolerance_deg: Option<f64>,
+}
+
+/// Which solver the simulations of a sweep use (`solver` in the description).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SolverMode {
+    /// The sweep's answer setting ([`super::ANSWER_METHOD`], [`super::ANSWER_RTOL`],
+    /// [`super::ANSWER_MAX_STEP`]) where the base scenario and the overrides set no solver
+    /// field; the scenario's own otherwise.
+    Answer,
+    /// The scenario's own `[solver]`, as `vibrosync simulate` integrates it.
+    Scenario,
 }
 
 /// What is computed per point.
@@ -149,6 +165,19 @@ impl SweepSpec {
                 "compute",
                 format!("\"{other}\""),
                 "must be \"theory\", \"simulation\" or \"both\"",
+            )),
+        }
+    }
+
+    /// The simulations' solver mode (`solver`; default `answer`).
+    pub fn solver_mode(&self) -> Result<SolverMode, FieldError> {
+        match self.solver.as_deref() {
+            None | Some("answer") => Ok(SolverMode::Answer),
+            Some("scenario") => Ok(SolverMode::Scenario),
+            Some(other) => Err(fe(
+                "solver",
+                format!("\"{other}\""),
+                "must be \"answer\" (the sweep's answer setting, docs/sweeps.md) or \"scenario\" (the scenario's own [solver])",
             )),
         }
     }

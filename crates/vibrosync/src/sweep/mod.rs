@@ -26,7 +26,7 @@ pub mod shard;
 pub mod store;
 pub(crate) mod theory_adapter;
 
-pub use description::{Axis, Compute, SweepSpec};
+pub use description::{Axis, Compute, SolverMode, SweepSpec};
 pub use point::{evaluate, Cell, CellKind, PointRecord};
 pub use shard::{merge, MergeReport, MissingPoint, Shard};
 pub use store::{HEADER, JOURNAL, TABLE};
@@ -121,6 +121,59 @@ pub enum SweepError {
 }
 
 /// Built-in sweeps: (name, TOML text).
+/// The method of the sweep's answer setting ([`SolverMode::Answer`]): Dormand–Prince 5(4).
+pub const ANSWER_METHOD: &str = "dp54";
+/// The relative tolerance of the sweep's answer setting. The answers a sweep reports are the
+/// windows' speeds and phase differences, wanted to 1e-3 r/min and deg: at 1e-5 dp54 keeps them
+/// within 9.2e-4 of dop853 at rtol 1e-10 on all 400 points of `paper-regions` (the largest
+/// where the phase still drifts, at r_psi = 1) and within 6.5e-5 of a reference on every
+/// built-in machine (docs/sweeps.md, "The simulations' solver").
+pub const ANSWER_RTOL: f64 = 1e-5;
+/// The largest step of the sweep's answer setting, s (`bench`'s fast setting's).
+pub const ANSWER_MAX_STEP: f64 = 0.05;
+
+/// Whether a point of `plan` integrates the full model (a simulation, or the exact stability's
+/// settling runs), so that its solver matters.
+pub fn integrates(plan: &Plan) -> bool {
+    plan.compute.simulation() || plan.exact
+}
+
+/// Fills the sweep's answer setting into `base` (the base scenario with the overrides applied)
+/// when it sets no solver field (`method`, `rtol`, `max_step`, `step`; the step budget
+/// `max_steps` does not count); returns the words for the output.
+fn apply_solver(base: &mut Value, mode: SolverMode) -> String {
+    let table = base.as_table_mut();
+    let set = table
+        .as_ref()
+        .and_then(|t| t.get("solver"))
+        .and_then(Value::as_table)
+        .is_some_and(|s| {
+            ["method", "rtol", "max_step", "step"]
+                .iter()
+                .any(|k| s.contains_key(*k))
+        });
+    match (mode, table) {
+        (SolverMode::Answer, Some(t)) if !set => {
+            let solver = t
+                .entry("solver")
+                .or_insert_with(|| Value::Table(Default::default()));
+            if let Some(s) = solver.as_table_mut() {
+                s.insert("method".into(), Value::String(ANSWER_METHOD.into()));
+                s.insert("rtol".into(), Value::Float(ANSWER_RTOL));
+                s.insert("max_step".into(), Value::Float(ANSWER_MAX_STEP));
+            }
+            format!(
+                "{ANSWER_METHOD}, rtol {ANSWER_RTOL:e}, max step {ANSWER_MAX_STEP} s (the sweep's \
+                 answer setting; solver = \"scenario\" for the scenario's own)"
+            )
+        }
+        (SolverMode::Answer, _) => {
+            "the scenario's [solver] (the base scenario or the overrides set it)".into()
+        }
+        (SolverMode::Scenario, _) => "the scenario's [solver] (solver = \"scenario\")".into(),
+    }
+}
+
 pub const BUILTIN: &[(&str, &str)] = &[
     (
         "paper-regions",
@@ -167,6 +220,9 @@ pub struct Plan {
     pub measured: bool,
     /// Whether the exact stability's columns are written (`exact = true`).
     pub exact: bool,
+    /// The solver of the simulations and of the exact stability's settling runs, in words
+    /// (docs/sweeps.md, "The simulations' solver").
+    pub solver: String,
 }
 
 impl Plan {
@@ -226,6 +282,7 @@ impl Plan {
             errors.push(e);
         }
         let compute = spec.compute_mode().map_err(|e| errors.push(e)).ok();
+        let solver_mode = spec.solver_mode().map_err(|e| errors.push(e)).ok();
         let axes = spec
             .expand_axes()
             .map_err(|mut e| errors.append(&mut e))
@@ -250,10 +307,18 @@ impl Plan {
             }
             Err(e) => return Err(e),
         };
-        let (Some(compute), Some(axes), Some(base), true) =
-            (compute, axes, base, errors.is_empty())
+        let (Some(compute), Some(solver_mode), Some(axes), Some(mut base), true) =
+            (compute, solver_mode, axes, base, errors.is_empty())
         else {
             return Err(SweepError::Invalid(errors));
+        };
+        // The solver matters to the simulations and to the exact stability's settling runs;
+        // a sweep without either keeps its base (and fingerprint) as it is.
+        let integrates = compute.simulation() || spec.exact.unwrap_or(false);
+        let solver = if integrates {
+            apply_solver(&mut base, solver_mode)
+        } else {
+            "none (no simulations)".into()
         };
         // The overrides must leave a readable scenario ...
         let base_spec = match deserialize(&base) {
@@ -339,6 +404,7 @@ impl Plan {
             fingerprint: String::new(),
             measured: spec.measured.unwrap_or(false),
             exact: spec.exact.unwrap_or(false),
+            solver,
         };
         plan.fingerprint = plan.compute_fingerprint();
         Ok(plan)

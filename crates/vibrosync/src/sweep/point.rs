@@ -327,11 +327,9 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
         let dynamics = crate::dynamics::Dynamics::with_energy(model, false);
         // The accelerations only where the measured columns need them (one evaluation of the
         // right-hand side per sample saved otherwise; every other column the same).
-        let run = if plan.measured {
-            crate::simulate::simulate_dynamics(&dynamics)
-        } else {
-            crate::simulate::simulate_dynamics_without_accelerations(&dynamics)
-        };
+        // Only the steady windows' samples (the columns are their analysis): the others are
+        // neither interpolated nor kept.
+        let run = crate::simulate::simulate_windows(&dynamics, plan.measured);
         match run {
             Ok(r) => {
                 let ws = analyze_windows(model, &r.trajectory);

@@ -143,6 +143,9 @@ pub struct Header {
     /// The values of every axis (written by a share only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub axis_values: Option<Vec<Vec<f64>>>,
+    /// The simulations' solver, in words ([`Plan::solver`]; absent where nothing is integrated).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub solver: Option<String>,
 }
 
 impl Header {
@@ -155,6 +158,7 @@ impl Header {
             axes: plan.axes.iter().map(|a| a.path.clone()).collect(),
             shard: shard.map(|s| s.to_string()),
             axis_values: shard.map(|_| plan.axes.iter().map(|a| a.values.clone()).collect()),
+            solver: super::integrates(plan).then(|| plan.solver.clone()),
         }
     }
 
