@@ -266,6 +266,11 @@ pub struct Dynamics<'m> {
     /// Whether any motor has a start ramp (else the supply is the rated one throughout and
     /// the evaluation never looks at time).
     ramped: bool,
+    /// Whether the machine has the paper's shape, for which [`Dynamics::mechanics_pair`] is
+    /// the right-hand side: two rotors, the four compact coordinates (x, y, psi, theta) all
+    /// active and in that order in the state, M_b^-1 in its two blocks, K and C diagonal, no
+    /// friction torque.
+    pair: bool,
 }
 
 impl<'m> Dynamics<'m> {
@@ -342,7 +347,7 @@ impl<'m> Dynamics<'m> {
             .map(|m| m.supply.start)
             .collect();
         let ramped = starts.iter().any(Option::is_some);
-        Dynamics {
+        let mut d = Dynamics {
             model,
             layout,
             body_mass,
@@ -357,7 +362,37 @@ impl<'m> Dynamics<'m> {
             motors,
             starts,
             ramped,
-        }
+            pair: false,
+        };
+        d.pair = d.has_pair_shape();
+        d
+    }
+
+    /// The same equations without the kernel specialized to the paper's shape (for tests that
+    /// compare it with the general one, bit for bit).
+    #[doc(hidden)]
+    pub fn without_specialized_kernels(mut self) -> Self {
+        self.pair = false;
+        self
+    }
+
+    /// Whether the kernel specialized to the paper's shape evaluates the mechanics (two rotors
+    /// on the four coordinates x, y, psi, theta with diagonal supports and no friction torque),
+    /// for benchmarks and tests.
+    pub fn specialized(&self) -> bool {
+        self.pair && !self.layout.with_energy
+    }
+
+    /// Whether [`Dynamics::mechanics_pair`] applies (the field `pair`).
+    fn has_pair_shape(&self) -> bool {
+        let l = &self.layout;
+        !self.six
+            && l.nr == 2
+            && l.nb == 4
+            && self.dof_slot[..4] == [0, 1, 2, 3]
+            && self.minv_blocks
+            && self.support_diagonal
+            && self.rotors.iter().all(|r| r.friction == 0.0)
     }
 
     /// Whether some motor's supply ramps after its switch-on ([`crate::motor::supply::Start`]):
@@ -450,6 +485,7 @@ impl<'m> Dynamics<'m> {
         self.minv = minv;
         self.minv_blocks = !self.six && is_two_block(&self.minv);
         self.body_mass = m;
+        self.pair = self.has_pair_shape();
         Ok(())
     }
 
@@ -572,6 +608,10 @@ impl<'m> Dynamics<'m> {
         // Machines with up to 8 rotors get scratch arrays of a size known at compile time (the
         // loops unroll, no bounds checks); larger ones use the workspace. One body of code.
         let (support_power, shaft_power) = match (self.six, self.layout.nr) {
+            _ if self.pair && !self.layout.with_energy => {
+                self.mechanics_pair(y, dy, &ws.torque);
+                (0.0, 0.0)
+            }
             (false, 1..=8) => self.mechanics_n::<4>(y, dy, &ws.torque),
             (true, 1..=8) => self.mechanics_n::<NDOF>(y, dy, &ws.torque),
             (false, _) => self.mechanics::<4>(
@@ -684,6 +724,64 @@ impl<'m> Dynamics<'m> {
             7 => self.mechanics_fixed::<7, D>(y, dy, t),
             _ => self.mechanics_fixed::<8, D>(y, dy, t),
         }
+    }
+
+    /// [`Dynamics::mechanics`] for a machine of the paper's shape (the field `pair`) without
+    /// the dissipation powers: the same arithmetic in the same order, so the same results bit
+    /// for bit (tests), with the state read and written in place, the two rotors unrolled, and
+    /// none of the branches and index lookups of the general shape. The energy accumulators'
+    /// powers are not computed (they are only asked for with the accumulators, which take the
+    /// general path).
+    #[inline(never)]
+    fn mechanics_pair(&self, y: &[f64], dy: &mut [f64], torque: &[f64]) {
+        let l = &self.layout;
+        let (y, dy) = (&y[..l.omega(0) + 2], &mut dy[..l.omega(0) + 2]);
+        let q: [f64; 4] = [y[0], y[1], y[2], y[3]];
+        let qd: [f64; 4] = [y[4], y[5], y[6], y[7]];
+        let mut f = [0.0; 4];
+        for d in 0..4 {
+            let (c, k) = (self.damp[d][d], self.stiff[d][d]);
+            f[d] = -c * qd[d] - k * q[d];
+        }
+        let (phis, omegas) = (&y[l.phi(0)..l.phi(0) + 2], &y[l.omega(0)..l.omega(0) + 2]);
+        let (rc0, rc1) = (&self.rotors[0], &self.rotors[1]);
+        let mut b = [[0.0; 4]; 2];
+        let mut w = [[0.0; 4]; 2];
+        let mut r = [0.0; 2];
+        for (i, rc) in [rc0, rc1].into_iter().enumerate() {
+            let om = omegas[i];
+            let (bi, sn, co) = coupling::<4>(rc, phis[i]);
+            let fc = centrifugal::<4>(rc, rc.mr * om * om, sn, co);
+            for d in 0..4 {
+                f[d] += fc[d];
+            }
+            b[i] = bi;
+            w[i] = self.minv_times(&bi);
+            let friction = 0.0;
+            r[i] = torque[rc.motor] - rc.damping * om - friction - rc.gravity * co;
+        }
+        let u = self.minv_times(&f);
+        r[0] -= dot(&b[0], &u);
+        let s00 = rc0.j0 - dot(&b[0], &w[0]);
+        r[1] -= dot(&b[1], &u);
+        let s01 = 0.0 - dot(&b[1], &w[0]);
+        let s11 = rc1.j0 - dot(&b[1], &w[1]);
+        let inv_det = 1.0 / (s00 * s11 - s01 * s01);
+        let (r0, r1) = (r[0], r[1]);
+        let x0 = (s11 * r0 - s01 * r1) * inv_det;
+        let x1 = (s00 * r1 - s01 * r0) * inv_det;
+        let mut qdd = u;
+        for (a, wv) in qdd.iter_mut().zip(&w[0]) {
+            *a -= wv * x0;
+        }
+        for (a, wv) in qdd.iter_mut().zip(&w[1]) {
+            *a -= wv * x1;
+        }
+        dy[..4].copy_from_slice(&qd);
+        dy[4..8].copy_from_slice(&qdd);
+        dy[l.phi(0)..l.phi(0) + 2].copy_from_slice(omegas);
+        dy[l.omega(0)] = x0;
+        dy[l.omega(0) + 1] = x1;
     }
 
     /// [`Dynamics::mechanics`] with stack scratch of compile-time size N.

@@ -278,3 +278,57 @@ fn a_replaced_body_mass_matrix_must_fit_and_be_positive_definite() {
     d.set_body_mass(diag.clone()).unwrap();
     assert_eq!(d.body_mass(), &diag[..]);
 }
+
+#[test]
+fn the_kernel_of_the_papers_shape_gives_the_general_kernels_bits() {
+    let mut rng = Lcg(11);
+    let fig9 = builtin("paper-fig9").unwrap().validate().unwrap();
+    // Unequal rotors with gravity: every term the kernel has.
+    let mut spec = builtin("paper-fig9").unwrap();
+    spec.gravity = Some(9.81);
+    spec.rotors[1].mass = 5.0;
+    let unequal = spec.validate().unwrap();
+    for model in [&fig9, &unequal] {
+        let fast = Dynamics::with_energy(model, false);
+        assert!(fast.specialized(), "{}", model.name());
+        let general = Dynamics::with_energy(model, false).without_specialized_kernels();
+        assert!(!general.specialized());
+        let l = &fast.layout;
+        let (mut wa, mut wb) = (fast.workspace(), general.workspace());
+        for on in [[true, true], [true, false], [false, true]] {
+            for _ in 0..50 {
+                let mut y: Vec<f64> = (0..l.len).map(|_| rng.next() - 0.5).collect();
+                for i in 0..2 {
+                    y[l.phi(i)] = 200.0 * rng.next();
+                    y[l.omega(i)] = 100.0 * rng.next();
+                }
+                let (mut a, mut b) = (vec![0.0; l.len], vec![0.0; l.len]);
+                fast.rhs(&on, &y, &mut a, &mut wa);
+                general.rhs(&on, &y, &mut b, &mut wb);
+                let same = a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits());
+                assert!(same, "{}: {a:?} against {b:?}", model.name());
+            }
+        }
+        // A whole run: the same samples.
+        let solver = SolverOptions {
+            method: FAST_METHOD,
+            rtol: FAST_RTOL,
+            max_step: FAST_MAX_STEP,
+            ..*model.run().solver()
+        };
+        let (mut ra, mut rb) = (StateRecord::default(), StateRecord::default());
+        bench::run_once(&fast, &solver, &mut ra).unwrap();
+        bench::run_once(&general, &solver, &mut rb).unwrap();
+        assert!(ra
+            .y
+            .iter()
+            .zip(&rb.y)
+            .all(|(x, y)| x.to_bits() == y.to_bits()));
+    }
+    // Not for the state with the energy accumulators, nor for a machine with friction.
+    assert!(!Dynamics::new(&fig9).specialized());
+    assert!(
+        !Dynamics::with_energy(&machine(2, "[\"x\", \"y\", \"psi\", \"theta\"]"), false)
+            .specialized()
+    );
+}
