@@ -635,6 +635,19 @@ impl<'m> Dynamics<'m> {
         }
     }
 
+    /// [`Dynamics::minv_times`] where M_b^-1 is in its two blocks (`minv_blocks`): the same
+    /// arithmetic without the test.
+    #[inline(always)]
+    fn minv_blocks_times(&self, v: &[f64; 4]) -> [f64; 4] {
+        let m = &self.minv;
+        [
+            m[0][0] * v[0] + m[0][3] * v[3],
+            m[1][1] * v[1] + m[1][2] * v[2],
+            m[2][1] * v[1] + m[2][2] * v[2],
+            m[3][0] * v[0] + m[3][3] * v[3],
+        ]
+    }
+
     /// M_b^-1 v in compact coordinates.
     #[inline(always)]
     fn minv_times<const D: usize>(&self, v: &[f64; D]) -> [f64; D] {
@@ -734,8 +747,13 @@ impl<'m> Dynamics<'m> {
     /// general path).
     #[inline(never)]
     fn mechanics_pair(&self, y: &[f64], dy: &mut [f64], torque: &[f64]) {
-        let l = &self.layout;
-        let (y, dy) = (&y[..l.omega(0) + 2], &mut dy[..l.omega(0) + 2]);
+        // The layout of this shape: q 0..4, qd 4..8, phi 8..10, omega 10..12 (the motors'
+        // states after them); one bounds check each for the state, its derivative and the
+        // torques.
+        let y: &[f64; 12] = y[..12].try_into().expect("the pair's layout");
+        let dy: &mut [f64; 12] = (&mut dy[..12]).try_into().expect("the pair's layout");
+        let (rc0, rc1) = (&self.rotors[0], &self.rotors[1]);
+        let torque = [torque[rc0.motor], torque[rc1.motor]];
         let q: [f64; 4] = [y[0], y[1], y[2], y[3]];
         let qd: [f64; 4] = [y[4], y[5], y[6], y[7]];
         let mut f = [0.0; 4];
@@ -743,8 +761,7 @@ impl<'m> Dynamics<'m> {
             let (c, k) = (self.damp[d][d], self.stiff[d][d]);
             f[d] = -c * qd[d] - k * q[d];
         }
-        let (phis, omegas) = (&y[l.phi(0)..l.phi(0) + 2], &y[l.omega(0)..l.omega(0) + 2]);
-        let (rc0, rc1) = (&self.rotors[0], &self.rotors[1]);
+        let (phis, omegas) = ([y[8], y[9]], [y[10], y[11]]);
         let mut b = [[0.0; 4]; 2];
         let mut w = [[0.0; 4]; 2];
         let mut r = [0.0; 2];
@@ -756,11 +773,11 @@ impl<'m> Dynamics<'m> {
                 f[d] += fc[d];
             }
             b[i] = bi;
-            w[i] = self.minv_times(&bi);
+            w[i] = self.minv_blocks_times(&bi);
             let friction = 0.0;
-            r[i] = torque[rc.motor] - rc.damping * om - friction - rc.gravity * co;
+            r[i] = torque[i] - rc.damping * om - friction - rc.gravity * co;
         }
-        let u = self.minv_times(&f);
+        let u = self.minv_blocks_times(&f);
         r[0] -= dot(&b[0], &u);
         let s00 = rc0.j0 - dot(&b[0], &w[0]);
         r[1] -= dot(&b[1], &u);
@@ -779,9 +796,9 @@ impl<'m> Dynamics<'m> {
         }
         dy[..4].copy_from_slice(&qd);
         dy[4..8].copy_from_slice(&qdd);
-        dy[l.phi(0)..l.phi(0) + 2].copy_from_slice(omegas);
-        dy[l.omega(0)] = x0;
-        dy[l.omega(0) + 1] = x1;
+        dy[8..10].copy_from_slice(&omegas);
+        dy[10] = x0;
+        dy[11] = x1;
     }
 
     /// [`Dynamics::mechanics`] with stack scratch of compile-time size N.
