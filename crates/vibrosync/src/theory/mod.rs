@@ -797,19 +797,35 @@ fn branch_angle(
     branch: Branch,
     formulas: Formulas,
 ) -> (Option<f64>, f64) {
+    let (a, ratio, _) = principal_angle(m, on, omega, formulas);
+    (a.map(|a| on_branch(a, branch)), ratio)
+}
+
+/// The principal angle arcsin((T_R1 - T_R2) / T_C) of eq. (21) at `omega` (`None` where
+/// |T_D / T_C| > 1), |T_D / T_C|, and the coefficients it was computed with (of
+/// [`branch_angle`], which is this on one branch).
+fn principal_angle(
+    m: &TwoRotorMachine,
+    on: [bool; 2],
+    omega: f64,
+    formulas: Formulas,
+) -> (Option<f64>, f64, Coefficients) {
     let co = coefficients_with(m, omega, formulas, false);
     let (tr1, tr2) = residual_torques(m, on, omega, &co);
     let t_c = m.m0 * m.radius * m.radius * omega * omega * co.w_c;
     let ratio = (tr1 - tr2) / t_c;
     if !ratio.is_finite() || ratio.abs() > 1.0 {
-        return (None, ratio.abs());
+        return (None, ratio.abs(), co);
     }
-    let a = ratio.asin();
-    let two_alpha = match branch {
+    (Some(ratio.asin()), ratio.abs(), co)
+}
+
+/// 2alpha on `branch` of eq. (21) from its principal angle `a`.
+fn on_branch(a: f64, branch: Branch) -> f64 {
+    match branch {
         Branch::Principal => a,
         Branch::Supplementary => PI - a,
-    };
-    (Some(two_alpha), ratio.abs())
+    }
 }
 
 /// Solves u_1 = 0, u_2 = 0 for (omega_m0*, 2alpha_0) in the operating range: for each branch of
@@ -891,13 +907,19 @@ pub fn configuration(m: &TwoRotorMachine, on: [bool; 2], opts: &Options) -> Conf
         cfg.sync_ratio = branch_angle(m, on, cfg.running_speed, Branch::Principal, opts.formulas).1;
     }
     let mut found: Vec<(f64, Branch)> = vec![];
+    // The grid's principal angles and coefficients once for both branches (what `g` computes
+    // at each point, twice per branch: the same numbers).
+    let pre: Vec<(Option<f64>, f64, Coefficients)> = grid
+        .iter()
+        .map(|&w| principal_angle(m, on, w, opts.formulas))
+        .collect();
     for br in [Branch::Principal, Branch::Supplementary] {
         let vals: Vec<Option<f64>> = grid
             .iter()
-            .map(|&w| {
-                let (v, ratio) = g(w, br);
-                cfg.min_sync_ratio = cfg.min_sync_ratio.min(ratio);
-                v
+            .zip(&pre)
+            .map(|(&w, (a, ratio, co))| {
+                cfg.min_sync_ratio = cfg.min_sync_ratio.min(*ratio);
+                a.map(|a| u(m, on, w, on_branch(a, br), co)[0])
             })
             .collect();
         for k in 0..n - 1 {
@@ -1048,4 +1070,48 @@ pub fn analyze(model: &Model, opts: &Options) -> Result<Analysis> {
         machine,
         configurations,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The speed scan computes each grid point's principal angle and coefficients once for both
+    /// branches; what it gives must be the values of the per-branch evaluation
+    /// ([`branch_angle`], then the coefficients again for u), bit for bit.
+    #[test]
+    fn the_shared_scan_gives_each_branchs_values_bit_for_bit() {
+        for (r_psi, eta) in [(0.6, 1.0), (1.1, 0.8), (1.0, 0.9), (1.8, 0.5)] {
+            let mut spec = crate::scenarios::builtin("paper-fig9").unwrap();
+            spec.rotors[0].axial_r_psi = Some(r_psi);
+            spec.rotors[1].axial_r_psi = Some(-r_psi);
+            spec.rotors[1].mass = eta * spec.rotors[0].mass;
+            let model = spec.validate().unwrap();
+            let m = TwoRotorMachine::from_model(&model).unwrap();
+            let opts = Options::default();
+            for on in [[true, true], [true, false], [false, true]] {
+                let range = operating_range(&m, on, &opts).unwrap();
+                for k in 0..=300 {
+                    let w = range[0] + (range[1] - range[0]) * k as f64 / 300.0;
+                    let (a, ratio, co) = principal_angle(&m, on, w, opts.formulas);
+                    for br in [Branch::Principal, Branch::Supplementary] {
+                        let (ta, r) = branch_angle(&m, on, w, br, opts.formulas);
+                        let want = ta.map(|ta| {
+                            u(
+                                &m,
+                                on,
+                                w,
+                                ta,
+                                &coefficients_with(&m, w, opts.formulas, false),
+                            )[0]
+                            .to_bits()
+                        });
+                        let got = a.map(|a| u(&m, on, w, on_branch(a, br), &co)[0].to_bits());
+                        assert_eq!(want, got, "r_psi {r_psi}, eta {eta}, {on:?}, omega {w}");
+                        assert_eq!(r.to_bits(), ratio.to_bits());
+                    }
+                }
+            }
+        }
+    }
 }
