@@ -604,6 +604,16 @@ impl<'m> Dynamics<'m> {
 
     /// The right-hand side dy/dt = f(y) with the supply switches `on` (one per motor).
     pub fn rhs(&self, on: &[bool], y: &[f64], dy: &mut [f64], ws: &mut Workspace) {
+        if self.pair && !self.layout.with_energy && !self.ramped && self.motors.len() == 2 {
+            // The paper's shape with two motors at their rated supply: the motors' equations
+            // with the energy flag known to be off, their torques handed over directly.
+            let mut unused = (0.0, 0.0);
+            let t0 = self.motors[0].rhs(on[0], y, dy, false, &mut unused);
+            let t1 = self.motors[1].rhs(on[1], y, dy, false, &mut unused);
+            ws.torque[..2].copy_from_slice(&[t0, t1]);
+            self.mechanics_pair(y, dy, &[t0, t1]);
+            return;
+        }
         self.motor_torques(on, y, dy, ws);
         // Machines with up to 8 rotors get scratch arrays of a size known at compile time (the
         // loops unroll, no bounds checks); larger ones use the workspace. One body of code.
