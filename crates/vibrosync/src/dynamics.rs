@@ -380,7 +380,7 @@ impl<'m> Dynamics<'m> {
     /// on the four coordinates x, y, psi, theta with diagonal supports and no friction torque),
     /// for benchmarks and tests.
     pub fn specialized(&self) -> bool {
-        self.pair && !self.layout.with_energy
+        self.pair
     }
 
     /// Whether [`Dynamics::mechanics_pair`] applies (the field `pair`).
@@ -611,17 +611,17 @@ impl<'m> Dynamics<'m> {
             let t0 = self.motors[0].rhs(on[0], y, dy, false, &mut unused);
             let t1 = self.motors[1].rhs(on[1], y, dy, false, &mut unused);
             ws.torque[..2].copy_from_slice(&[t0, t1]);
-            self.mechanics_pair(y, dy, &[t0, t1]);
+            self.mechanics_pair::<false>(y, dy, &[t0, t1]);
             return;
         }
         self.motor_torques(on, y, dy, ws);
         // Machines with up to 8 rotors get scratch arrays of a size known at compile time (the
         // loops unroll, no bounds checks); larger ones use the workspace. One body of code.
         let (support_power, shaft_power) = match (self.six, self.layout.nr) {
-            _ if self.pair && !self.layout.with_energy => {
-                self.mechanics_pair(y, dy, &ws.torque);
-                (0.0, 0.0)
+            _ if self.pair && self.layout.with_energy => {
+                self.mechanics_pair::<true>(y, dy, &ws.torque)
             }
+            _ if self.pair => self.mechanics_pair::<false>(y, dy, &ws.torque),
             (false, 1..=8) => self.mechanics_n::<4>(y, dy, &ws.torque),
             (true, 1..=8) => self.mechanics_n::<NDOF>(y, dy, &ws.torque),
             (false, _) => self.mechanics::<4>(
@@ -749,14 +749,18 @@ impl<'m> Dynamics<'m> {
         }
     }
 
-    /// [`Dynamics::mechanics`] for a machine of the paper's shape (the field `pair`) without
-    /// the dissipation powers: the same arithmetic in the same order, so the same results bit
-    /// for bit (tests), with the state read and written in place, the two rotors unrolled, and
-    /// none of the branches and index lookups of the general shape. The energy accumulators'
-    /// powers are not computed (they are only asked for with the accumulators, which take the
-    /// general path).
+    /// [`Dynamics::mechanics`] for a machine of the paper's shape (the field `pair`): the same
+    /// arithmetic in the same order, so the same results bit for bit (tests), with the state
+    /// read and written in place, the two rotors unrolled, and none of the branches and index
+    /// lookups of the general shape. The support and shaft dissipation powers (returned, for
+    /// the energy accumulators) are computed only with `POWERS`; without, (0, 0).
     #[inline(never)]
-    fn mechanics_pair(&self, y: &[f64], dy: &mut [f64], torque: &[f64]) {
+    fn mechanics_pair<const POWERS: bool>(
+        &self,
+        y: &[f64],
+        dy: &mut [f64],
+        torque: &[f64],
+    ) -> (f64, f64) {
         // The layout of this shape: q 0..4, qd 4..8, phi 8..10, omega 10..12 (the motors'
         // states after them); one bounds check each for the state, its derivative and the
         // torques.
@@ -767,11 +771,16 @@ impl<'m> Dynamics<'m> {
         let q: [f64; 4] = [y[0], y[1], y[2], y[3]];
         let qd: [f64; 4] = [y[4], y[5], y[6], y[7]];
         let mut f = [0.0; 4];
+        let mut support_power = 0.0;
         for d in 0..4 {
             let (c, k) = (self.damp[d][d], self.stiff[d][d]);
             f[d] = -c * qd[d] - k * q[d];
+            if POWERS {
+                support_power += c * qd[d] * qd[d];
+            }
         }
         let (phis, omegas) = ([y[8], y[9]], [y[10], y[11]]);
+        let mut shaft_power = 0.0;
         let mut b = [[0.0; 4]; 2];
         let mut w = [[0.0; 4]; 2];
         let mut r = [0.0; 2];
@@ -786,6 +795,9 @@ impl<'m> Dynamics<'m> {
             w[i] = self.minv_blocks_times(&bi);
             let friction = 0.0;
             r[i] = torque[i] - rc.damping * om - friction - rc.gravity * co;
+            if POWERS {
+                shaft_power += rc.damping * om * om + friction * om;
+            }
         }
         let u = self.minv_blocks_times(&f);
         r[0] -= dot(&b[0], &u);
@@ -809,6 +821,7 @@ impl<'m> Dynamics<'m> {
         dy[8..10].copy_from_slice(&omegas);
         dy[10] = x0;
         dy[11] = x1;
+        (support_power, shaft_power)
     }
 
     /// [`Dynamics::mechanics`] with stack scratch of compile-time size N.

@@ -288,10 +288,15 @@ fn the_kernel_of_the_papers_shape_gives_the_general_kernels_bits() {
     spec.gravity = Some(9.81);
     spec.rotors[1].mass = 5.0;
     let unequal = spec.validate().unwrap();
-    for model in [&fig9, &unequal] {
-        let fast = Dynamics::with_energy(model, false);
+    for (model, energy) in [
+        (&fig9, false),
+        (&unequal, false),
+        (&fig9, true),
+        (&unequal, true),
+    ] {
+        let fast = Dynamics::with_energy(model, energy);
         assert!(fast.specialized(), "{}", model.name());
-        let general = Dynamics::with_energy(model, false).without_specialized_kernels();
+        let general = Dynamics::with_energy(model, energy).without_specialized_kernels();
         assert!(!general.specialized());
         let l = &fast.layout;
         let (mut wa, mut wb) = (fast.workspace(), general.workspace());
@@ -325,8 +330,7 @@ fn the_kernel_of_the_papers_shape_gives_the_general_kernels_bits() {
             .zip(&rb.y)
             .all(|(x, y)| x.to_bits() == y.to_bits()));
     }
-    // Not for the state with the energy accumulators, nor for a machine with friction.
-    assert!(!Dynamics::new(&fig9).specialized());
+    // Not for a machine with friction.
     assert!(
         !Dynamics::with_energy(&machine(2, "[\"x\", \"y\", \"psi\", \"theta\"]"), false)
             .specialized()
