@@ -10,10 +10,10 @@ use vibrosync::model::Method;
 
 /// Arguments of `bench`.
 pub struct BenchArgs<'a> {
-    /// Built-in scenario name or TOML path.
-    pub scenario: &'a str,
-    /// Repetitions.
-    pub repeat: usize,
+    /// Built-in scenario name or TOML path (default: paper-fig9).
+    pub scenario: Option<&'a str>,
+    /// Repetitions (default: 20; 3 with `scaling`).
+    pub repeat: Option<usize>,
     /// JSON output file.
     pub json: Option<&'a Path>,
     /// Method (default: the fast setting's).
@@ -24,7 +24,11 @@ pub struct BenchArgs<'a> {
     pub max_step: Option<f64>,
     /// Work-precision diagram instead of one setting.
     pub work_precision: bool,
-    /// Output directory of the work-precision table and picture.
+    /// How the cost grows with duration, rotors and sweep points (`crate::scaling_cmd`).
+    pub scaling: bool,
+    /// With `scaling`: every grid shrunk.
+    pub quick: bool,
+    /// Output directory of the work-precision or scaling table and picture.
     pub out: &'a Path,
 }
 
@@ -42,11 +46,15 @@ fn parse_method(name: &str) -> Result<Method> {
 
 /// Runs the command.
 pub fn run(args: &BenchArgs) -> Result<()> {
+    if args.scaling || args.quick {
+        return crate::scaling_cmd::run(args);
+    }
+    let repeat = args.repeat.unwrap_or(20);
     ensure!(
-        (1..=bench::MAX_REPEAT).contains(&args.repeat),
+        (1..=bench::MAX_REPEAT).contains(&repeat),
         "--repeat: must lie within [1, {}], got {}",
         bench::MAX_REPEAT,
-        args.repeat
+        repeat
     );
     if let Some(r) = args.rtol {
         ensure!(
@@ -83,16 +91,14 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             path.display()
         );
     }
-    let (spec, model) = crate::scenario_arg::load(args.scenario)?;
-    let name = spec
-        .name
-        .clone()
-        .unwrap_or_else(|| args.scenario.to_string());
+    let scenario = args.scenario.unwrap_or(vibrosync::scenarios::DEFAULT);
+    let (spec, model) = crate::scenario_arg::load(scenario)?;
+    let name = spec.name.clone().unwrap_or_else(|| scenario.to_string());
     if args.work_precision {
-        return work_precision(&name, &model, args);
+        return work_precision(&name, &model, repeat, args.out);
     }
     let mut settings = BenchSettings {
-        repeat: args.repeat,
+        repeat,
         ..BenchSettings::default()
     };
     if let Some(m) = args.method {
@@ -181,8 +187,8 @@ fn text_report(r: &BenchReport) -> String {
     s
 }
 
-fn work_precision(name: &str, model: &vibrosync::Model, args: &BenchArgs) -> Result<()> {
-    let points = bench::work_precision(name, model, args.repeat, &mut |p: &WpPoint| {
+fn work_precision(name: &str, model: &vibrosync::Model, repeat: usize, out: &Path) -> Result<()> {
+    let points = bench::work_precision(name, model, repeat, &mut |p: &WpPoint| {
         eprintln!(
             "  {:<7} {:>8.0e}  {:>9.3} ms  {:>7} RHS  error {:.2e}{}",
             p.method,
@@ -218,12 +224,13 @@ fn work_precision(name: &str, model: &vibrosync::Model, args: &BenchArgs) -> Res
             p.error.as_deref().unwrap_or("").replace(',', ";")
         );
     }
-    let dir = crate::output::RunDir::begin(args.out, "bench --work-precision")?;
+    let dir = crate::output::RunDir::begin(out, "bench --work-precision")?;
+    let target = out;
     let out = dir.path();
     crate::output::write_atomic(&out.join("work-precision.csv"), table.as_bytes())?;
     let json = serde_json::json!({
         "scenario": name,
-        "repeat": args.repeat,
+        "repeat": repeat,
         "reference": {"method": "dop853", "rtol": WP_REFERENCE_RTOL},
         "setting_meaning": "relative tolerance (dp54, dop853, ark436) or fixed step in s (rk4)",
         "error_meaning": "largest deviation from the reference of the steady-window speeds (r/min) and, in synchronized windows, phase differences (deg)",
@@ -253,7 +260,7 @@ fn work_precision(name: &str, model: &vibrosync::Model, args: &BenchArgs) -> Res
         panels: vec![Panel {
             title: format!(
                 "median wall time of {} runs vs error against dop853 at rtol {:e}",
-                args.repeat, WP_REFERENCE_RTOL
+                repeat, WP_REFERENCE_RTOL
             ),
             x_label: "log10 error (r/min and deg)".into(),
             y_label: "log10 wall time (ms)".into(),
@@ -268,7 +275,7 @@ fn work_precision(name: &str, model: &vibrosync::Model, args: &BenchArgs) -> Res
     dir.commit()?;
     println!(
         "wrote {} (csv, json, png, svg)",
-        args.out.join("work-precision").display()
+        target.join("work-precision").display()
     );
     Ok(())
 }

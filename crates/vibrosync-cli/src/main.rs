@@ -9,6 +9,7 @@ mod figures_vs_cmd;
 mod motor_cmd;
 mod output;
 mod plot;
+mod scaling_cmd;
 mod scenario_arg;
 mod simulate_cmd;
 mod stability_cmd;
@@ -250,15 +251,14 @@ enum Command {
     /// Wall time, solver work and measured accuracy of a run (all states at the sample rate
     /// into memory, no files), or the work-precision diagram of every method.
     #[command(
-        after_help = "Examples:\n  vibrosync bench paper-fig9 --repeat 5\n  vibrosync bench paper-fig9 --work-precision --out out/bench"
+        after_help = "Examples:\n  vibrosync bench paper-fig9 --repeat 5\n  vibrosync bench paper-fig9 --work-precision --out out/bench\n  vibrosync bench --scaling --out out/scaling"
     )]
     Bench {
-        /// Built-in scenario name or path to a scenario TOML file.
-        #[arg(default_value = vibrosync::scenarios::DEFAULT)]
-        scenario: String,
-        /// Timed repetitions in this process.
-        #[arg(long, default_value_t = 20, allow_negative_numbers = true, value_parser = parse_repeat)]
-        repeat: usize,
+        /// Built-in scenario name or path to a scenario TOML file [default: paper-fig9].
+        scenario: Option<String>,
+        /// Timed repetitions in this process [default: 20; 3 with --scaling].
+        #[arg(long, allow_negative_numbers = true, value_parser = parse_repeat)]
+        repeat: Option<usize>,
         /// Also write the results as JSON to this file.
         #[arg(long)]
         json: Option<PathBuf>,
@@ -275,7 +275,15 @@ enum Command {
         /// log-log picture in --out.
         #[arg(long)]
         work_precision: bool,
-        /// Output directory of the work-precision table and picture.
+        /// How the cost grows: wall time against simulated duration (10 s .. 1 h) and rotors
+        /// (1 .. 16), sweep time against points (theory only and with simulation); table,
+        /// fitted log-log slopes and pictures in --out (docs/performance.md §11).
+        #[arg(long)]
+        scaling: bool,
+        /// With --scaling: every grid shrunk (seconds, for a test of the measurement).
+        #[arg(long)]
+        quick: bool,
+        /// Output directory of the work-precision or scaling table and picture.
         #[arg(long, default_value = "out/bench")]
         out: PathBuf,
     },
@@ -571,15 +579,19 @@ fn run() -> Result<i32> {
             rtol,
             max_step,
             work_precision,
+            scaling,
+            quick,
             out,
         } => bench_cmd::run(&bench_cmd::BenchArgs {
-            scenario: &scenario,
+            scenario: scenario.as_deref(),
             repeat,
             json: json.as_deref(),
             method: method.as_deref(),
             rtol,
             max_step,
             work_precision,
+            scaling,
+            quick,
             out: &out,
         }),
         Command::Figures {

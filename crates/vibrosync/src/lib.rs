@@ -75,6 +75,7 @@
 //! | | [`check`] | units, error, spec, model, simulate, analysis, theory, resonance |
 //! | | [`sweep`] (its exact columns: stability) | units, error, interrupt, spec, model, scenarios, dynamics, simulate, measure, analysis, theory, stability |
 //! | | [`design`] (with its pass / warn / fail verdicts) | units, error, model, analysis, resonance, theory, stability, check, sweep |
+//! | | [`scaling`] (how the cost grows with the duration, rotors, sweep points) | error, spec, model, scenarios, integrator, dynamics, simulate, bench, sweep |
 //!
 //! (Unit tests inside a module may use any module.)
 //!
@@ -99,6 +100,7 @@ pub mod motion;
 pub mod motor;
 pub mod provenance;
 pub mod resonance;
+pub mod scaling;
 pub mod scenarios;
 pub mod simulate;
 pub mod spec;

@@ -159,6 +159,21 @@ const ALLOWED: &[(&str, &[&str])] = &[
             "stability",
         ],
     ),
+    // How the cost grows with the duration, the rotors and the sweep's points.
+    (
+        "scaling",
+        &[
+            "error",
+            "spec",
+            "model",
+            "scenarios",
+            "integrator",
+            "dynamics",
+            "simulate",
+            "bench",
+            "sweep",
+        ],
+    ),
     (
         "design",
         &[
