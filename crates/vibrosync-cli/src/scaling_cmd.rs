@@ -55,6 +55,17 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     }
     let report = scaling::measure(&grids, repeat, &mut |r: &Row| println!("{}", row_line(r)))?;
     print!("{}", slopes_text(&report.fits));
+    if let Some(c) = &report.rotor_cost {
+        println!(
+            "one RHS evaluation against N rotors, fitted: {:.1} + {:.1} N + {:.2} N^2 ns; the N^2 \
+             term is {:.0} % of it at N = {}",
+            c.constant_ns,
+            c.per_rotor_ns,
+            c.per_rotor_pair_ns,
+            100.0 * c.quadratic_share_at_largest,
+            c.largest_rotors
+        );
+    }
 
     let out = dir.path();
     let mut csv = String::new();
@@ -73,6 +84,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         "slope_meaning": "least-squares slope of log10(quantity) against log10(x): 1 is linear in x",
         "rows": report.rows,
         "fits": report.fits,
+        "rotor_cost_fit": report.rotor_cost,
     });
     crate::output::write_atomic(
         &out.join("scaling.json"),
@@ -96,8 +108,12 @@ fn row_line(r: &Row) -> String {
             format!("{s:.2} s")
         }
     };
+    let cpu = r
+        .cpu_s_median
+        .map(|c| format!(", CPU {} ({:.2} of wall)", wall(c), c / r.wall_s_median))
+        .unwrap_or_default();
     let head = format!(
-        "  {:<16} {:>8} {:<7} {:>11} median, min {:>11} ({} runs)",
+        "  {:<16} {:>8} {:<7} {:>11} median, min {:>11} ({} runs{cpu})",
         r.curve.name(),
         r.x,
         match r.curve {

@@ -7,7 +7,8 @@ use std::path::Path;
 
 mod common;
 
-const COLUMNS: &str = "curve,x,runs,wall_s_median,wall_s_min,rhs_evaluations,steps,rejected,\
+const COLUMNS: &str =
+    "curve,x,runs,wall_s_median,wall_s_min,cpu_s_median,rhs_evaluations,steps,rejected,\
 states,samples,simulated_s,evaluations_per_simulated_s,wall_ms_per_simulated_s,\
 ns_per_evaluation,points_per_s,failed_points,threads";
 
@@ -112,6 +113,18 @@ fn quick_scaling_writes_its_table_json_and_picture_with_linear_evaluations() {
             num(&r[col(&header, "wall_s_min")]),
         );
         assert!(min > 0.0 && min <= med, "{r:?}");
+        // The CPU time (Unix): a thread cannot use more than the wall time, a sweep not
+        // more than its threads times it.
+        if cfg!(unix) {
+            let cpu = num(&r[col(&header, "cpu_s_median")]);
+            let threads = r[col(&header, "threads")].parse::<f64>().unwrap_or(1.0);
+            let slack = if threads > 1.0 || r[0].starts_with("sweep") {
+                0.02
+            } else {
+                1e-4
+            };
+            assert!(cpu >= 0.0 && cpu <= threads * med * 1.05 + slack, "{r:?}");
+        }
     }
     let of = |curve: &str| -> Vec<&Vec<String>> { rows.iter().filter(|r| r[0] == curve).collect() };
 

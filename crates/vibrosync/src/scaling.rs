@@ -37,7 +37,7 @@ use std::time::Instant;
 /// Largest number of repetitions of one point.
 pub const MAX_REPEAT: usize = 1000;
 /// A sweep point whose first run took longer than this, s, is not repeated.
-pub const SWEEP_REPEAT_LIMIT_S: f64 = 15.0;
+pub const SWEEP_REPEAT_LIMIT_S: f64 = 10.0;
 
 /// The sizes measured on each curve.
 #[derive(Debug, Clone, Serialize)]
@@ -63,7 +63,7 @@ impl Grids {
             durations_s: vec![10.0, 30.0, 100.0, 300.0, 1000.0, 3600.0],
             rotors: vec![1, 2, 4, 6, 8, 9, 12, 16],
             rotors_duration_s: 10.0,
-            sweep_theory_points: vec![100, 300, 1000, 3000, 10_000, 30_000, 100_000],
+            sweep_theory_points: vec![100, 300, 1000, 3000, 10_000, 100_000],
             sweep_simulation_points: vec![100, 300, 1000, 3000, 10_000],
             sweep_simulation_duration_s: 2.0,
         }
@@ -111,8 +111,8 @@ impl Grids {
             ),
             format!(
                 "sweep_simulation: {} points, theory and simulation of {} s each (the sweep's \
-                 solver: dop853, rtol 1e-10, max step 0.01 s); stops below the theory curve's \
-                 largest count, which would take hours",
+                 solver: dop853, rtol 1e-10, max step 0.01 s); a smaller largest count than the \
+                 theory curve's, to keep the measurement to minutes",
                 list(
                     self.sweep_simulation_points
                         .iter()
@@ -192,6 +192,11 @@ pub struct Row {
     pub wall_s_min: f64,
     /// Every run's wall time, s.
     pub wall_s: Vec<f64>,
+    /// Median CPU time of one run, s: the measuring thread's for the simulation curves, the
+    /// whole process's for the sweeps (every worker); `None` where the system does not tell
+    /// (Unix clocks only). A CPU time below the wall time
+    /// (below threads x wall time for a sweep) is time spent waiting for a core.
+    pub cpu_s_median: Option<f64>,
     /// Right-hand-side evaluations of one run (simulation curves).
     pub rhs_evaluations: Option<u64>,
     /// Accepted steps of one run.
@@ -219,7 +224,8 @@ pub struct Row {
 }
 
 /// CSV header of [`Row::csv`].
-pub const CSV_HEADER: &str = "curve,x,runs,wall_s_median,wall_s_min,rhs_evaluations,steps,\
+pub const CSV_HEADER: &str =
+    "curve,x,runs,wall_s_median,wall_s_min,cpu_s_median,rhs_evaluations,steps,\
 rejected,states,samples,simulated_s,evaluations_per_simulated_s,wall_ms_per_simulated_s,\
 ns_per_evaluation,points_per_s,failed_points,threads";
 
@@ -235,6 +241,7 @@ impl Row {
             self.runs.to_string(),
             self.wall_s_median.to_string(),
             self.wall_s_min.to_string(),
+            o(self.cpu_s_median),
             o(self.rhs_evaluations),
             o(self.steps),
             o(self.rejected),
@@ -257,7 +264,8 @@ impl Row {
 pub struct Fit {
     /// The curve.
     pub curve: Curve,
-    /// The quantity fitted (`wall_s_median`, `rhs_evaluations`, `ns_per_evaluation`).
+    /// The quantity fitted (`wall_s_median`, `cpu_s_median`, `rhs_evaluations`,
+    /// `ns_per_evaluation`).
     pub quantity: &'static str,
     /// Which points: `all`, or `upper half` (the larger half of the sizes, where fixed costs
     /// no longer count).
@@ -291,6 +299,79 @@ pub fn fit(x: &[f64], y: &[f64]) -> f64 {
     sxy / sxx
 }
 
+/// The cost of one evaluation against the number of rotors N fitted as a + b N + c N^2 (least
+/// squares over the rotors curve): the linear part is the per-rotor work (motor equations,
+/// couplings, the integrator's per-state work), the quadratic part the rotors' coupling through
+/// the body (the N x N Schur complement of the mass matrix and its Cholesky factor, whose
+/// N^3 / 6 term this fit folds into the others).
+#[derive(Debug, Clone, Serialize)]
+pub struct RotorCostFit {
+    /// a, ns.
+    pub constant_ns: f64,
+    /// b, ns per rotor.
+    pub per_rotor_ns: f64,
+    /// c, ns per rotor squared.
+    pub per_rotor_pair_ns: f64,
+    /// The largest N fitted.
+    pub largest_rotors: f64,
+    /// c N^2 / (a + b N + c N^2) at the largest N: the share of the quadratic term there.
+    pub quadratic_share_at_largest: f64,
+}
+
+/// [`RotorCostFit`] of (N, ns per evaluation); `None` with fewer than three distinct N or a
+/// singular system.
+pub fn rotor_cost_fit(n: &[f64], ns: &[f64]) -> Option<RotorCostFit> {
+    let pts: Vec<(f64, f64)> = n
+        .iter()
+        .zip(ns)
+        .filter(|(a, b)| a.is_finite() && b.is_finite())
+        .map(|(a, b)| (*a, *b))
+        .collect();
+    let mut distinct: Vec<f64> = pts.iter().map(|p| p.0).collect();
+    distinct.sort_by(f64::total_cmp);
+    distinct.dedup();
+    if distinct.len() < 3 {
+        return None;
+    }
+    // Normal equations of [1, N, N^2].
+    let mut m = [[0.0f64; 4]; 3];
+    for &(x, y) in &pts {
+        let v = [1.0, x, x * x];
+        for i in 0..3 {
+            for j in 0..3 {
+                m[i][j] += v[i] * v[j];
+            }
+            m[i][3] += v[i] * y;
+        }
+    }
+    // Gaussian elimination with partial pivoting.
+    for c in 0..3 {
+        let p = (c..3).max_by(|&a, &b| m[a][c].abs().total_cmp(&m[b][c].abs()))?;
+        m.swap(c, p);
+        if m[c][c].abs() < 1e-300 {
+            return None;
+        }
+        for r in 0..3 {
+            if r != c {
+                let f = m[r][c] / m[c][c];
+                for k in c..4 {
+                    m[r][k] -= f * m[c][k];
+                }
+            }
+        }
+    }
+    let (a, b, c) = (m[0][3] / m[0][0], m[1][3] / m[1][1], m[2][3] / m[2][2]);
+    let big = distinct[distinct.len() - 1];
+    let total = a + b * big + c * big * big;
+    Some(RotorCostFit {
+        constant_ns: a,
+        per_rotor_ns: b,
+        per_rotor_pair_ns: c,
+        largest_rotors: big,
+        quadratic_share_at_largest: c * big * big / total,
+    })
+}
+
 /// What `vibrosync bench --scaling` reports.
 #[derive(Debug, Clone, Serialize)]
 pub struct Report {
@@ -304,6 +385,8 @@ pub struct Report {
     pub rows: Vec<Row>,
     /// The fitted slopes.
     pub fits: Vec<Fit>,
+    /// The cost of one evaluation against the rotors as a + b N + c N^2.
+    pub rotor_cost: Option<RotorCostFit>,
 }
 
 /// The fast setting of `bench` written into a scenario, with the work budget lifted (the
@@ -422,19 +505,64 @@ pub fn sweep_plan(n: usize, compute: &str, duration: f64) -> std::result::Result
     Plan::new(&spec, None).map_err(|e| e.to_string())
 }
 
-/// One timed run of a curve's scenario: the counters, the samples handed to the sink and the
-/// wall time, s.
-fn timed_run(dynamics: &Dynamics<'_>) -> Result<(Stats, u64, f64)> {
+/// A CPU clock of `clock_gettime`, s; `None` where the system does not tell.
+#[cfg(unix)]
+fn cpu_clock(id: libc::clockid_t) -> Option<f64> {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec for the duration of the call.
+    let rc = unsafe { libc::clock_gettime(id, &mut ts) };
+    (rc == 0).then(|| ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9)
+}
+
+/// CPU time of the calling thread, s (`CLOCK_THREAD_CPUTIME_ID`, ns resolution); `None`
+/// where the system does not tell.
+pub fn thread_cpu_s() -> Option<f64> {
+    #[cfg(unix)]
+    {
+        cpu_clock(libc::CLOCK_THREAD_CPUTIME_ID)
+    }
+    #[cfg(not(unix))]
+    {
+        None
+    }
+}
+
+/// CPU time of the whole process, every thread (ended ones included), s
+/// (`CLOCK_PROCESS_CPUTIME_ID`); `None` where the system does not tell.
+pub fn process_cpu_s() -> Option<f64> {
+    #[cfg(unix)]
+    {
+        cpu_clock(libc::CLOCK_PROCESS_CPUTIME_ID)
+    }
+    #[cfg(not(unix))]
+    {
+        None
+    }
+}
+
+fn elapsed(a: Option<f64>, b: Option<f64>) -> Option<f64> {
+    Some(b? - a?)
+}
+
+/// One timed run of a curve's scenario: the counters, the samples handed to the sink, the
+/// wall time and the thread's CPU time, s.
+fn timed_run(dynamics: &Dynamics<'_>) -> Result<(Stats, u64, f64, Option<f64>)> {
     let mut integ = integrator_for(dynamics.model.run().solver());
     let mut samples = 0u64;
     let mut last = vec![0.0; dynamics.layout.len];
     let mut last_t = f64::NAN;
+    // The CPU clock is read inside the wall clock's interval.
     let t0 = Instant::now();
+    let c0 = thread_cpu_s();
     run_schedule(dynamics, integ.as_mut(), &mut |t, y, _| {
         samples += 1;
         last_t = t;
         last.copy_from_slice(y);
     })?;
+    let cpu = elapsed(c0, thread_cpu_s());
     let wall = t0.elapsed().as_secs_f64();
     let expected = dynamics.model.run().n_samples() as u64;
     if samples != expected || !last.iter().all(|v| v.is_finite()) {
@@ -446,44 +574,57 @@ fn timed_run(dynamics: &Dynamics<'_>) -> Result<(Stats, u64, f64)> {
             ),
         });
     }
-    Ok((integ.stats(), samples, wall))
+    Ok((integ.stats(), samples, wall, cpu))
 }
 
-/// A simulation point: `repeat` timed runs of `model`.
-fn simulation_row(curve: Curve, x: f64, model: &Model, repeat: usize) -> Result<Row> {
-    let dynamics = Dynamics::with_energy(model, false);
-    let mut walls = Vec::with_capacity(repeat);
-    let mut stats = Stats::default();
-    let mut samples = 0;
+/// The points of a simulation curve, `(x, model)`: `repeat` rounds, each timing one run of
+/// every point in size order, so that a change of the machine's load over the measurement
+/// falls on every size alike (the ratios between sizes are measured side by side).
+fn simulation_rows(curve: Curve, cases: &[(f64, Model)], repeat: usize) -> Result<Vec<Row>> {
+    let dynamics: Vec<Dynamics<'_>> = cases
+        .iter()
+        .map(|(_, m)| Dynamics::with_energy(m, false))
+        .collect();
+    let mut walls = vec![Vec::with_capacity(repeat); cases.len()];
+    let mut cpus = vec![Vec::with_capacity(repeat); cases.len()];
+    let mut stats = vec![(Stats::default(), 0u64); cases.len()];
     for _ in 0..repeat {
-        let (s, n, w) = timed_run(&dynamics)?;
-        stats = s;
-        samples = n;
-        walls.push(w);
+        for (k, d) in dynamics.iter().enumerate() {
+            let (s, n, w, c) = timed_run(d)?;
+            stats[k] = (s, n);
+            walls[k].push(w);
+            cpus[k].extend(c);
+        }
     }
-    let med = median(&walls);
-    let d = model.run().duration();
-    let ev = stats.rhs_evaluations;
-    Ok(Row {
-        curve,
-        x,
-        runs: repeat,
-        wall_s_median: med,
-        wall_s_min: walls.iter().copied().fold(f64::INFINITY, f64::min),
-        wall_s: walls,
-        rhs_evaluations: Some(ev),
-        steps: Some(stats.steps),
-        rejected: Some(stats.rejected_steps),
-        states: Some(dynamics.layout.len),
-        samples: Some(samples),
-        simulated_s: d,
-        evaluations_per_simulated_s: Some(ev as f64 / d),
-        wall_ms_per_simulated_s: Some(med * 1e3 / d),
-        ns_per_evaluation: Some(med * 1e9 / ev.max(1) as f64),
-        points_per_s: None,
-        failed_points: None,
-        threads: None,
-    })
+    let mut rows = Vec::new();
+    for (k, (x, model)) in cases.iter().enumerate() {
+        let (st, samples) = stats[k];
+        let med = median(&walls[k]);
+        let d = model.run().duration();
+        let ev = st.rhs_evaluations;
+        rows.push(Row {
+            curve,
+            x: *x,
+            runs: repeat,
+            wall_s_median: med,
+            wall_s_min: walls[k].iter().copied().fold(f64::INFINITY, f64::min),
+            wall_s: walls[k].clone(),
+            cpu_s_median: (cpus[k].len() == repeat).then(|| median(&cpus[k])),
+            rhs_evaluations: Some(ev),
+            steps: Some(st.steps),
+            rejected: Some(st.rejected_steps),
+            states: Some(dynamics[k].layout.len),
+            samples: Some(samples),
+            simulated_s: d,
+            evaluations_per_simulated_s: Some(ev as f64 / d),
+            wall_ms_per_simulated_s: Some(med * 1e3 / d),
+            ns_per_evaluation: Some(med * 1e9 / ev.max(1) as f64),
+            points_per_s: None,
+            failed_points: None,
+            threads: None,
+        });
+    }
+    Ok(rows)
 }
 
 /// A sweep point: timed runs of the sweep of `n` points (the first always; more, up to
@@ -503,11 +644,14 @@ fn sweep_row(curve: Curve, n: usize, duration: f64, repeat: usize) -> Result<Row
     };
     let plan = sweep_plan(n, compute, duration).map_err(bad)?;
     let mut walls = Vec::new();
+    let mut cpus = Vec::new();
     let mut failed = 0;
     while walls.len() < repeat {
         let t0 = Instant::now();
+        let c0 = process_cpu_s();
         let r =
             sweep::run(&plan, &RunOptions::default(), &Silent).map_err(|e| bad(e.to_string()))?;
+        cpus.extend(elapsed(c0, process_cpu_s()));
         walls.push(t0.elapsed().as_secs_f64());
         let status = r.table.texts("status").unwrap_or_default();
         if status.len() != n {
@@ -525,6 +669,7 @@ fn sweep_row(curve: Curve, n: usize, duration: f64, repeat: usize) -> Result<Row
         runs: walls.len(),
         wall_s_median: med,
         wall_s_min: walls.iter().copied().fold(f64::INFINITY, f64::min),
+        cpu_s_median: (cpus.len() == walls.len()).then(|| median(&cpus)),
         wall_s: walls,
         rhs_evaluations: None,
         steps: None,
@@ -541,7 +686,7 @@ fn sweep_row(curve: Curve, n: usize, duration: f64, repeat: usize) -> Result<Row
         ns_per_evaluation: None,
         points_per_s: Some(n as f64 / med),
         failed_points: Some(failed),
-        threads: Some(rayon::current_num_threads().min(n)),
+        threads: Some(rayon::current_num_threads()),
     })
 }
 
@@ -631,6 +776,7 @@ pub fn fits(rows: &[Row]) -> Vec<Fit> {
                 .iter()
                 .map(|r| match quantity {
                     "wall_s_median" => r.wall_s_median,
+                    "cpu_s_median" => r.cpu_s_median.unwrap_or(f64::NAN),
                     "rhs_evaluations" => r.rhs_evaluations.map_or(f64::NAN, |v| v as f64),
                     _ => r.ns_per_evaluation.unwrap_or(f64::NAN),
                 })
@@ -646,11 +792,13 @@ pub fn fits(rows: &[Row]) -> Vec<Fit> {
         };
         push("wall_s_median", "all", &r);
         push("wall_s_median", "upper half", upper);
+        push("cpu_s_median", "all", &r);
         if matches!(curve, Curve::Duration | Curve::Rotors) {
             push("rhs_evaluations", "all", &r);
         }
         if curve == Curve::Rotors {
             push("ns_per_evaluation", "all", &r);
+            push("ns_per_evaluation", "upper half", upper);
         }
     }
     out
@@ -661,15 +809,26 @@ pub fn fits(rows: &[Row]) -> Vec<Fit> {
 pub fn measure(grids: &Grids, repeat: usize, progress: &mut dyn FnMut(&Row)) -> Result<Report> {
     validate(grids, repeat)?;
     let mut rows = Vec::new();
-    for &d in &grids.durations_s {
-        let model = duration_spec(d)?.validate()?;
-        let r = simulation_row(Curve::Duration, d, &model, repeat)?;
+    let cases = grids
+        .durations_s
+        .iter()
+        .map(|&d| Ok((d, duration_spec(d)?.validate()?)))
+        .collect::<Result<Vec<_>>>()?;
+    for r in simulation_rows(Curve::Duration, &cases, repeat)? {
         progress(&r);
         rows.push(r);
     }
-    for &n in &grids.rotors {
-        let model = rotors_spec(n, grids.rotors_duration_s)?.validate()?;
-        let r = simulation_row(Curve::Rotors, n as f64, &model, repeat)?;
+    let cases = grids
+        .rotors
+        .iter()
+        .map(|&n| {
+            Ok((
+                n as f64,
+                rotors_spec(n, grids.rotors_duration_s)?.validate()?,
+            ))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    for r in simulation_rows(Curve::Rotors, &cases, repeat)? {
         progress(&r);
         rows.push(r);
     }
@@ -694,12 +853,19 @@ pub fn measure(grids: &Grids, repeat: usize, progress: &mut dyn FnMut(&Row)) -> 
         rows.push(r);
     }
     let fits = fits(&rows);
+    let (n, ns): (Vec<f64>, Vec<f64>) = rows
+        .iter()
+        .filter(|r| r.curve == Curve::Rotors)
+        .map(|r| (r.x, r.ns_per_evaluation.unwrap_or(f64::NAN)))
+        .unzip();
+    let rotor_cost = rotor_cost_fit(&n, &ns);
     Ok(Report {
         repeat,
         grids: grids.clone(),
         notes: grids.describe(),
         rows,
         fits,
+        rotor_cost,
     })
 }
 
@@ -721,6 +887,19 @@ mod tests {
         assert!(fit(&[1.0], &[1.0]).is_nan());
         assert!(fit(&[1.0, 1.0], &[1.0, 2.0]).is_nan());
         assert!(fit(&[1.0, 2.0], &[0.0, f64::NAN]).is_nan());
+    }
+
+    #[test]
+    fn the_rotor_cost_fit_recovers_a_quadratic_and_its_share() {
+        let n = [1.0, 2.0, 4.0, 8.0, 16.0];
+        let ns: Vec<f64> = n.iter().map(|x| 50.0 + 100.0 * x + 2.0 * x * x).collect();
+        let f = rotor_cost_fit(&n, &ns).unwrap();
+        assert!((f.constant_ns - 50.0).abs() < 1e-6, "{f:?}");
+        assert!((f.per_rotor_ns - 100.0).abs() < 1e-6, "{f:?}");
+        assert!((f.per_rotor_pair_ns - 2.0).abs() < 1e-8, "{f:?}");
+        let share = 512.0 / (50.0 + 1600.0 + 512.0);
+        assert!((f.quadratic_share_at_largest - share).abs() < 1e-9);
+        assert!(rotor_cost_fit(&[1.0, 2.0, 2.0], &[1.0, 2.0, 2.0]).is_none());
     }
 
     #[test]
