@@ -57,8 +57,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     print!("{}", slopes_text(&report.fits));
     if let Some(c) = &report.rotor_cost {
         println!(
-            "one RHS evaluation against N rotors, fitted: {:.1} + {:.1} N + {:.2} N^2 ns; the N^2 \
-             term is {:.0} % of it at N = {}",
+            "one RHS evaluation against N rotors ({}), fitted: {:.1} + {:.1} N + {:.2} N^2 ns; \
+             the N^2 term is {:.0} % of it at N = {}",
+            c.quantity,
             c.constant_ns,
             c.per_rotor_ns,
             c.per_rotor_pair_ns,
@@ -128,10 +129,11 @@ fn row_line(r: &Row) -> String {
     match (r.rhs_evaluations, r.points_per_s) {
         (Some(ev), _) => format!(
             "{head}: {ev} RHS, {:.1} RHS per simulated s, {:.4} ms per simulated s, {:.0} ns \
-             per RHS",
+             per RHS ({:.0} ns CPU)",
             r.evaluations_per_simulated_s.unwrap_or(f64::NAN),
             r.wall_ms_per_simulated_s.unwrap_or(f64::NAN),
-            r.ns_per_evaluation.unwrap_or(f64::NAN)
+            r.ns_per_evaluation.unwrap_or(f64::NAN),
+            r.cpu_ns_per_evaluation.unwrap_or(f64::NAN)
         ),
         (None, Some(pps)) => format!(
             "{head}: {pps:.1} points/s, {} threads, {} points not ok",
@@ -197,13 +199,14 @@ fn figure(report: &Report, quick: bool) -> Figure {
     let fits = &report.fits;
     let s = |c, q| slope_of(fits, c, q, "all");
     let (dx, dy) = log_series(rows, Curve::Duration, |r| Some(r.wall_s_median * 1e3));
+    let (_, dc) = log_series(rows, Curve::Duration, |r| r.cpu_s_median.map(|c| c * 1e3));
     let (_, de) = log_series(rows, Curve::Duration, |r| {
         r.rhs_evaluations.map(|v| v as f64 / 1e3)
     });
     let duration = Panel {
         title: "wall time against simulated duration (paper-fig9, both motors on)".into(),
         x_label: "log10 simulated duration (s)".into(),
-        y_label: "log10 wall time (ms), log10 RHS / 1000".into(),
+        y_label: "log10 wall / CPU time (ms), log10 RHS / 1000".into(),
         series: vec![
             Series {
                 label: format!(
@@ -213,6 +216,12 @@ fn figure(report: &Report, quick: bool) -> Figure {
                 x: dx.clone(),
                 y: dy.clone(),
                 style: Style::Line,
+            },
+            Series {
+                label: format!("CPU time, slope {:.3}", s(Curve::Duration, "cpu_s_median")),
+                x: dx.clone(),
+                y: dc,
+                style: Style::Points,
             },
             Series {
                 label: format!(
@@ -229,6 +238,7 @@ fn figure(report: &Report, quick: bool) -> Figure {
     };
     let (rx, ry) = log_series(rows, Curve::Rotors, |r| Some(r.wall_s_median * 1e3));
     let (_, rn) = log_series(rows, Curve::Rotors, |r| r.ns_per_evaluation);
+    let (_, rc) = log_series(rows, Curve::Rotors, |r| r.cpu_ns_per_evaluation);
     let (_, re) = log_series(rows, Curve::Rotors, |r| {
         r.rhs_evaluations.map(|v| v as f64 / 1e3)
     });
@@ -262,13 +272,25 @@ fn figure(report: &Report, quick: bool) -> Figure {
     let per_evaluation = Panel {
         title: "cost of one RHS evaluation against the number of rotors".into(),
         x_label: "log10 rotors".into(),
-        y_label: "log10 wall time per RHS evaluation (ns)".into(),
+        y_label: "log10 time per RHS evaluation (ns)".into(),
         series: vec![
             Series {
-                label: format!("all-in, slope {:.3}", s(Curve::Rotors, "ns_per_evaluation")),
+                label: format!(
+                    "wall time, all-in, slope {:.3}",
+                    s(Curve::Rotors, "ns_per_evaluation")
+                ),
                 x: rx.clone(),
                 y: rn.clone(),
                 style: Style::Line,
+            },
+            Series {
+                label: format!(
+                    "CPU time, slope {:.3}",
+                    s(Curve::Rotors, "cpu_ns_per_evaluation")
+                ),
+                x: rx.clone(),
+                y: rc.clone(),
+                style: Style::Points,
             },
             linear_guide(&rx, &rn),
         ],
@@ -276,13 +298,15 @@ fn figure(report: &Report, quick: bool) -> Figure {
     };
     let (tx, ty) = log_series(rows, Curve::SweepTheory, |r| Some(r.wall_s_median));
     let (sx, sy) = log_series(rows, Curve::SweepSimulation, |r| Some(r.wall_s_median));
+    let (_, tc) = log_series(rows, Curve::SweepTheory, |r| r.cpu_s_median);
+    let (_, sc) = log_series(rows, Curve::SweepSimulation, |r| r.cpu_s_median);
     let sweeps = Panel {
         title: format!(
             "sweep time against points (paper-regions plane; simulations of {} s)",
             report.grids.sweep_simulation_duration_s
         ),
         x_label: "log10 sweep points".into(),
-        y_label: "log10 wall time (s)".into(),
+        y_label: "log10 wall / CPU time (s)".into(),
         series: vec![
             Series {
                 label: format!(
@@ -298,9 +322,27 @@ fn figure(report: &Report, quick: bool) -> Figure {
                     "theory and simulation, slope {:.3}",
                     s(Curve::SweepSimulation, "wall_s_median")
                 ),
-                x: sx,
+                x: sx.clone(),
                 y: sy,
                 style: Style::Line,
+            },
+            Series {
+                label: format!(
+                    "theory only, CPU time of all threads, slope {:.3}",
+                    s(Curve::SweepTheory, "cpu_s_median")
+                ),
+                x: tx.clone(),
+                y: tc,
+                style: Style::Points,
+            },
+            Series {
+                label: format!(
+                    "with simulation, CPU time, slope {:.3}",
+                    s(Curve::SweepSimulation, "cpu_s_median")
+                ),
+                x: sx,
+                y: sc,
+                style: Style::Points,
             },
             linear_guide(&tx, &ty),
         ],

@@ -10,7 +10,7 @@ mod common;
 const COLUMNS: &str =
     "curve,x,runs,wall_s_median,wall_s_min,cpu_s_median,rhs_evaluations,steps,rejected,\
 states,samples,simulated_s,evaluations_per_simulated_s,wall_ms_per_simulated_s,\
-ns_per_evaluation,points_per_s,failed_points,threads";
+ns_per_evaluation,cpu_ns_per_evaluation,points_per_s,failed_points,threads";
 
 fn bench(args: &[&str]) -> std::process::Output {
     common::vibrosync()
@@ -64,7 +64,7 @@ fn quick_scaling_writes_its_table_json_and_picture_with_linear_evaluations() {
     for needle in [
         "constant-size sink",
         "both motors on from t = 0",
-        "dop853, rtol 1e-10",
+        "(the sweep's solver: ",
         "slopes of log10(y) against log10(x), 1 = linear",
     ] {
         assert!(stdout.contains(needle), "{needle} in\n{stdout}");

@@ -14,7 +14,7 @@
 //!   averaged theory only, through [`crate::sweep::run`] in memory with its default thread
 //!   count;
 //! - **sweep_simulation**: the same grid with theory and simulation (`compute = "both"`), each
-//!   point a short run ([`Grids::sweep_simulation_duration`]) at the sweep's own solver setting
+//!   point a short run ([`Grids::sweep_simulation_duration_s`]) at the sweep's own solver setting
 //!   (the scenario's: `paper-fig9` sets none, so dop853 at rtol 1e-10, largest step 10 ms).
 //!
 //! A run of the first two curves is never held in memory as a whole: its samples are handed,
@@ -111,17 +111,39 @@ impl Grids {
             ),
             format!(
                 "sweep_simulation: {} points, theory and simulation of {} s each (the sweep's \
-                 solver: dop853, rtol 1e-10, max step 0.01 s); a smaller largest count than the \
-                 theory curve's, to keep the measurement to minutes",
+                 solver: {}); a smaller largest count than the theory curve's, to keep the \
+                 measurement to minutes",
                 list(
                     self.sweep_simulation_points
                         .iter()
                         .map(|n| n.to_string())
                         .collect()
                 ),
-                self.sweep_simulation_duration_s
+                self.sweep_simulation_duration_s,
+                sweep_solver(self.sweep_simulation_duration_s)
             ),
         ]
+    }
+}
+
+/// The solver setting of the sweep's simulations in words: that of its first point's
+/// scenario (the sweep sets none of its own).
+fn sweep_solver(duration: f64) -> String {
+    let plan = match sweep_plan(1, "both", duration) {
+        Ok(p) => p,
+        Err(e) => return format!("unknown: {e}"),
+    };
+    match plan.model(&plan.values(0)) {
+        Ok(m) => {
+            let s = m.run().solver();
+            format!(
+                "{}, rtol {:e}, max step {} s",
+                method_name(s.method),
+                s.rtol,
+                s.max_step
+            )
+        }
+        Err(e) => format!("unknown: {e}"),
     }
 }
 
@@ -215,6 +237,9 @@ pub struct Row {
     pub wall_ms_per_simulated_s: Option<f64>,
     /// Median wall time per evaluation, all-in (integrator and sink included), ns.
     pub ns_per_evaluation: Option<f64>,
+    /// Median CPU time per evaluation, ns (where the CPU time is known): the cost without the
+    /// time spent waiting for a core on a loaded machine.
+    pub cpu_ns_per_evaluation: Option<f64>,
     /// Points per second of wall time (sweeps), by the median.
     pub points_per_s: Option<f64>,
     /// Points whose status is not `ok` (sweeps).
@@ -227,7 +252,7 @@ pub struct Row {
 pub const CSV_HEADER: &str =
     "curve,x,runs,wall_s_median,wall_s_min,cpu_s_median,rhs_evaluations,steps,\
 rejected,states,samples,simulated_s,evaluations_per_simulated_s,wall_ms_per_simulated_s,\
-ns_per_evaluation,points_per_s,failed_points,threads";
+ns_per_evaluation,cpu_ns_per_evaluation,points_per_s,failed_points,threads";
 
 impl Row {
     /// The row of the table, in the columns of [`CSV_HEADER`].
@@ -251,6 +276,7 @@ impl Row {
             o(self.evaluations_per_simulated_s),
             o(self.wall_ms_per_simulated_s),
             o(self.ns_per_evaluation),
+            o(self.cpu_ns_per_evaluation),
             o(self.points_per_s),
             o(self.failed_points),
             o(self.threads),
@@ -265,7 +291,7 @@ pub struct Fit {
     /// The curve.
     pub curve: Curve,
     /// The quantity fitted (`wall_s_median`, `cpu_s_median`, `rhs_evaluations`,
-    /// `ns_per_evaluation`).
+    /// `ns_per_evaluation`, `cpu_ns_per_evaluation`).
     pub quantity: &'static str,
     /// Which points: `all`, or `upper half` (the larger half of the sizes, where fixed costs
     /// no longer count).
@@ -306,6 +332,9 @@ pub fn fit(x: &[f64], y: &[f64]) -> f64 {
 /// N^3 / 6 term this fit folds into the others).
 #[derive(Debug, Clone, Serialize)]
 pub struct RotorCostFit {
+    /// The cost fitted: `cpu_ns_per_evaluation` where the CPU time is known, else
+    /// `ns_per_evaluation` (wall time).
+    pub quantity: &'static str,
     /// a, ns.
     pub constant_ns: f64,
     /// b, ns per rotor.
@@ -351,11 +380,12 @@ pub fn rotor_cost_fit(n: &[f64], ns: &[f64]) -> Option<RotorCostFit> {
         if m[c][c].abs() < 1e-300 {
             return None;
         }
-        for r in 0..3 {
+        let pivot = m[c];
+        for (r, row) in m.iter_mut().enumerate() {
             if r != c {
-                let f = m[r][c] / m[c][c];
-                for k in c..4 {
-                    m[r][k] -= f * m[c][k];
+                let f = row[c] / pivot[c];
+                for (v, p) in row.iter_mut().zip(&pivot).skip(c) {
+                    *v -= f * p;
                 }
             }
         }
@@ -364,6 +394,7 @@ pub fn rotor_cost_fit(n: &[f64], ns: &[f64]) -> Option<RotorCostFit> {
     let big = distinct[distinct.len() - 1];
     let total = a + b * big + c * big * big;
     Some(RotorCostFit {
+        quantity: "ns_per_evaluation",
         constant_ns: a,
         per_rotor_ns: b,
         per_rotor_pair_ns: c,
@@ -514,7 +545,7 @@ fn cpu_clock(id: libc::clockid_t) -> Option<f64> {
     };
     // SAFETY: `ts` is a valid, writable timespec for the duration of the call.
     let rc = unsafe { libc::clock_gettime(id, &mut ts) };
-    (rc == 0).then(|| ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9)
+    (rc == 0).then_some(ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9)
 }
 
 /// CPU time of the calling thread, s (`CLOCK_THREAD_CPUTIME_ID`, ns resolution); `None`
@@ -619,6 +650,8 @@ fn simulation_rows(curve: Curve, cases: &[(f64, Model)], repeat: usize) -> Resul
             evaluations_per_simulated_s: Some(ev as f64 / d),
             wall_ms_per_simulated_s: Some(med * 1e3 / d),
             ns_per_evaluation: Some(med * 1e9 / ev.max(1) as f64),
+            cpu_ns_per_evaluation: (cpus[k].len() == repeat)
+                .then(|| median(&cpus[k]) * 1e9 / ev.max(1) as f64),
             points_per_s: None,
             failed_points: None,
             threads: None,
@@ -684,6 +717,7 @@ fn sweep_row(curve: Curve, n: usize, duration: f64, repeat: usize) -> Result<Row
         evaluations_per_simulated_s: None,
         wall_ms_per_simulated_s: None,
         ns_per_evaluation: None,
+        cpu_ns_per_evaluation: None,
         points_per_s: Some(n as f64 / med),
         failed_points: Some(failed),
         threads: Some(rayon::current_num_threads()),
@@ -778,6 +812,7 @@ pub fn fits(rows: &[Row]) -> Vec<Fit> {
                     "wall_s_median" => r.wall_s_median,
                     "cpu_s_median" => r.cpu_s_median.unwrap_or(f64::NAN),
                     "rhs_evaluations" => r.rhs_evaluations.map_or(f64::NAN, |v| v as f64),
+                    "cpu_ns_per_evaluation" => r.cpu_ns_per_evaluation.unwrap_or(f64::NAN),
                     _ => r.ns_per_evaluation.unwrap_or(f64::NAN),
                 })
                 .collect();
@@ -799,6 +834,8 @@ pub fn fits(rows: &[Row]) -> Vec<Fit> {
         if curve == Curve::Rotors {
             push("ns_per_evaluation", "all", &r);
             push("ns_per_evaluation", "upper half", upper);
+            push("cpu_ns_per_evaluation", "all", &r);
+            push("cpu_ns_per_evaluation", "upper half", upper);
         }
     }
     out
@@ -853,12 +890,28 @@ pub fn measure(grids: &Grids, repeat: usize, progress: &mut dyn FnMut(&Row)) -> 
         rows.push(r);
     }
     let fits = fits(&rows);
-    let (n, ns): (Vec<f64>, Vec<f64>) = rows
+    // By the CPU time where every point has it (the machine's load left out), else the wall.
+    let rotor_rows: Vec<&Row> = rows.iter().filter(|r| r.curve == Curve::Rotors).collect();
+    let by_cpu = rotor_rows.iter().all(|r| r.cpu_ns_per_evaluation.is_some());
+    let (n, ns): (Vec<f64>, Vec<f64>) = rotor_rows
         .iter()
-        .filter(|r| r.curve == Curve::Rotors)
-        .map(|r| (r.x, r.ns_per_evaluation.unwrap_or(f64::NAN)))
+        .map(|r| {
+            let v = if by_cpu {
+                r.cpu_ns_per_evaluation
+            } else {
+                r.ns_per_evaluation
+            };
+            (r.x, v.unwrap_or(f64::NAN))
+        })
         .unzip();
-    let rotor_cost = rotor_cost_fit(&n, &ns);
+    let rotor_cost = rotor_cost_fit(&n, &ns).map(|mut f| {
+        f.quantity = if by_cpu {
+            "cpu_ns_per_evaluation"
+        } else {
+            "ns_per_evaluation"
+        };
+        f
+    });
     Ok(Report {
         repeat,
         grids: grids.clone(),
