@@ -150,7 +150,7 @@ fn slopes_text(fits: &[Fit]) -> String {
     for f in fits {
         let _ = writeln!(
             s,
-            "  {:<16} {:<17} {:<10} x {} .. {}: {:.3}",
+            "  {:<16} {:<21} {:<10} x {} .. {}: {:.3}",
             f.curve.name(),
             f.quantity,
             f.points,

@@ -519,8 +519,8 @@ fn grid_shape(n: usize) -> (usize, usize) {
 }
 
 /// The sweep of `n` points: the `paper-regions` sweep (r_psi 0.2 .. 2.1, eta 0.5 .. 1, both
-/// motors on from t = 0) with its axes refined to a x b = n points ([`grid_shape`], r_psi the
-/// longer axis), `compute` (`theory` or `both`) and `duration` s per point.
+/// motors on from t = 0) with its axes refined to a x b = n points (as square as n allows,
+/// r_psi the longer axis), `compute` (`theory` or `both`) and `duration` s per point.
 pub fn sweep_plan(n: usize, compute: &str, duration: f64) -> std::result::Result<Plan, String> {
     let text = sweep::builtin_text("paper-regions").ok_or("paper-regions is not built in")?;
     let mut spec = SweepSpec::from_toml(text).map_err(|e| e.to_string())?;
