@@ -139,6 +139,8 @@ static const double IV[N_IV][2] = {{0.0, 3.0}, {3.0, 30.0}, {30.0, 40.0}};
 /* fdlibm kernels, as vibrosync's fastmath.rs; libm beyond |x| = 1e6 rad.                      */
 
 static int use_libm = 0;
+/* --sweep-point: samples before this time are neither interpolated nor stored. */
+static double rec_from = 0.0;
 
 static inline void sin_cos(double x, double *s, double *c) {
     if (use_libm || !(fabs(x) < 1e6)) {
@@ -396,6 +398,11 @@ static long integrate(const Params *restrict p, const int on[2], const Tol *rest
                 const double ts = nxt * dt;
                 if (ts > t_end + 1e-9 * dt || (ts >= t1 - 1e-12 && t1 < DURATION))
                     break;
+                if (ts < rec_from - 1e-9) {
+                    /* --sweep-point: only the steady window's samples are wanted. */
+                    nxt++;
+                    continue;
+                }
                 const double s = (min2(max2(ts, t), t_end) - t) / h, s1 = 1.0 - s;
                 double *out = rec->y + nxt * N;
                 for (int i = 0; i < N; i++)
@@ -473,6 +480,31 @@ static int simulate(const Params *p, const Tol *tol, Record *rec, Ctl *ctl) {
             return -1;
     }
     return nxt == rec->ns ? 0 : -1;
+}
+
+/* One point of the `paper-regions` sweep as `vibrosync sweep` runs it: both motors on at
+ * t = 0 for 25 s, rotor 2 starting at 0.3 rad, only the steady window's samples (21-25 s)
+ * interpolated and stored (--sweep-point; the machine is paper-fig9's, r_psi = 0.6, eta = 1:
+ * the cost of a run is set by the flux modes' stability limit, the same over the sweep's
+ * plane). Returns the mean speed of rotor 1 over the window in r/min (NAN on failure). */
+static double sweep_point(const Params *p, const Tol *tol, Record *rec, Ctl *ctl) {
+    double y[N] = {0.0};
+    y[9] = 0.3;
+    int on[2] = {1, 1};
+    ctl->h = 0.0;
+    ctl->err_old = 1e-4;
+    ctl->steps = ctl->rejected = 0;
+    n_rhs = 0;
+    rec_from = 21.0;
+    long nxt = integrate(p, on, tol, ctl, rec, 0, y, 0.0, 25.0);
+    rec_from = 0.0;
+    if (nxt < 0)
+        return NAN;
+    double sum = 0.0;
+    long n = 0;
+    for (long k = (long)(21.0 / rec->dt + 0.5); k < nxt; k++, n++)
+        sum += rec->y[k * N + 10];
+    return n ? sum / n * 30.0 / PI : NAN;
 }
 
 /* ---------------------------------------------------------------------------------------- */
@@ -580,14 +612,16 @@ static void usage(FILE *f) {
                "  --repeat N      timed runs, in [1, 100000] (default 20)\n"
                "  --json FILE     write the results as JSON (written to FILE.tmp, renamed)\n"
                "  --libm-sincos   libm's sin and cos instead of the fdlibm kernels\n"
-               "  --quiet         print nothing but errors\n");
+               "  --quiet         print nothing but errors\n"
+               "  --sweep-point   time one point of the paper-regions sweep instead (both\n"
+               "                  motors on for 25 s, only the 21-25 s window's samples)\n");
 }
 
 int main(int argc, char **argv) {
     double rtol = 1e-4, max_step = 0.05;
     long repeat = 20;
     const char *json = NULL;
-    int quiet = 0;
+    int quiet = 0, sweep = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         int has = i + 1 < argc;
@@ -610,6 +644,8 @@ int main(int argc, char **argv) {
             use_libm = 1;
         } else if (!strcmp(a, "--quiet")) {
             quiet = 1;
+        } else if (!strcmp(a, "--sweep-point")) {
+            sweep = 1;
         } else if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
             usage(stdout);
             return 0;
@@ -644,6 +680,28 @@ int main(int argc, char **argv) {
         return 1;
     }
     Ctl ctl = {0};
+    if (sweep) {
+        double speed = NAN;
+        for (long r = 0; r < repeat; r++) {
+            struct timespec a, b;
+            clock_gettime(CLOCK_MONOTONIC, &a);
+            speed = sweep_point(&p, &tol, &rec, &ctl);
+            clock_gettime(CLOCK_MONOTONIC, &b);
+            if (!isfinite(speed)) {
+                fprintf(stderr, "error: the integration failed (rtol %g, max step %g s)\n", rtol,
+                        max_step);
+                return 1;
+            }
+            walls[r] = 1e3 * (b.tv_sec - a.tv_sec) + 1e-6 * (b.tv_nsec - a.tv_nsec);
+        }
+        qsort(walls, repeat, sizeof(double), cmp_double);
+        double med = repeat % 2 ? walls[repeat / 2]
+                                : 0.5 * (walls[repeat / 2 - 1] + walls[repeat / 2]);
+        printf("sweep point: rtol %g, median %.3f ms, min %.3f ms, %lld RHS evaluations, "
+               "%lld steps, %lld rejected, rotor 1 at %.6f r/min over 21-25 s\n",
+               rtol, med, walls[0], n_rhs, ctl.steps, ctl.rejected, speed);
+        return 0;
+    }
     for (long r = 0; r < repeat; r++) {
         struct timespec a, b;
         clock_gettime(CLOCK_MONOTONIC, &a);
