@@ -443,7 +443,7 @@ impl AdaptiveMethod for Stages {
         Ok(())
     }
 
-    fn dense(&self, t: f64, t_new: f64, h: f64) -> ArkDense<'_> {
+    fn dense(&mut self, t: f64, t_new: f64, h: f64) -> ArkDense<'_> {
         ArkDense {
             t0: t,
             t1: t_new,

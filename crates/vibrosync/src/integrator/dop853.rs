@@ -488,7 +488,7 @@ impl AdaptiveMethod for Stages {
         Ok(())
     }
 
-    fn dense(&self, t: f64, t_new: f64, h: f64) -> Dop853Dense<'_> {
+    fn dense(&mut self, t: f64, t_new: f64, h: f64) -> Dop853Dense<'_> {
         Dop853Dense {
             t0: t,
             t1: t_new,

@@ -4,6 +4,8 @@
 //! `contd5` of Section II.6): 6 evaluations per attempted step, the 7th stage
 //! f(t + h, y_new) being the next step's first. The step loop is the [`super::driver`]'s.
 
+use std::cell::{Cell, OnceCell};
+
 use super::control::{self, Weights};
 use super::driver::{AdaptiveMethod, Driver, Limits};
 use super::{DenseStep, Integrator, OdeSystem, Stats};
@@ -30,11 +32,19 @@ pub struct Dp54 {
 /// The stage storage of [`Dp54`].
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Stages {
-    /// Stages k_1..k_7, each of length n, one after the other.
+    /// Seven blocks of length n: k_2..k_6 in blocks 1..5, k_1 and k_7 in blocks 0 and 6 or,
+    /// after every other accepted step, in blocks 6 and 0 ([`Stages::k1_last`]): a step's
+    /// k_7 is the next step's k_1 (FSAL) without a copy, and stays beside the step's own k_1
+    /// until the step's interpolant is done with both.
     k: Vec<f64>,
+    /// Whether k_1 is in block 6 and k_7 in block 0.
+    k1_last: bool,
     ytmp: Vec<f64>,
     ynew: Vec<f64>,
-    /// Dense-output coefficients, 5 blocks of length n.
+    /// The state at the start of the step last accepted (for its interpolant).
+    yold: Vec<f64>,
+    /// Dense-output coefficients, 5 blocks of length n, computed on the first evaluation of
+    /// a step's interpolant (a step without an output point does not compute them).
     cont: Vec<f64>,
 }
 
@@ -89,12 +99,41 @@ impl Dp54 {
     }
 }
 
-/// The interpolant of one dp54 step (`contd5`).
+/// The interpolant of one dp54 step (`contd5`). Its coefficients are computed on its first
+/// [`DenseStep::eval`] from what the step left in the stage storage, into `out`, and kept for
+/// the step's other output points.
 pub(crate) struct Dp54Dense<'a> {
     t0: f64,
     t1: f64,
     h: f64,
-    cont: &'a [f64],
+    /// The coefficients, once computed.
+    cont: OnceCell<&'a [f64]>,
+    /// Where they go (taken by the first evaluation).
+    out: Cell<&'a mut [f64]>,
+    y: &'a [f64],
+    yn: &'a [f64],
+    /// k_1, k_3..k_7.
+    k: [&'a [f64]; 6],
+}
+
+impl Dp54Dense<'_> {
+    /// The first evaluation: computes the coefficients, then evaluates. Kept out of
+    /// [`DenseStep::eval`], whose other calls then need no registers saved for it.
+    #[cold]
+    #[inline(never)]
+    fn eval_first(&self, t: f64, out: &mut [f64]) {
+        let cont = self.cont.get_or_init(|| {
+            let cont = self.out.take();
+            let n = self.y.len();
+            let (c0, r) = cont.split_at_mut(n);
+            let (c1, r) = r.split_at_mut(n);
+            let (c2, r) = r.split_at_mut(n);
+            let (c3, c4) = r.split_at_mut(n);
+            dense_coefficients(c0, c1, c2, c3, c4, self.y, self.yn, self.k, self.h);
+            cont
+        });
+        dense_eval(cont, (t - self.t0) / self.h, out);
+    }
 }
 
 impl DenseStep for Dp54Dense<'_> {
@@ -105,17 +144,25 @@ impl DenseStep for Dp54Dense<'_> {
         self.t1
     }
     fn eval(&self, t: f64, out: &mut [f64]) {
-        let n = out.len();
-        let s = (t - self.t0) / self.h;
-        let s1 = 1.0 - s;
-        let (c0, r) = self.cont.split_at(n);
-        let (c1, r) = r.split_at(n);
-        let (c2, r) = r.split_at(n);
-        let (c3, c4) = r.split_at(n);
-        let (c4, out) = (&c4[..n], &mut out[..n]);
-        for i in 0..n {
-            out[i] = c0[i] + s * (c1[i] + s1 * (c2[i] + s * (c3[i] + s1 * c4[i])));
+        match self.cont.get() {
+            Some(cont) => dense_eval(cont, (t - self.t0) / self.h, out),
+            None => self.eval_first(t, out),
         }
+    }
+}
+
+/// The interpolant with coefficients `cont` at s = (t - t0) / h into `out`.
+#[inline(always)]
+fn dense_eval(cont: &[f64], s: f64, out: &mut [f64]) {
+    let n = out.len();
+    let s1 = 1.0 - s;
+    let (c0, r) = cont.split_at(n);
+    let (c1, r) = r.split_at(n);
+    let (c2, r) = r.split_at(n);
+    let (c3, c4) = r.split_at(n);
+    let (c4, out) = (&c4[..n], &mut out[..n]);
+    for i in 0..n {
+        out[i] = c0[i] + s * (c1[i] + s1 * (c2[i] + s * (c3[i] + s1 * c4[i])));
     }
 }
 
@@ -208,6 +255,33 @@ fn dense_coefficients(
     }
 }
 
+/// The seven stage blocks of `k` (length n each) in the order k_1..k_7: k_1 and k_7 in blocks
+/// 0 and 6, or 6 and 0 when `k1_last`.
+#[inline(always)]
+fn stage_blocks(k: &mut [f64], n: usize, k1_last: bool) -> [&mut [f64]; 7] {
+    let (b0, r) = k.split_at_mut(n);
+    let (b1, r) = r.split_at_mut(n);
+    let (b2, r) = r.split_at_mut(n);
+    let (b3, r) = r.split_at_mut(n);
+    let (b4, r) = r.split_at_mut(n);
+    let (b5, b6) = r.split_at_mut(n);
+    let b6 = &mut b6[..n];
+    if k1_last {
+        [b6, b1, b2, b3, b4, b5, b0]
+    } else {
+        [b0, b1, b2, b3, b4, b5, b6]
+    }
+}
+
+impl Stages {
+    /// The block of k_1.
+    #[inline]
+    fn k1(&mut self, n: usize) -> &mut [f64] {
+        let at = if self.k1_last { 6 * n } else { 0 };
+        &mut self.k[at..at + n]
+    }
+}
+
 impl AdaptiveMethod for Stages {
     type System<'s> = dyn OdeSystem + 's;
     type Dense<'a> = Dp54Dense<'a>;
@@ -216,16 +290,18 @@ impl AdaptiveMethod for Stages {
     fn resize(&mut self, n: usize) {
         if self.ytmp.len() != n {
             self.k = vec![0.0; 7 * n];
+            self.k1_last = false;
             self.cont = vec![0.0; 5 * n];
             self.ytmp = vec![0.0; n];
             self.ynew = vec![0.0; n];
+            self.yold = vec![0.0; n];
         }
     }
 
     #[inline]
     fn first_stage(&mut self, sys: &mut (dyn OdeSystem + '_), t: f64, y: &[f64], evals: &mut u64) {
         let n = y.len();
-        sys.rhs(t, y, &mut self.k[..n]);
+        sys.rhs(t, y, self.k1(n));
         *evals += 1;
     }
 
@@ -240,16 +316,7 @@ impl AdaptiveMethod for Stages {
         evals: &mut u64,
     ) -> f64 {
         let n = y.len();
-        let mut ks = self.k.chunks_exact_mut(n);
-        let (k1, k2, k3, k4, k5, k6, k7) = (
-            ks.next().unwrap(),
-            ks.next().unwrap(),
-            ks.next().unwrap(),
-            ks.next().unwrap(),
-            ks.next().unwrap(),
-            ks.next().unwrap(),
-            ks.next().unwrap(),
-        );
+        let [k1, k2, k3, k4, k5, k6, k7] = stage_blocks(&mut self.k, n, self.k1_last);
         let yt = &mut self.ytmp[..n];
         stage(yt, y, h, &[k1], &[A21]);
         sys.rhs(t + C2 * h, yt, k2);
@@ -270,47 +337,40 @@ impl AdaptiveMethod for Stages {
         })
     }
 
+    /// The new state into `y`, the old one kept for the interpolant; this step's k_7 becomes
+    /// the next step's k_1 by swapping the roles of blocks 0 and 6. The interpolant's
+    /// coefficients wait for its first evaluation ([`Dp54Dense`]).
     #[inline]
     fn accept(
         &mut self,
         _sys: &mut (dyn OdeSystem + '_),
         _t: f64,
         _t_new: f64,
-        h: f64,
+        _h: f64,
         y: &mut [f64],
         _evals: &mut u64,
     ) -> Result<()> {
         let n = y.len();
-        let (k1, rest) = self.k.split_at_mut(n);
-        let k = |j: usize| &rest[(j - 2) * n..][..n];
-        let k7 = k(7);
-        let yn = &self.ynew[..n];
-        let (c0, r) = self.cont.split_at_mut(n);
-        let (c1, r) = r.split_at_mut(n);
-        let (c2, r) = r.split_at_mut(n);
-        let (c3, c4) = r.split_at_mut(n);
-        dense_coefficients(
-            c0,
-            c1,
-            c2,
-            c3,
-            c4,
-            y,
-            yn,
-            [k1, k(3), k(4), k(5), k(6), k7],
-            h,
-        );
-        y.copy_from_slice(yn);
-        k1.copy_from_slice(k7);
+        self.yold[..n].copy_from_slice(y);
+        y.copy_from_slice(&self.ynew[..n]);
+        self.k1_last = !self.k1_last;
         Ok(())
     }
 
-    fn dense(&self, t: f64, t_new: f64, h: f64) -> Dp54Dense<'_> {
+    #[inline]
+    fn dense(&mut self, t: f64, t_new: f64, h: f64) -> Dp54Dense<'_> {
+        let n = self.yold.len();
+        // The step's k_1 is the block of the next step's k_7, and the other way round.
+        let [k7, _, k3, k4, k5, k6, k1] = stage_blocks(&mut self.k, n, self.k1_last);
         Dp54Dense {
             t0: t,
             t1: t_new,
             h,
-            cont: &self.cont,
+            cont: OnceCell::new(),
+            out: Cell::new(&mut self.cont),
+            y: &self.yold,
+            yn: &self.ynew,
+            k: [k1, k3, k4, k5, k6, k7],
         }
     }
 }
@@ -338,5 +398,77 @@ impl Integrator for Dp54 {
             max_steps: self.max_steps,
         };
         self.driver.integrate(lim, sys, t0, t1, y, observer)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A forced, damped oscillator driving a decaying mode.
+    struct Forced;
+    impl OdeSystem for Forced {
+        fn dim(&self) -> usize {
+            3
+        }
+        fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) {
+            dy[0] = y[1];
+            dy[1] = -40.0 * y[0] - 0.3 * y[1] + (7.0 * t).sin();
+            dy[2] = -5.0 * y[2] + y[0];
+        }
+    }
+
+    /// One output: step index, t, y(t).
+    type Output = (usize, f64, Vec<f64>);
+
+    /// The interpolant at 0, 0.5, 0.3, 0.5 and 1 of every `every`-th accepted step (rtol 1e-6).
+    fn outputs(every: usize) -> Vec<Output> {
+        let mut dp = Dp54::new(1e-6, 0.05, 100_000);
+        let mut y = vec![1.0, 0.0, 0.5];
+        let (mut out, mut step) = (Vec::new(), 0);
+        dp.integrate(&mut Forced, 0.0, 8.0, &mut y, &mut |d| {
+            if step % every == 0 {
+                for f in [0.0, 0.5, 0.3, 0.5, 1.0] {
+                    let t = d.t_start() + f * (d.t_end() - d.t_start());
+                    let mut v = vec![0.0; 3];
+                    d.eval(t, &mut v);
+                    out.push((step, t, v));
+                }
+            }
+            step += 1;
+        })
+        .unwrap();
+        out
+    }
+
+    #[test]
+    fn interpolant_is_the_same_whichever_steps_are_evaluated() {
+        // The coefficients are computed on a step's first evaluation: a run that evaluates
+        // every third step gives, on those steps, what a run that evaluates every step gives,
+        // bit for bit (nothing of a skipped step leaks into the next), and a second
+        // evaluation at the same point repeats the first.
+        let all = outputs(1);
+        let some = outputs(3);
+        assert!(all.len() > 1000, "{} outputs", all.len());
+        let expected: Vec<Output> = all.iter().filter(|o| o.0 % 3 == 0).cloned().collect();
+        assert_eq!(some, expected);
+        for w in all.chunks(5) {
+            assert_eq!(w[1], w[3]);
+        }
+        // And it is the step's solution: at the midpoint within the tolerance of a run 1e5
+        // times tighter from the step's start (its value at s = 0, the state there exactly; a
+        // mix-up of the step's first and last stages would be off by ~1e-2).
+        let mut worst = 0.0f64;
+        for w in all.chunks(5) {
+            let ((_, t0, y0), (_, tm, ym)) = (&w[0], &w[1]);
+            let mut y = y0.clone();
+            Dp54::new(1e-11, 0.05, 100_000)
+                .integrate(&mut Forced, *t0, *tm, &mut y, &mut |_| {})
+                .unwrap();
+            for (a, b) in ym.iter().zip(&y) {
+                worst = worst.max((a - b).abs());
+            }
+        }
+        assert!(worst < 5e-6 && worst > 0.0, "{worst}");
     }
 }

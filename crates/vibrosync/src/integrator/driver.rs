@@ -60,8 +60,9 @@ pub(crate) trait AdaptiveMethod {
         evals: &mut u64,
     ) -> f64;
     /// Completes an accepted step from (t, y) to `t_new` (= t + h, or `t1` on the last step):
-    /// the stages and coefficients of the interpolant, then the new solution into `y`. Fails
-    /// when a stage it evaluates is not finite.
+    /// the stages and coefficients of the interpolant (or what they are computed from on the
+    /// interpolant's first evaluation), then the new solution into `y`. Fails when a stage it
+    /// evaluates is not finite.
     fn accept(
         &mut self,
         sys: &mut Self::System<'_>,
@@ -72,7 +73,7 @@ pub(crate) trait AdaptiveMethod {
         evals: &mut u64,
     ) -> Result<()>;
     /// The interpolant of the step just accepted, over [t, t_new], of size `h`.
-    fn dense(&self, t: f64, t_new: f64, h: f64) -> Self::Dense<'_>;
+    fn dense(&mut self, t: f64, t_new: f64, h: f64) -> Self::Dense<'_>;
 }
 
 /// The step loop with what it keeps between calls: counters, the next trial step, the error
