@@ -24,8 +24,15 @@ impl Weights {
         self.abs = (0..n).map(|i| rtol * sys.scale(i)).collect();
     }
 
-    /// RMS norm of the error estimate `err(i)` against the scale of each state.
+    /// The factors `rel` and `abs` of the scales.
     #[inline]
+    pub(crate) fn parts(&self) -> (&[f64], &[f64]) {
+        (&self.rel, &self.abs)
+    }
+
+    /// RMS norm of the error estimate `err(i)` against the scale of each state (the reference
+    /// of the norm that dp54 computes in two passes, `dp54::last_stage` and `dp54::error_norm`).
+    #[cfg(test)]
     pub(crate) fn norm(&self, y: &[f64], y_new: &[f64], err: impl Fn(usize) -> f64) -> f64 {
         let n = y.len();
         let (rel, abs, y_new) = (&self.rel[..n], &self.abs[..n], &y_new[..n]);

@@ -43,6 +43,9 @@ pub(crate) struct Stages {
     ynew: Vec<f64>,
     /// The state at the start of the step last accepted (for its interpolant).
     yold: Vec<f64>,
+    /// The error estimate of a step without its k_7 term, and the error scales ([`last_stage`]).
+    err: Vec<f64>,
+    scale: Vec<f64>,
     /// Dense-output coefficients, 5 blocks of length n, computed on the first evaluation of
     /// a step's interpolant (a step without an output point does not compute them).
     cont: Vec<f64>,
@@ -216,6 +219,54 @@ fn stage(out: &mut [f64], y: &[f64], h: f64, ks: &[&[f64]], a: &[f64]) {
     }
 }
 
+/// The last stage `y_new = y + h (a_71 k_1 + a_73 k_3 + ... + a_76 k_6)` and, in the same pass,
+/// what the error norm needs of the step but k_7: the sum `e = e_1 k_1 + e_3 k_3 + ... + e_6
+/// k_6` and the error scale `sc = rel max(|y|, |y_new|) + abs` of every state (the terms of
+/// [`Weights`] in the same order: [`error_norm`] then gives the norm bit for bit). Not inlined,
+/// for the same reason as [`dense_coefficients`].
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn last_stage(
+    yn: &mut [f64],
+    e: &mut [f64],
+    sc: &mut [f64],
+    y: &[f64],
+    k: [&[f64]; 5],
+    h: f64,
+    rel: &[f64],
+    abs: &[f64],
+) {
+    let n = y.len();
+    let (yn, e, sc, rel, abs) = (
+        &mut yn[..n],
+        &mut e[..n],
+        &mut sc[..n],
+        &rel[..n],
+        &abs[..n],
+    );
+    let [k1, k3, k4, k5, k6] = k;
+    let (k1, k3, k4, k5, k6) = (&k1[..n], &k3[..n], &k4[..n], &k5[..n], &k6[..n]);
+    for i in 0..n {
+        let ynew = y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
+        yn[i] = ynew;
+        e[i] = E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i];
+        sc[i] = rel[i] * y[i].abs().max(ynew.abs()) + abs[i];
+    }
+}
+
+/// The RMS norm of the error estimate `h (e + e_7 k_7)` against the scales `sc` ([`last_stage`]).
+#[inline]
+fn error_norm(e: &[f64], sc: &[f64], k7: &[f64], h: f64) -> f64 {
+    let n = e.len();
+    let (sc, k7) = (&sc[..n], &k7[..n]);
+    let mut sum = 0.0;
+    for i in 0..n {
+        let q = h * (e[i] + E7 * k7[i]) / sc[i];
+        sum += q * q;
+    }
+    (sum / n as f64).sqrt()
+}
+
 /// The dense-output coefficients of `dopri5` (`rcont1..rcont5`) into c0..c4 from y, y_new and the
 /// stages k_1, k_3..k_7 of a step `h`. A function of its own that is not inlined: its output
 /// slices are then distinct arguments, which the compiler knows not to overlap the inputs, and
@@ -243,7 +294,8 @@ fn dense_coefficients(
         &mut c4[..n],
     );
     let yn = &yn[..n];
-    let [k1, k3, k4, k5, k6, k7] = k.map(|kj| &kj[..n]);
+    let [k1, k3, k4, k5, k6, k7] = k;
+    let (k1, k3, k4, k5, k6, k7) = (&k1[..n], &k3[..n], &k4[..n], &k5[..n], &k6[..n], &k7[..n]);
     for i in 0..n {
         let ydiff = yn[i] - y[i];
         let bspl = h * k1[i] - ydiff;
@@ -295,6 +347,8 @@ impl AdaptiveMethod for Stages {
             self.ytmp = vec![0.0; n];
             self.ynew = vec![0.0; n];
             self.yold = vec![0.0; n];
+            self.err = vec![0.0; n];
+            self.scale = vec![0.0; n];
         }
     }
 
@@ -329,12 +383,12 @@ impl AdaptiveMethod for Stages {
         stage(yt, y, h, &[k1, k2, k3, k4, k5], &[A61, A62, A63, A64, A65]);
         sys.rhs(t + h, yt, k6);
         let yn = &mut self.ynew[..n];
-        stage(yn, y, h, &[k1, k3, k4, k5, k6], &[A71, A73, A74, A75, A76]);
+        let (e, sc) = (&mut self.err[..n], &mut self.scale[..n]);
+        let (rel, abs) = weights.parts();
+        last_stage(yn, e, sc, y, [k1, k3, k4, k5, k6], h, rel, abs);
         sys.rhs(t + h, yn, k7);
         *evals += 6;
-        weights.norm(y, yn, |i| {
-            h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i])
-        })
+        error_norm(e, sc, k7, h)
     }
 
     /// The new state into `y`, the old one kept for the interpolant; this step's k_7 becomes
@@ -415,6 +469,68 @@ mod tests {
             dy[0] = y[1];
             dy[1] = -40.0 * y[0] - 0.3 * y[1] + (7.0 * t).sin();
             dy[2] = -5.0 * y[2] + y[0];
+        }
+    }
+
+    #[test]
+    fn fused_error_norm_is_the_weighted_rms_norm_bit_for_bit() {
+        // The last stage computes the error estimate's terms but k_7 and the scales in its
+        // pass; the norm after k_7 must be what the one-pass definition gives, to the bit,
+        // for relative and absolute states, signs, and magnitudes far apart.
+        let n = 23;
+        let v = |j: usize, i: usize| {
+            ((i * 7 + j * 13) as f64 * 0.37).sin() * 10f64.powi((i % 7) as i32 - 3)
+        };
+        let k: Vec<Vec<f64>> = (0..7).map(|j| (0..n).map(|i| v(j, i)).collect()).collect();
+        let y: Vec<f64> = (0..n).map(|i| v(9, i) * 100.0).collect();
+        struct Sys(usize);
+        impl OdeSystem for Sys {
+            fn dim(&self) -> usize {
+                self.0
+            }
+            fn rhs(&mut self, _t: f64, _y: &[f64], _dy: &mut [f64]) {}
+            fn scale(&self, i: usize) -> f64 {
+                [1.0, 1e-3, 20.0][i % 3]
+            }
+            fn relative(&self, i: usize) -> bool {
+                i % 4 != 1
+            }
+        }
+        let mut w = Weights::default();
+        w.prepare(&Sys(n), 1e-4, n);
+        let (rel, abs) = w.parts();
+        for h in [1e-3, 0.0123, 0.05] {
+            let (mut yn, mut e, mut sc) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+            last_stage(
+                &mut yn,
+                &mut e,
+                &mut sc,
+                &y,
+                [&k[0], &k[2], &k[3], &k[4], &k[5]],
+                h,
+                rel,
+                abs,
+            );
+            let mut yt = vec![0.0; n];
+            stage(
+                &mut yt,
+                &y,
+                h,
+                &[&k[0], &k[2], &k[3], &k[4], &k[5]],
+                &[A71, A73, A74, A75, A76],
+            );
+            assert_eq!(yn, yt);
+            let reference = w.norm(&y, &yn, |i| {
+                h * (E1 * k[0][i]
+                    + E3 * k[2][i]
+                    + E4 * k[3][i]
+                    + E5 * k[4][i]
+                    + E6 * k[5][i]
+                    + E7 * k[6][i])
+            });
+            let fused = error_norm(&e, &sc, &k[6], h);
+            assert!(reference > 0.0 && reference.is_finite());
+            assert_eq!(fused.to_bits(), reference.to_bits(), "h = {h}");
         }
     }
 
