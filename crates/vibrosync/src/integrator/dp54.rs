@@ -39,6 +39,8 @@ pub(crate) struct Stages {
     k: Vec<f64>,
     /// Whether k_1 is in block 6 and k_7 in block 0.
     k1_last: bool,
+    /// Which compilation of the loops runs.
+    loops: Loops,
     ytmp: Vec<f64>,
     ynew: Vec<f64>,
     /// The state at the start of the step last accepted (for its interpolant).
@@ -97,7 +99,134 @@ impl Dp54 {
             rtol,
             max_step,
             max_steps,
-            driver: Driver::new(Stages::default(), control::Stabilized::for_order(4)),
+            driver: Driver::new(
+                Stages {
+                    loops: Loops::detect(),
+                    ..Stages::default()
+                },
+                control::Stabilized::for_order(4),
+            ),
+        }
+    }
+
+    /// Runs the baseline compilation of the loops whatever the CPU has (the AVX2 one gives the
+    /// same bits; tests compare the two).
+    #[cfg(test)]
+    pub(crate) fn portable(mut self) -> Self {
+        self.driver.method.loops = Loops::Portable;
+        self
+    }
+
+    /// Which compilation of the loops runs.
+    #[cfg(test)]
+    pub(crate) fn loops(&self) -> Loops {
+        self.driver.method.loops
+    }
+}
+
+/// Which compilation of dp54's loops (stage sums, error norm, dense-output coefficients and
+/// evaluation) runs: the target's baseline (2-wide SSE2 on x86-64), or, on an x86-64 CPU with
+/// AVX2, the same source compiled with AVX2 enabled (4-wide), chosen once per integrator. Not
+/// with FMA: a fused multiply-add rounds once where a multiply and an add round twice, so it
+/// would change the results; AVX2's adds, multiplies, divisions and maxima round element by
+/// element as SSE2's do, and the sums keep their order, so both give the same bits.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub(crate) enum Loops {
+    /// The target's baseline.
+    #[default]
+    Portable,
+    /// Compiled with AVX2 (only ever chosen where the CPU has it).
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+}
+
+impl Loops {
+    /// AVX2 where the CPU has it, else the baseline.
+    pub(crate) fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return Loops::Avx2;
+        }
+        Loops::Portable
+    }
+}
+
+/// Defines the two compilations of a loop `$body` (an `#[inline(always)]` function): `$base`
+/// for the target's baseline and, on x86-64, `$avx2` with AVX2, plus a method `$name` of
+/// [`Loops`] that calls the chosen one. The loops are functions of their own that are not
+/// inlined: their slices are then distinct arguments, which the compiler knows not to overlap,
+/// and the loops are vectorized without run-time overlap checks (which cost more than the loop
+/// at tens of states).
+macro_rules! two_compilations {
+    ($name:ident, $base:ident, $avx2:ident, $body:ident, ($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)?) => {
+        #[inline(never)]
+        #[allow(clippy::too_many_arguments)]
+        fn $base($($arg: $ty),*) $(-> $ret)? {
+            $body($($arg),*)
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        #[inline(never)]
+        #[allow(clippy::too_many_arguments)]
+        fn $avx2($($arg: $ty),*) $(-> $ret)? {
+            $body($($arg),*)
+        }
+
+        impl Loops {
+            #[inline(always)]
+            #[allow(clippy::too_many_arguments)]
+            fn $name(self, $($arg: $ty),*) $(-> $ret)? {
+                match self {
+                    Loops::Portable => $base($($arg),*),
+                    // SAFETY: `Avx2` is chosen only where the CPU has AVX2 (`Loops::detect`).
+                    #[cfg(target_arch = "x86_64")]
+                    Loops::Avx2 => unsafe { $avx2($($arg),*) },
+                }
+            }
+        }
+    };
+}
+
+two_compilations!(last_stage, last_stage_base, last_stage_avx2, last_stage_body, (
+    yn: &mut [f64],
+    e: &mut [f64],
+    sc: &mut [f64],
+    y: &[f64],
+    k: [&[f64]; 5],
+    h: f64,
+    rel: &[f64],
+    abs: &[f64],
+));
+two_compilations!(dense_coefficients, dense_coefficients_base, dense_coefficients_avx2, dense_coefficients_body, (
+    c0: &mut [f64],
+    c1: &mut [f64],
+    c2: &mut [f64],
+    c3: &mut [f64],
+    c4: &mut [f64],
+    y: &[f64],
+    yn: &[f64],
+    k: [&[f64]; 6],
+    h: f64,
+));
+
+/// [`dense_eval_body`] compiled with AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+fn dense_eval_avx2(cont: &[f64], s: f64, out: &mut [f64]) {
+    dense_eval_body(cont, s, out)
+}
+
+impl Loops {
+    /// The interpolant (the baseline compilation inline: it is the hot path of every sample).
+    #[inline(always)]
+    fn dense_eval(self, cont: &[f64], s: f64, out: &mut [f64]) {
+        match self {
+            Loops::Portable => dense_eval_body(cont, s, out),
+            // SAFETY: `Avx2` is chosen only where the CPU has AVX2 (`Loops::detect`).
+            #[cfg(target_arch = "x86_64")]
+            Loops::Avx2 => unsafe { dense_eval_avx2(cont, s, out) },
         }
     }
 }
@@ -117,6 +246,7 @@ pub(crate) struct Dp54Dense<'a> {
     yn: &'a [f64],
     /// k_1, k_3..k_7.
     k: [&'a [f64]; 6],
+    loops: Loops,
 }
 
 impl Dp54Dense<'_> {
@@ -132,10 +262,11 @@ impl Dp54Dense<'_> {
             let (c1, r) = r.split_at_mut(n);
             let (c2, r) = r.split_at_mut(n);
             let (c3, c4) = r.split_at_mut(n);
-            dense_coefficients(c0, c1, c2, c3, c4, self.y, self.yn, self.k, self.h);
+            self.loops
+                .dense_coefficients(c0, c1, c2, c3, c4, self.y, self.yn, self.k, self.h);
             cont
         });
-        dense_eval(cont, (t - self.t0) / self.h, out);
+        self.loops.dense_eval(cont, (t - self.t0) / self.h, out);
     }
 }
 
@@ -148,7 +279,7 @@ impl DenseStep for Dp54Dense<'_> {
     }
     fn eval(&self, t: f64, out: &mut [f64]) {
         match self.cont.get() {
-            Some(cont) => dense_eval(cont, (t - self.t0) / self.h, out),
+            Some(cont) => self.loops.dense_eval(cont, (t - self.t0) / self.h, out),
             None => self.eval_first(t, out),
         }
     }
@@ -156,7 +287,7 @@ impl DenseStep for Dp54Dense<'_> {
 
 /// The interpolant with coefficients `cont` at s = (t - t0) / h into `out`.
 #[inline(always)]
-fn dense_eval(cont: &[f64], s: f64, out: &mut [f64]) {
+fn dense_eval_body(cont: &[f64], s: f64, out: &mut [f64]) {
     let n = out.len();
     let s1 = 1.0 - s;
     let (c0, r) = cont.split_at(n);
@@ -170,7 +301,7 @@ fn dense_eval(cont: &[f64], s: f64, out: &mut [f64]) {
 }
 
 /// `out = y + h * sum_j a_j k_j` over the first stages, without bounds checks in the loop.
-#[inline]
+#[inline(always)]
 fn stage(out: &mut [f64], y: &[f64], h: f64, ks: &[&[f64]], a: &[f64]) {
     let n = out.len();
     let (out, y) = (&mut out[..n], &y[..n]);
@@ -222,11 +353,10 @@ fn stage(out: &mut [f64], y: &[f64], h: f64, ks: &[&[f64]], a: &[f64]) {
 /// The last stage `y_new = y + h (a_71 k_1 + a_73 k_3 + ... + a_76 k_6)` and, in the same pass,
 /// what the error norm needs of the step but k_7: the sum `e = e_1 k_1 + e_3 k_3 + ... + e_6
 /// k_6` and the error scale `sc = rel max(|y|, |y_new|) + abs` of every state (the terms of
-/// [`Weights`] in the same order: [`error_norm`] then gives the norm bit for bit). Not inlined,
-/// for the same reason as [`dense_coefficients`].
-#[inline(never)]
+/// [`Weights`] in the same order: [`error_norm`] then gives the norm bit for bit).
+#[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn last_stage(
+fn last_stage_body(
     yn: &mut [f64],
     e: &mut [f64],
     sc: &mut [f64],
@@ -254,8 +384,9 @@ fn last_stage(
     }
 }
 
-/// The RMS norm of the error estimate `h (e + e_7 k_7)` against the scales `sc` ([`last_stage`]).
-#[inline]
+/// The RMS norm of the error estimate `h (e + e_7 k_7)` against the scales `sc`
+/// ([`last_stage_body`]).
+#[inline(always)]
 fn error_norm(e: &[f64], sc: &[f64], k7: &[f64], h: f64) -> f64 {
     let n = e.len();
     let (sc, k7) = (&sc[..n], &k7[..n]);
@@ -268,13 +399,10 @@ fn error_norm(e: &[f64], sc: &[f64], k7: &[f64], h: f64) -> f64 {
 }
 
 /// The dense-output coefficients of `dopri5` (`rcont1..rcont5`) into c0..c4 from y, y_new and the
-/// stages k_1, k_3..k_7 of a step `h`. A function of its own that is not inlined: its output
-/// slices are then distinct arguments, which the compiler knows not to overlap the inputs, and
-/// the loop is vectorized without run-time overlap checks (which cost more than the loop at
-/// tens of states).
-#[inline(never)]
+/// stages k_1, k_3..k_7 of a step `h`.
+#[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn dense_coefficients(
+fn dense_coefficients_body(
     c0: &mut [f64],
     c1: &mut [f64],
     c2: &mut [f64],
@@ -334,6 +462,54 @@ impl Stages {
     }
 }
 
+/// The stages of a step of size `h` from (t, y), y_new, and the error norm (of
+/// [`AdaptiveMethod::try_step`]).
+#[inline(always)]
+fn step_body(
+    st: &mut Stages,
+    sys: &mut (dyn OdeSystem + '_),
+    weights: &Weights,
+    t: f64,
+    h: f64,
+    y: &[f64],
+) -> f64 {
+    let n = y.len();
+    let [k1, k2, k3, k4, k5, k6, k7] = stage_blocks(&mut st.k, n, st.k1_last);
+    let yt = &mut st.ytmp[..n];
+    stage(yt, y, h, &[k1], &[A21]);
+    sys.rhs(t + C2 * h, yt, k2);
+    stage(yt, y, h, &[k1, k2], &[A31, A32]);
+    sys.rhs(t + C3 * h, yt, k3);
+    stage(yt, y, h, &[k1, k2, k3], &[A41, A42, A43]);
+    sys.rhs(t + C4 * h, yt, k4);
+    stage(yt, y, h, &[k1, k2, k3, k4], &[A51, A52, A53, A54]);
+    sys.rhs(t + C5 * h, yt, k5);
+    stage(yt, y, h, &[k1, k2, k3, k4, k5], &[A61, A62, A63, A64, A65]);
+    sys.rhs(t + h, yt, k6);
+    let yn = &mut st.ynew[..n];
+    let (e, sc) = (&mut st.err[..n], &mut st.scale[..n]);
+    let (rel, abs) = weights.parts();
+    st.loops
+        .last_stage(yn, e, sc, y, [k1, k3, k4, k5, k6], h, rel, abs);
+    sys.rhs(t + h, yn, k7);
+    error_norm(e, sc, k7, h)
+}
+
+/// [`step_body`] compiled with AVX2 (the right-hand side it calls keeps its own compilation).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+fn step_avx2(
+    st: &mut Stages,
+    sys: &mut (dyn OdeSystem + '_),
+    weights: &Weights,
+    t: f64,
+    h: f64,
+    y: &[f64],
+) -> f64 {
+    step_body(st, sys, weights, t, h, y)
+}
+
 impl AdaptiveMethod for Stages {
     type System<'s> = dyn OdeSystem + 's;
     type Dense<'a> = Dp54Dense<'a>;
@@ -369,26 +545,13 @@ impl AdaptiveMethod for Stages {
         y: &[f64],
         evals: &mut u64,
     ) -> f64 {
-        let n = y.len();
-        let [k1, k2, k3, k4, k5, k6, k7] = stage_blocks(&mut self.k, n, self.k1_last);
-        let yt = &mut self.ytmp[..n];
-        stage(yt, y, h, &[k1], &[A21]);
-        sys.rhs(t + C2 * h, yt, k2);
-        stage(yt, y, h, &[k1, k2], &[A31, A32]);
-        sys.rhs(t + C3 * h, yt, k3);
-        stage(yt, y, h, &[k1, k2, k3], &[A41, A42, A43]);
-        sys.rhs(t + C4 * h, yt, k4);
-        stage(yt, y, h, &[k1, k2, k3, k4], &[A51, A52, A53, A54]);
-        sys.rhs(t + C5 * h, yt, k5);
-        stage(yt, y, h, &[k1, k2, k3, k4, k5], &[A61, A62, A63, A64, A65]);
-        sys.rhs(t + h, yt, k6);
-        let yn = &mut self.ynew[..n];
-        let (e, sc) = (&mut self.err[..n], &mut self.scale[..n]);
-        let (rel, abs) = weights.parts();
-        last_stage(yn, e, sc, y, [k1, k3, k4, k5, k6], h, rel, abs);
-        sys.rhs(t + h, yn, k7);
         *evals += 6;
-        error_norm(e, sc, k7, h)
+        match self.loops {
+            Loops::Portable => step_body(self, sys, weights, t, h, y),
+            // SAFETY: `Avx2` is chosen only where the CPU has AVX2 (`Loops::detect`).
+            #[cfg(target_arch = "x86_64")]
+            Loops::Avx2 => unsafe { step_avx2(self, sys, weights, t, h, y) },
+        }
     }
 
     /// The new state into `y`, the old one kept for the interpolant; this step's k_7 becomes
@@ -425,6 +588,7 @@ impl AdaptiveMethod for Stages {
             y: &self.yold,
             yn: &self.ynew,
             k: [k1, k3, k4, k5, k6, k7],
+            loops: self.loops,
         }
     }
 }
@@ -501,7 +665,7 @@ mod tests {
         let (rel, abs) = w.parts();
         for h in [1e-3, 0.0123, 0.05] {
             let (mut yn, mut e, mut sc) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-            last_stage(
+            last_stage_body(
                 &mut yn,
                 &mut e,
                 &mut sc,
@@ -532,6 +696,47 @@ mod tests {
             assert!(reference > 0.0 && reference.is_finite());
             assert_eq!(fused.to_bits(), reference.to_bits(), "h = {h}");
         }
+    }
+
+    #[test]
+    fn avx2_loops_give_the_bits_of_the_portable_ones_on_paper_fig9() {
+        // The whole fast-setting run of paper-fig9 (40 s, 5 000 steps, 40 001 samples of 20
+        // states) through the loops the CPU gets and through the baseline ones: the same
+        // steps, the same samples, the same final state, value for value. (On a CPU without
+        // AVX2 both runs take the baseline loops and the comparison holds trivially.)
+        let model = crate::scenarios::builtin("paper-fig9")
+            .unwrap()
+            .validate()
+            .unwrap();
+        let d = crate::dynamics::Dynamics::with_energy(&model, false);
+        let run = |mut dp: Dp54| {
+            let mut rec = crate::simulate::StateRecord::default();
+            let y = crate::simulate::simulate_states(&d, &mut dp, &mut rec).unwrap();
+            (rec, y, dp.stats())
+        };
+        let chosen = Dp54::new(1e-4, 0.05, 10_000_000);
+        #[cfg(target_arch = "x86_64")]
+        assert_eq!(
+            chosen.loops() == Loops::Avx2,
+            std::arch::is_x86_feature_detected!("avx2")
+        );
+        let portable = Dp54::new(1e-4, 0.05, 10_000_000).portable();
+        assert_eq!(portable.loops(), Loops::Portable);
+        let (a, ya, sa) = run(chosen);
+        let (b, yb, sb) = run(portable);
+        assert_eq!(sa, sb);
+        assert!(sa.steps > 1000, "{sa:?}");
+        assert_eq!(a.t, b.t);
+        assert_eq!(a.y.len(), b.y.len());
+        assert!(a.y.len() > 20 * 40_000);
+        let same =
+            a.y.iter()
+                .zip(&b.y)
+                .filter(|(p, q)| p == q && p.to_bits() == q.to_bits());
+        assert_eq!(same.count(), a.y.len());
+        assert!(ya == yb);
+        // Not a trivial run: the rotors turn.
+        assert!(ya.iter().any(|v| v.abs() > 100.0), "{ya:?}");
     }
 
     /// One output: step index, t, y(t).
