@@ -383,6 +383,17 @@ pub fn steady_window(t0: f64, t1: f64, window: Option<f64>) -> [f64; 2] {
     [t1 - w, t1]
 }
 
+/// The steady window of every schedule interval of `model`, in time order (the windows of
+/// [`analyze_windows`]).
+pub fn steady_windows(model: &Model) -> Vec<[f64; 2]> {
+    model
+        .run()
+        .intervals()
+        .into_iter()
+        .map(|(iv, _)| steady_window(iv[0], iv[1], model.run().analysis().window))
+        .collect()
+}
+
 /// Slope of the least-squares line through (x, y).
 fn slope(x: &[f64], y: &[f64]) -> f64 {
     let n = x.len() as f64;

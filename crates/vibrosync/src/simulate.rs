@@ -421,23 +421,34 @@ pub fn simulate_dynamics_without_accelerations(
     record_run(dynamics, false, &mut |_| {})
 }
 
-/// The samples of the steady windows only (the last [`crate::model::AnalysisOptions`] window of
-/// every schedule interval), for callers that need nothing but the windows' analysis
-/// ([`crate::analysis::analyze_windows`] on it gives what it gives on the whole trajectory, bit
-/// for bit: the sweeps). The other samples are neither interpolated nor kept, and the memory
-/// budget is checked against the windows' samples. `accelerations` as in
-/// [`simulate_dynamics_without_accelerations`].
-pub fn simulate_windows(dynamics: &Dynamics<'_>, accelerations: bool) -> Result<SimulationResult> {
+/// The samples within `spans` only (time intervals in time order, ends included to 1e-9 s):
+/// for callers that need only part of a run, e.g. the steady windows of
+/// [`crate::analysis::steady_windows`], whose analysis ([`crate::analysis::analyze_windows`])
+/// gives on them what it gives on the whole trajectory, bit for bit (the sweeps). The other
+/// samples are neither interpolated nor kept, and the memory budget is checked against the
+/// spans' samples. `accelerations` as in [`simulate_dynamics_without_accelerations`] (false:
+/// none).
+pub fn simulate_spans(
+    dynamics: &Dynamics<'_>,
+    accelerations: bool,
+    spans: &[[f64; 2]],
+) -> Result<SimulationResult> {
     let model = dynamics.model;
     let nr = model.machine().rotors().len();
     let nm = model.machine().motors().len();
-    let windows = crate::stream::steady_windows(model);
-    let held = crate::stream::SummaryStream::held_samples(model);
+    let dt = model.run().sample_interval();
+    let held: usize = spans
+        .iter()
+        .map(|w| ((w[1] - w[0]).max(0.0) / dt).ceil() as usize + 2)
+        .sum();
     let mut traj = Trajectory::empty(nr, nm);
     traj.t.reserve(held);
     traj.q.reserve(held);
+    // No span, no sample: an empty list would mean every sample to `run_schedule_held`.
+    let none = [[f64::NEG_INFINITY, f64::NEG_INFINITY]];
+    let spans = if spans.is_empty() { &none[..] } else { spans };
     let (y, energy, stats, method) =
-        record_samples(dynamics, accelerations, Some(held), &windows, &mut |s| {
+        record_samples(dynamics, accelerations, Some(held), spans, &mut |s| {
             traj.push(s)
         })?;
     Ok(SimulationResult {

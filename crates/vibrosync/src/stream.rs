@@ -11,7 +11,7 @@
 //! (tests/streaming.rs), but for the wall time.
 
 use crate::analysis::{
-    analyze_windows, growth_remarks, steady_window, summary_of, PhaseManifold, RunFacts, Summary,
+    analyze_windows, growth_remarks, steady_windows, summary_of, PhaseManifold, RunFacts, Summary,
 };
 use crate::model::Model;
 use crate::resonance::PassagesBuilder;
@@ -95,16 +95,6 @@ impl<'m> SummaryStream<'m> {
         s.remarks = remarks;
         s
     }
-}
-
-/// The steady window of every schedule interval of `model`, in time order.
-pub(crate) fn steady_windows(model: &Model) -> Vec<[f64; 2]> {
-    model
-        .run()
-        .intervals()
-        .into_iter()
-        .map(|(iv, _)| steady_window(iv[0], iv[1], model.run().analysis().window))
-        .collect()
 }
 
 /// The trajectory table of a run cut into chunks of rows as the samples come: each chunk is the

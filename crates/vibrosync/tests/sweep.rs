@@ -1317,7 +1317,8 @@ fn the_windows_samples_alone_give_the_whole_trajectorys_windows_bit_for_bit() {
             .expect("valid");
         let d = vibrosync::dynamics::Dynamics::with_energy(&model, false);
         let whole = vibrosync::simulate::simulate_dynamics(&d).expect("runs");
-        let part = vibrosync::simulate::simulate_windows(&d, true).expect("runs");
+        let windows = vibrosync::analysis::steady_windows(&model);
+        let part = vibrosync::simulate::simulate_spans(&d, true, &windows).expect("runs");
         assert!(
             part.trajectory.t.len() < whole.trajectory.t.len() / 2,
             "{name}"

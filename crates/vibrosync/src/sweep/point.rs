@@ -329,7 +329,8 @@ fn results(plan: &Plan, model: &Model, c: &mut Cells, errs: &mut Vec<String>) {
         // right-hand side per sample saved otherwise; every other column the same).
         // Only the steady windows' samples (the columns are their analysis): the others are
         // neither interpolated nor kept.
-        let run = crate::simulate::simulate_windows(&dynamics, plan.measured);
+        let spans = crate::analysis::steady_windows(model);
+        let run = crate::simulate::simulate_spans(&dynamics, plan.measured, &spans);
         match run {
             Ok(r) => {
                 let ws = analyze_windows(model, &r.trajectory);
