@@ -218,3 +218,44 @@ fn an_interrupted_streamed_run_leaves_no_half_written_file() {
     let left: Vec<_> = std::fs::read_dir(&parent).unwrap().collect();
     assert!(left.is_empty(), "left behind: {left:?}");
 }
+
+#[test]
+fn a_run_shorter_than_its_own_time_resolution_streams_and_its_window_has_no_drift() {
+    // A fuzz finding: duration 1.6e-58 s at a sample rate of 1.2e58 Hz. The streamed run's
+    // resonance envelope had a window of more samples than an index holds (its queue emptied,
+    // an out-of-bounds panic), and the window's drift was 0 / 0.
+    let dir = common::fresh_dir("streaming_cli", "tiny");
+    let built = std::fs::read_to_string(scenario(
+        &dir,
+        "paper-fig10",
+        1.6363636363636364e-58,
+        1.2222e58,
+    ))
+    .unwrap();
+    // Its schedule cut to the one event within the run (motor2 on at 0).
+    let cut = built.find("[[schedule]]").unwrap();
+    let rest = &built[cut..];
+    let points = rest.find("[[point]]").map_or("", |i| &rest[i..]);
+    let text = format!(
+        "{}[[schedule]]\nt = 0.0\nmotor = \"motor2\"\naction = \"on\"\n\n{points}",
+        &built[..cut]
+    );
+    let file = dir.join("tiny.toml");
+    std::fs::write(&file, text).unwrap();
+    let out = common::fresh_path("streaming_cli", "tiny-out");
+    let st = common::vibrosync()
+        .args(["simulate"])
+        .arg(&file)
+        .args(["--summary-only", "-q", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["windows"][0]["phase_drift_deg"][0], 0.0, "{s}");
+}

@@ -408,7 +408,14 @@ fn slope(x: &[f64], y: &[f64]) -> f64 {
         sxy += (a - mx) * (b - my);
         sxx += (a - mx) * (a - mx);
     }
-    sxy / sxx
+    // Times that do not spread (a window shorter than the resolution of its own times, as
+    // with a sample rate of 1e58 Hz): no measurable slope, rather than 0 / 0.
+    let m = sxy / sxx;
+    if sxx > 0.0 && m.is_finite() {
+        m
+    } else {
+        0.0
+    }
 }
 
 /// Largest peak-to-peak phase spread of a settled window, deg.

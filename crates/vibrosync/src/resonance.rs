@@ -235,7 +235,9 @@ impl SlidingExtreme {
         }
         self.dq.push_back((i, x));
         while let Some(&(f, _)) = self.dq.front() {
-            if f + self.w < i {
+            // Saturating: a window of more samples than an index holds (a sample rate of
+            // 1e58 Hz) keeps every sample instead of wrapping around and emptying the queue.
+            if f.saturating_add(self.w) < i {
                 self.dq.pop_front();
             } else {
                 break;
