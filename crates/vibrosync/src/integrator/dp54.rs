@@ -210,12 +210,12 @@ two_compilations!(dense_coefficients, dense_coefficients_base, dense_coefficient
     h: f64,
 ));
 
-/// [`dense_eval_body`] compiled with AVX2.
+/// [`dense_eval_blocks`] compiled with AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline(never)]
 fn dense_eval_avx2(cont: &[f64], s: f64, out: &mut [f64]) {
-    dense_eval_body(cont, s, out)
+    dense_eval_blocks(cont, s, out)
 }
 
 impl Loops {
@@ -297,6 +297,36 @@ fn dense_eval_body(cont: &[f64], s: f64, out: &mut [f64]) {
     let (c4, out) = (&c4[..n], &mut out[..n]);
     for i in 0..n {
         out[i] = c0[i] + s * (c1[i] + s1 * (c2[i] + s * (c3[i] + s1 * c4[i])));
+    }
+}
+
+/// [`dense_eval_body`] in blocks of 4 states, then the rest one by one: the same operations on
+/// every state (the same bits). With AVX2 a plain loop is vectorized 8 states at a time and
+/// leaves up to 7 to scalar code (4 of 20), a block of 4 is one 4-wide operation; with SSE2
+/// the plain loop is the cheaper one.
+#[inline(always)]
+fn dense_eval_blocks(cont: &[f64], s: f64, out: &mut [f64]) {
+    let n = out.len();
+    let s1 = 1.0 - s;
+    let (c0, r) = cont.split_at(n);
+    let (c1, r) = r.split_at(n);
+    let (c2, r) = r.split_at(n);
+    let (c3, c4) = r.split_at(n);
+    let (c4, out) = (&c4[..n], &mut out[..n]);
+    let one = |a: f64, b: f64, c: f64, d: f64, e: f64| a + s * (b + s1 * (c + s * (d + s1 * e)));
+    let (o4, ot) = out.as_chunks_mut::<4>();
+    let (a4, at) = c0.as_chunks::<4>();
+    let (b4, bt) = c1.as_chunks::<4>();
+    let (q4, qt) = c2.as_chunks::<4>();
+    let (d4, dt) = c3.as_chunks::<4>();
+    let (e4, et) = c4.as_chunks::<4>();
+    for (((((o, a), b), c), d), e) in o4.iter_mut().zip(a4).zip(b4).zip(q4).zip(d4).zip(e4) {
+        for j in 0..4 {
+            o[j] = one(a[j], b[j], c[j], d[j], e[j]);
+        }
+    }
+    for (((((o, a), b), c), d), e) in ot.iter_mut().zip(at).zip(bt).zip(qt).zip(dt).zip(et) {
+        *o = one(*a, *b, *c, *d, *e);
     }
 }
 
