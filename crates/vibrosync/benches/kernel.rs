@@ -17,7 +17,6 @@ use vibrosync::dynamics::Dynamics;
 use vibrosync::integrator::Stats;
 use vibrosync::model::SolverOptions;
 use vibrosync::simulate::StateRecord;
-use vibrosync::spec::{MotorSpec, SwitchSpec};
 use vibrosync::{scenarios, theory, Model, Spec};
 
 fn fig9() -> Spec {
@@ -68,46 +67,11 @@ fn print_stats(case: &str, model: &Model, dynamics: &Dynamics<'_>, stats: &Stats
     );
 }
 
-/// The N-rotor machine: paper-fig9's body with N identical rotors of paper-fig9's rotor 1
-/// (7.6 kg at 0.042 m, j0 0.005 kg m^2, shaft damping 0.003473 N m s/rad, co-rotating), spread
-/// evenly along the axis with r_psi from -0.6 to 0.6 (N = 2 is the paper's geometry), rotor k
-/// starting at 0.3 k rad, each driven by its own dynamic motor with motor1's parameters
-/// (motor1..motorN), all switched on at t = 0, 10 s. The body's mass and inertias are the
-/// paper's (they include the eccentric masses), so the excitation grows with N.
+/// The N-rotor machine of the scaling measurement ([`vibrosync::scaling::rotors_spec`]):
+/// paper-fig9's body with N identical rotors of its rotor 1 spread along the axis, each with
+/// its own dynamic motor, all on at t = 0, 10 s.
 fn rotors_spec(n: usize) -> Spec {
-    let mut spec = fig9();
-    spec.name = Some(format!("paper-fig9-{n}-rotors"));
-    spec.description = None;
-    spec.duration = 10.0;
-    let rotor = spec.rotors[0].clone();
-    let motor = spec.motors[0].clone();
-    let name = |k: usize| format!("motor{}", k + 1);
-    spec.rotors = (0..n)
-        .map(|k| {
-            let mut r = rotor.clone();
-            r.axial_r_psi = Some(-0.6 + 1.2 * k as f64 / (n - 1) as f64);
-            r.position = None;
-            r.initial_angle = Some(0.3 * k as f64);
-            r.initial_speed = None;
-            r.motor = name(k);
-            r
-        })
-        .collect();
-    spec.motors = (0..n)
-        .map(|k| MotorSpec {
-            name: name(k),
-            model: Some("dynamic".into()),
-            ..motor.clone()
-        })
-        .collect();
-    spec.schedule = (0..n)
-        .map(|k| SwitchSpec {
-            t: 0.0,
-            motor: name(k),
-            action: "on".into(),
-        })
-        .collect();
-    spec
+    vibrosync::scaling::rotors_spec(n, 10.0).expect("the built-in paper-fig9")
 }
 
 fn rhs(c: &mut Criterion) {
