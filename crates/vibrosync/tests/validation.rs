@@ -627,3 +627,19 @@ fn a_variant_of_a_text_setting_keeps_its_text() {
         (1e-9, Source::Override, "faster method".to_string())
     );
 }
+
+#[test]
+fn more_samples_than_a_run_can_count_are_refused_naming_the_product() {
+    // A fuzz finding: 40 s at 1.2e58 Hz counted its samples past what f64 and usize hold.
+    let mut spec = vibrosync::scenarios::builtin("paper-fig9").unwrap();
+    spec.sample_rate = Some(1e14);
+    let e = spec.validate().unwrap_err().to_string();
+    assert!(
+        e.contains("sample_rate") && e.contains("at most 1e15 samples") && e.contains("4.0000e15"),
+        "{e}"
+    );
+    // 1e15 samples itself is accepted (a streamed run has no memory limit).
+    let mut spec = vibrosync::scenarios::builtin("paper-fig9").unwrap();
+    spec.sample_rate = Some(2.5e13);
+    assert!(spec.validate().is_ok());
+}

@@ -6,6 +6,11 @@ use crate::model::{
     MAX_GRAVITY,
 };
 use crate::spec::Spec;
+
+/// The most samples a run may have (`duration * sample_rate`): far beyond any run (a year at
+/// 1 MHz is 3e13), well within the whole numbers f64 counts exactly (2^53 = 9.0e15).
+pub const MAX_SAMPLES: f64 = 1e15;
+
 /// `duration` and `sample_rate`; returns the sample rate (default applied).
 pub(super) fn duration_and_sampling(c: &mut Checker, spec: &Spec) -> f64 {
     c.positive("duration", spec.duration);
@@ -19,8 +24,20 @@ pub(super) fn duration_and_sampling(c: &mut Checker, spec: &Spec) -> f64 {
         src(spec.sample_rate.is_some()),
         "",
     );
-    // No limit on duration * sample_rate here: a streamed run keeps no samples; the runs that
-    // keep every sample refuse more than simulate::MAX_IN_MEMORY_SAMPLES when they start.
+    // No memory limit on duration * sample_rate here: a streamed run keeps no samples; the
+    // runs that keep every sample refuse more than simulate::MAX_IN_MEMORY_SAMPLES when they
+    // start. But the sample index must be a whole number that f64 and usize hold exactly.
+    let n = spec.duration * sample_rate;
+    if spec.duration > 0.0 && sample_rate > 0.0 && n > MAX_SAMPLES {
+        c.err(
+            "sample_rate",
+            sample_rate,
+            format!(
+                "must keep duration * sample_rate at most {MAX_SAMPLES:e} samples (the sample times are counted in whole samples; here {} s * {sample_rate:.4e} Hz = {n:.4e})",
+                spec.duration
+            ),
+        );
+    }
     sample_rate
 }
 
