@@ -8,6 +8,10 @@ use anyhow::{ensure, Result};
 use std::fmt::Write as _;
 use vibrosync::scaling::{self, Curve, Fit, Grids, Report, Row};
 
+/// What a slope is, as `scaling.json` says it.
+const SLOPE_MEANING: &str =
+    "least-squares slope of log10(quantity) against log10(x): 1 is linear in x";
+
 /// Repetitions of every point when `--repeat` is not given.
 pub const DEFAULT_REPEAT: usize = 3;
 
@@ -75,14 +79,18 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         let _ = writeln!(csv, "{}", r.csv());
     }
     crate::output::write_atomic(&out.join("scaling.csv"), csv.as_bytes())?;
+    let x_meaning: std::collections::BTreeMap<_, _> = Curve::ALL
+        .iter()
+        .map(|c| (c.name(), c.x_meaning()))
+        .collect();
     let json = serde_json::json!({
         "command": if args.quick { "bench --scaling --quick" } else { "bench --scaling" },
         "repeat": report.repeat,
         "sweep_repeat_limit_s": scaling::SWEEP_REPEAT_LIMIT_S,
         "grids": report.grids,
         "notes": report.notes,
-        "x_meaning": Curve::ALL.iter().map(|c| (c.name(), c.x_meaning())).collect::<std::collections::BTreeMap<_, _>>(),
-        "slope_meaning": "least-squares slope of log10(quantity) against log10(x): 1 is linear in x",
+        "x_meaning": x_meaning,
+        "slope_meaning": SLOPE_MEANING,
         "rows": report.rows,
         "fits": report.fits,
         "rotor_cost_fit": report.rotor_cost,
