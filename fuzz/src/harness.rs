@@ -139,7 +139,8 @@ pub fn bound(s: &mut Spec) {
 }
 
 /// The averaged theory's answer: every steady state it finds is finite, but for the documented
-/// exceptions: zeta = |T_C / T_L| is infinite where T_L = 0 (an undamped body), and a
+/// exceptions: zeta = |T_C / T_L| is infinite where T_L = 0 (an undamped body), a DOF's xi where
+/// it has no spring, and a
 /// configuration's `speed_range`, `running_speed`, `sync_ratio` and `min_sync_ratio` are NaN or
 /// infinite where there is no operating range or no running speed (`theory::Configuration`).
 pub fn check_theory(a: &theory::Analysis) {
@@ -149,6 +150,13 @@ pub fn check_theory(a: &theory::Analysis) {
             let q = &mut s.quantities;
             if q.zeta == f64::INFINITY && q.T_L == 0.0 {
                 q.zeta = 0.0;
+            }
+            // xi_i is infinite without a spring (k_i = 0: natural frequency 0), as documented
+            // (theory::DofResponse::xi).
+            for d in &mut q.coefficients.dofs {
+                if d.xi == f64::INFINITY && d.natural_frequency == 0.0 {
+                    d.xi = 0.0;
+                }
             }
         }
         assert_finite(&format!("theory, configuration {k}"), &states);
